@@ -1,0 +1,13 @@
+"""jaxdeploy: differentiable inverse design of soft deployable core-shell inflatables (JAX).
+
+The public API is re-exported here; each layer lives in its own module (see DESIGN notes in
+the README). Importing jaxdeploy never changes JAX's global configuration: turn on float64
+yourself (``jax.config.update("jax_enable_x64", True)``) for the accuracies quoted in the
+docstrings.
+"""
+
+from jaxdeploy.materials import Gent, Material, MooneyRivlin, NeoHookean, Ogden, latex
+from jaxdeploy.tube import Tube, extrema, pressure, volume, axial_stretch, pressure_scale
+from jaxdeploy.bulging import BulgeResult, bulge, master_curve, maxwell, REGIMES
+
+__version__ = "0.1.0"
