@@ -41,7 +41,7 @@ from . import _validate as V
 from .scene import Scene
 
 __all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "node_positions", "point_positions",
-           "initial_guess", "split_state"]
+           "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales"]
 
 _END_TOL = 1e-12
 
@@ -373,9 +373,22 @@ def initial_guess(model: Model):
     n = model.n
     ang = jnp.stack([jnp.asarray(e.angle, c.L.dtype) for e in sc.elements])
     s_mid = (jnp.arange(n) + 0.5)[None, :] * c.h[:, None]
-    theta = ang[:, None] + (0.0 if c.kappa is None else c.kappa[:, None] * s_mid)
+    theta = ang[:, None] + (0.0 * s_mid if c.kappa is None else c.kappa[:, None] * s_mid)
     start = jnp.stack([e.start for e in sc.elements]) / c.L_ref
     phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
     phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
     lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
     return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, lam])
+
+
+def state_from_shape(model: Model, theta, start, phi=None):
+    """Flat solver vector from segment angles ``theta`` (rad, (E, N)) and element origins
+    ``start`` (m, (E, 2)); joint angles default to the first members' tangents; zero multipliers."""
+    c = _Ctx(model, jnp.zeros((model.n_q,)))
+    theta = jnp.asarray(theta, c.L.dtype).reshape(model.n_elements, model.n)
+    start = jnp.asarray(start, c.L.dtype).reshape(model.n_elements, 2) / c.L_ref
+    if phi is None:
+        c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_phi,))]))
+        phi = c2.angles(model.phi_ref) if model.phi_ref else jnp.zeros((0,), c.L.dtype)
+    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
+    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), lam])

@@ -10,10 +10,12 @@ function, zero iff ``a >= 0, b >= 0, a b = 0`` (up to ``eps^2``).
 
 Solve in two phases, both through optimistix, inside one ``jit``:
 
-1. *globalised Newton*: Newton steps on the KKT residual with a backtracking Armijo line
-   search on ``||r||^2 / 2`` (``optimistix.AbstractGaussNewton`` with ``NewtonDescent`` and
-   ``BacktrackingArmijo``; for a square Jacobian the Gauss-Newton step is the Newton step),
-   on gradient-stopped parameters;
+1. *globalised Newton*, on gradient-stopped parameters: plain ``optimistix.Newton`` from
+   the guess (fast when the guess is good, e.g. warm starts); if it fails or leaves a
+   non-finite state, Newton with a backtracking Armijo line search on ``||r||^2 / 2``
+   (``optimistix.AbstractGaussNewton`` with ``NewtonDescent`` and ``BacktrackingArmijo``;
+   for a square Jacobian the Gauss-Newton step is the Newton step) restarts from the guess
+   (a ``lax.cond``: under ``vmap`` both branches run);
 2. *polish*: ``optimistix.root_find`` with ``optimistix.Newton`` from phase 1's answer
    (usually one step) with ``ImplicitAdjoint``. Gradients of anything computed from the
    equilibrium therefore cost one extra (transposed) linear solve with the KKT Jacobian.
@@ -103,35 +105,52 @@ class Equilibrium(eqx.Module):
     mode: jnp.ndarray
 
 
+def _host_reduced_min_eig(H, A):
+    """NumPy (LAPACK) reduced-Hessian eigenpair: null space of ``A`` by SVD, then ``eigh``."""
+    H = np.asarray(H)
+    A = np.asarray(A)
+    n = H.shape[0]
+    if A.shape[0]:
+        _, s, vt = np.linalg.svd(A, full_matrices=True)
+        tol = np.finfo(H.dtype).eps ** 0.5 * max(float(s.max(initial=0.0)), 1.0)
+        rank = int(np.sum(s > tol))
+        Z = vt[rank:].T
+    else:
+        Z = np.eye(n, dtype=H.dtype)
+    if Z.shape[1] == 0:
+        return np.asarray(np.inf, H.dtype), np.zeros(n, H.dtype)
+    M = Z.T @ H @ Z
+    M = (M + M.T) / 2
+    if not np.all(np.isfinite(M)):
+        return np.asarray(-np.inf, H.dtype), np.zeros(n, H.dtype)
+    w, v = np.linalg.eigh(M)
+    return np.asarray(w[0], H.dtype), (Z @ v[:, 0]).astype(H.dtype)
+
+
 def stability(model: R.Model, y):
-    """``(min_eigenvalue, mode)`` of the reduced Hessian at ``y`` (no gradient flows)."""
+    """``(min_eigenvalue, mode)`` of the reduced Hessian at ``y`` (no gradient flows).
+
+    The Hessian of the Lagrangian and the active constraint Jacobian are built in JAX; the
+    projection and the symmetric eigenproblem run in NumPy/LAPACK through
+    ``jax.pure_callback`` (a pure function, vmap-safe). Why: with jax 0.10.2 on CPU,
+    ``jnp.linalg.eigh``/``svd`` of a 103 x 103 matrix take 25-65 ms here against ~1.6 ms in
+    LAPACK, and the verdict is never differentiated.
+    """
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
     q, lam, mu = R.split_state(model, y)
     H = jax.hessian(R.lagrangian)(q, lam, mu, model)
     n = H.shape[0]
-    rows = []
+    rows = [jnp.zeros((0, n), H.dtype)]
     if model.n_eq:
         rows.append(jax.jacfwd(R.constraints, argnums=1)(model, q))
     if model.ties:
         g = R.tie_gaps(model, q)
         active = (g > -1e-8) | (mu > 1e-8)
         rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q) * active[:, None])
-    if not rows:
-        w, v = jnp.linalg.eigh(H)
-        return w[0], v[:, 0]
     A = jnp.concatenate(rows)
-    _, s, vt = jnp.linalg.svd(A, full_matrices=True)
-    V = vt.T
-    s_full = jnp.zeros((n,), H.dtype).at[: s.shape[0]].set(s[:n])
-    tol = jnp.finfo(H.dtype).eps ** 0.5 * jnp.maximum(jnp.max(s), 1.0)
-    null = s_full <= tol
-    M = V.T @ H @ V
-    big = 1e3 * (1.0 + jnp.max(jnp.abs(M)))
-    M = jnp.where(null[:, None] & null[None, :], M, 0.0) + jnp.diag(jnp.where(null, 0.0, big))
-    M = (M + M.T) / 2
-    w, v = jnp.linalg.eigh(M)
-    return w[0], V @ v[:, 0]
+    out = (jax.ShapeDtypeStruct((), H.dtype), jax.ShapeDtypeStruct((n,), H.dtype))
+    return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
 
 
 def _tolerances(dtype, rtol, atol):
@@ -146,12 +165,21 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol)
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
     y0 = jax.lax.stop_gradient(y0)
     frozen = jax.lax.stop_gradient(model)
-    sol1 = optx.root_find(kkt_residual, _DampedNewton(rtol, atol), y0, args=frozen,
-                          max_steps=max_steps, throw=False)
-    y1 = jnp.where(jnp.all(jnp.isfinite(sol1.value)), sol1.value, y0)
-    sol2 = optx.root_find(kkt_residual, optx.Newton(rtol, atol, linear_solver=lx.LU()),
-                          jax.lax.stop_gradient(y1), args=model, max_steps=8, throw=False,
-                          adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
+    # phase 1: plain Newton from the guess; on failure, Newton with an Armijo line search
+    newton = optx.Newton(rtol, atol, linear_solver=lx.LU())
+    sol_a = optx.root_find(kkt_residual, newton, y0, args=frozen, max_steps=max_steps, throw=False)
+    ok_a = (sol_a.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol_a.value))
+
+    def damped(_):
+        sol_b = optx.root_find(kkt_residual, _DampedNewton(rtol, atol), y0, args=frozen,
+                               max_steps=max_steps, throw=False)
+        ok_b = jnp.all(jnp.isfinite(sol_b.value))
+        return jnp.where(ok_b, sol_b.value, y0), jnp.asarray(sol_b.stats["num_steps"], jnp.int32)
+
+    y1, steps_b = jax.lax.cond(ok_a, lambda _: (sol_a.value, jnp.zeros((), jnp.int32)), damped, None)
+    # phase 2: polish with Newton under the implicit adjoint (gradients: one transposed solve)
+    sol2 = optx.root_find(kkt_residual, newton, jax.lax.stop_gradient(y1), args=model, max_steps=8,
+                          throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
     y = sol2.value
     r = jax.lax.stop_gradient(kkt_residual(y, model))
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
@@ -162,12 +190,11 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol)
     nodes = R.node_positions(model, q)
     if with_stability:
         lmin, mode = stability(model, y)
-        lmin = jnp.where(jnp.isfinite(lmin), lmin, -jnp.inf)
         mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
     else:
         lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
     stable = converged & (lmin > -stability_tol) if with_stability else jnp.asarray(False)
-    iters = sol1.stats["num_steps"] + sol2.stats["num_steps"]
+    iters = sol_a.stats["num_steps"] + steps_b + sol2.stats["num_steps"]
     return Equilibrium(y, nodes, converged, sol2.result, iters, rnorm, stable, lmin, mode)
 
 
