@@ -160,7 +160,12 @@ def _tolerances(dtype, rtol, atol):
     return rtol, atol, (1e-8 if f64 else 1e-3)
 
 
+#: Number of times the solve has been traced (compiled); read by tests, never by the solver.
+TRACE_COUNT = {"solve": 0}
+
+
 def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol):
+    TRACE_COUNT["solve"] += 1  # trace-time only: counts compilations, not calls
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
     y0 = jax.lax.stop_gradient(y0)
@@ -201,6 +206,12 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol)
 _solve_jit = eqx.filter_jit(_solve_impl)
 
 
+def _strong(tree):
+    """Drop weak types from float leaves (``jnp.asarray(3.0)`` is weakly typed and would
+    otherwise key a new compilation when swapped into a model with ``eqx.tree_at``)."""
+    return jax.tree_util.tree_map(lambda x: x.astype(x.dtype) if eqx.is_inexact_array(x) else x, tree)
+
+
 def _prepare_guess(model, guess):
     if guess is None:
         return R.initial_guess(model)
@@ -229,7 +240,8 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
     if not isinstance(max_steps, int) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-    y0 = _prepare_guess(model, guess)
+    model = _strong(model)
+    y0 = _strong(_prepare_guess(model, guess))
     eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
@@ -277,8 +289,8 @@ def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps
     """
     dyn, static = eqx.partition(models, eqx.is_array)
     first = eqx.combine(jax.tree_util.tree_map(lambda x: x[0], dyn), static)
-    y0 = _prepare_guess(first, guess)
-    return _continuation_jit(models, y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
+    y0 = _strong(_prepare_guess(first, guess))
+    return _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
 
 
 def perturb(model: R.Model, eq: Equilibrium, amplitude: float):

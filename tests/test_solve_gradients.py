@@ -1,0 +1,104 @@
+"""Implicit gradients vs central finite differences for every parameter family; vmap vs loop;
+no recompilation when only values change."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxdeploy import solve as S
+from jaxdeploy.rods import assemble, point_positions, split_state
+from jaxdeploy.scene import Element, Joint, PointLoad, Scene, Supply, Support, Torque
+from jaxdeploy.stiffness import LinearStiffness
+
+N = 12
+
+
+def frame_scene():
+    """Clamped element 'a' (with weight) rigidly joined at 90 deg to 'b'; load and torque on 'b'."""
+    law = LinearStiffness(2e-4, 1e-8)
+    return Scene(
+        [Element("a", 0.2, "p", law, start=(0.01, 0.02), angle=0.1, weight=0.05),
+         Element("b", 0.1, "p", law, start=(0.2, 0.04), angle=0.1 + np.pi / 2)],
+        [Supply("p", 5e4)],
+        joints=[Joint("j", "rigid", [("a", 1.0), ("b", 0.0)])],
+        supports=[Support("c", "clamped", "a", 0.0, (0.01, 0.02), 0.1)],
+        loads=[PointLoad("f", "b", 1.0, (0.02, -0.03))],
+        torques=[Torque("t", "b", 0.5, 1e-3)],
+    )
+
+
+@pytest.fixture(scope="module")
+def frame():
+    return assemble(frame_scene(), N)
+
+
+def objective(model):
+    eq = S.solve(model, stability=False)
+    q = split_state(model, eq.y)[0]
+    tip = point_positions(model, q, [("b", 1.0)])[0]
+    return tip[0] + 2.0 * tip[1]
+
+
+LEAVES = {
+    "length a": lambda m: m.scene.elements[0].length,
+    "length b": lambda m: m.scene.elements[1].length,
+    "pressure": lambda m: m.scene.supplies[0].pressure,
+    "law offset": lambda m: m.scene.elements[0].law.offset,
+    "law slope": lambda m: m.scene.elements[1].law.slope,
+    "support x": lambda m: m.scene.supports[0].position,
+    "support angle": lambda m: m.scene.supports[0].angle,
+    "load": lambda m: m.scene.loads[0].force,
+    "torque": lambda m: m.scene.torques[0].torque,
+    "weight": lambda m: m.scene.elements[0].weight,
+    "joint offset": lambda m: m.scene.joints[0].offsets,
+}
+
+
+@pytest.fixture(scope="module")
+def grads(frame):
+    return eqx.filter_jit(eqx.filter_grad(objective))(frame)
+
+
+@pytest.mark.parametrize("name", list(LEAVES))
+def test_gradient_matches_central_differences(frame, grads, name):
+    get = LEAVES[name]
+    x0 = np.asarray(get(frame), float)
+    g = np.asarray(get(grads), float).reshape(-1)
+    f = eqx.filter_jit(objective)
+    for i in range(x0.size):
+        step = 1e-5 * max(abs(x0.reshape(-1)[i]), 1e-3 if "law" not in name else abs(x0.reshape(-1)[i]) + 1e-12)
+        vals = []
+        for sgn in (1, -1):
+            x = x0.reshape(-1).copy()
+            x[i] += sgn * step
+            vals.append(float(f(eqx.tree_at(get, frame, jnp.asarray(x.reshape(x0.shape))))))
+        fd = (vals[0] - vals[1]) / (2 * step)
+        assert np.isfinite(g[i])
+        assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-12) + 1e-9 * abs(fd) + 1e-12, (name, i, g[i], fd)
+
+
+def test_no_recompilation_when_values_change(frame):
+    S.solve(frame, stability=False)
+    before = S.TRACE_COUNT["solve"]
+    for P in (3e4, 6e4, 9e4):
+        m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, jnp.asarray(P))
+        m = eqx.tree_at(lambda m: m.scene.elements[0].length, m, jnp.asarray(0.15 + P * 1e-6))
+        eq = S.solve(m, stability=False)
+        assert bool(eq.converged)
+    assert S.TRACE_COUNT["solve"] == before
+    S.solve(assemble(frame_scene(), N + 2), stability=False)  # a new topology does compile
+    assert S.TRACE_COUNT["solve"] == before + 1
+
+
+def test_vmap_over_pressures_equals_loop(frame):
+    def tip_y(P):
+        m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, P)
+        return S.solve(m, stability=False).nodes[1, -1, 1]
+
+    P = jnp.array([2e4, 5e4, 1e5, 2e5])
+    batched = jax.vmap(tip_y)(P)
+    looped = jnp.stack([tip_y(p) for p in P])
+    np.testing.assert_allclose(batched, looped, rtol=1e-12, atol=1e-14)
+    assert len(set(np.round(np.asarray(looped), 12))) == 4  # pressure matters
