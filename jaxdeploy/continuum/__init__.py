@@ -9,6 +9,7 @@ in every numeric input by the implicit function theorem.
 
 from ._closed_form import PinnedElastica, pinned_elastica
 from ._conditions import EndCondition, clamped, free, pinned, roller
+from ._guess import straight_guess
 from ._network import Element, Topology, topology
 from ._scenes import (
     elastica_chord_guess,
@@ -23,5 +24,5 @@ from ._shooting import ContinuumResult, ShootingConfig, solve_network
 __all__ = [
     "ContinuumResult", "Element", "EndCondition", "PinnedElastica", "ShootingConfig", "Topology",
     "clamped", "elastica_chord_guess", "elastica_force_angle_guess", "free", "midspan_amplitude", "pinned", "pinned_elastica", "roller",
-    "solve_cantilever", "solve_elastica_chord", "solve_elastica_force", "solve_network", "topology",
+    "solve_cantilever", "solve_elastica_chord", "solve_elastica_force", "solve_network", "straight_guess", "topology",
 ]

@@ -43,7 +43,8 @@ class Element(eqx.Module):
     Fields: ``B`` bending stiffness [N m^2] (> 0); ``L`` length [m] (> 0); ``end`` condition at
     ``s = L``; ``start`` condition at ``s = 0`` (roots only, ``None`` for children);
     ``kappa0`` natural curvature [1/m]; ``load`` uniform distributed load ``(q_x, q_y)`` [N/m];
-    ``joint_angle`` [rad] angle offset of a rigid joint to the parent;
+    ``joint_angle`` [rad] angle offset of a rigid joint to the parent (for a pinned joint it only seeds
+    the default guess);
     static ``parent`` (index into the network, ``None`` for a root) and ``joint`` (``"rigid"`` or ``"pinned"``).
     """
 

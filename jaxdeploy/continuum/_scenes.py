@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import _validate
 from ._conditions import clamped, free, pinned, roller
+from ._guess import straight_guess
 from ._network import Element
 from ._shooting import ContinuumResult, ShootingConfig, solve_network
 
@@ -86,13 +87,19 @@ def solve_elastica_chord(
     buckled solution). ``mode`` and ``direction`` select the branch through the initial guess
     (:func:`elastica_chord_guess`). Closed form (first mode): ``L sqrt(F/B) = 2K(k)``,
     ``d = L (2E(k)/K(k) - 1)``, mid-span amplitude ``a = k L / K(k)``; the compressive end force is
-    ``F = -n_x``.
+    ``F = -n_x``. The default guess is tested to converge to the first mode for
+    ``-0.6 <= chord / L < 1`` (``chord != 0``); deeper loops need a guess of your own (:func:`solve_network`).
     """
     _validate.positive("B", B)
     _validate.positive("L", L)
     _validate.finite("chord", chord)
     if _validate.is_concrete((chord, L)) and not (-float(L) < float(chord) < float(L)):
         raise ValueError(f"chord must lie in (-L, L) = ({-float(L)}, {float(L)}) [m], got {float(chord)}")
+    if _validate.is_concrete(chord) and float(chord) == 0.0:
+        raise ValueError(
+            "chord must be != 0: with both pins at one point the loop may rotate freely about it "
+            "(singular equilibrium), got 0.0"
+        )
     _check_mode(mode, direction)
     el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=pinned(jnp.stack([jnp.asarray(chord, float), 0.0])))
     return solve_network([el], elastica_chord_guess(B, L, chord, mode, direction), fractions=fractions,
@@ -128,26 +135,23 @@ def solve_cantilever(
     [N] and ``tip_moment`` [N m], optional uniform load ``load`` [N/m] and natural curvature ``kappa0`` [1/m].
 
     Small deflection check: a tip force ``P`` normal to the rod deflects the tip by ``P L^3 / (3 B)``.
-    The guess is the straight rod with its statically determinate root force and moment.
+    The guess is the straight rod with its statically determinate root force and moment
+    (:func:`straight_guess`).
     """
     _validate.positive("B", B)
     _validate.positive("L", L)
     el = Element(B=B, L=L, start=clamped((0.0, 0.0), clamp_angle), end=free(tip_force, tip_moment),
                  load=jnp.asarray(load, float), kappa0=kappa0)
-    F = jnp.asarray(tip_force, float)
-    q = jnp.asarray(load, float)
-    n0 = F + q * L  # n' = -q integrated from the tip
-    navg = F + 0.5 * q * L
-    c, s = jnp.cos(clamp_angle), jnp.sin(clamp_angle)
-    m0 = tip_moment - L * (navg[0] * s - navg[1] * c)
-    guess = jnp.stack([0.0, 0.0, jnp.asarray(clamp_angle, float), n0[0], n0[1], jnp.asarray(m0, float)])
-    return solve_network([el], jax.lax.stop_gradient(guess[None]), fractions=fractions, config=config, throw=throw)
+    return solve_network([el], straight_guess([el]), fractions=fractions, config=config, throw=throw)
 
 
-def midspan_amplitude(result: ContinuumResult):
-    """Transverse displacement ``y`` [m] at mid-span; requires ``0.5`` among the sampled fractions."""
-    frac = np.asarray(result.s[0] / result.s[0, -1]) if _validate.is_concrete(result.s) else None
-    if frac is not None and not np.any(np.isclose(frac, 0.5)):
-        raise ValueError("midspan_amplitude needs fraction 0.5 among the sampled fractions")
-    idx = int(np.argmin(np.abs(frac - 0.5))) if frac is not None else None
-    return result.y[0, idx]
+def midspan_amplitude(result: ContinuumResult, element: int = 0):
+    """Transverse displacement ``y`` [m] of ``element`` at mid-span ``s = L / 2``.
+
+    Needs the fraction 0.5 among the sampled fractions (checked when concrete; the default
+    65-point sampling has it)."""
+    fr = result.fractions
+    if _validate.is_concrete(fr) and not np.any(np.isclose(np.asarray(fr), 0.5, rtol=0.0, atol=1e-12)):
+        raise ValueError(f"midspan_amplitude needs fraction 0.5 among the sampled fractions, got {np.asarray(fr).tolist()}")
+    idx = jnp.argmin(jnp.abs(fr - 0.5))
+    return result.y[element, idx]

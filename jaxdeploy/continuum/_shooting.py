@@ -34,6 +34,7 @@ import optimistix as optx
 from jaxtyping import Array, Bool, Float, Int
 
 from .. import _validate
+from ._guess import straight_guess
 from ._network import Element, Stacked, Topology, stack, topology
 
 SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
@@ -46,7 +47,7 @@ class ShootingConfig(eqx.Module):
       state. The shape error scales like ``rtol`` (see ``benchmarks/RESULTS_rods.md`` for the cost).
     - ``solver`` (default ``"dopri8"``): explicit Runge-Kutta scheme, one of ``"tsit5"``, ``"dopri5"``,
       ``"dopri8"``. Dopri8 needs the fewest steps at tight tolerances.
-    - ``max_steps`` (default 512): ODE step cap per element; DirectAdjoint's cost grows with it.
+    - ``max_steps`` (default 256): ODE step cap per element; DirectAdjoint's cost grows with it.
       Exceeding it is reported as non-convergence.
     - ``newton_rtol``, ``newton_atol`` (default ``1e-10``, ``1e-10``): Newton's Cauchy termination on
       the dimensionless unknowns and residual.
@@ -56,7 +57,7 @@ class ShootingConfig(eqx.Module):
     rtol: float = eqx.field(static=True, default=1e-10)
     atol: float = eqx.field(static=True, default=1e-12)
     solver: str = eqx.field(static=True, default="dopri8")
-    max_steps: int = eqx.field(static=True, default=512)
+    max_steps: int = eqx.field(static=True, default=256)
     newton_rtol: float = eqx.field(static=True, default=1e-10)
     newton_atol: float = eqx.field(static=True, default=1e-10)
     newton_max_steps: int = eqx.field(static=True, default=50)
@@ -80,6 +81,7 @@ class ContinuumResult(eqx.Module):
       the final residual is finite. Never trust the other fields when it is False.
     - ``residual``: max-norm of the dimensionless residual at the returned state.
     - ``newton_steps``: Newton iterations taken.
+    - ``fractions``: the sampled arc-length fractions ``s / L``, ``(n,)``.
     - ``s`` [m], ``x`` [m], ``y`` [m], ``theta`` [rad], ``n_x`` [N], ``n_y`` [N], ``m`` [N m]:
       the states sampled at ``s = fraction * L`` for the requested fractions.
     - ``start_state``, ``end_state``: ``(E, 6)`` states ``(x, y, theta, n_x, n_y, m)`` at ``s = 0`` and ``s = L``.
@@ -88,6 +90,7 @@ class ContinuumResult(eqx.Module):
     converged: Bool[Array, ""]
     residual: Float[Array, ""]
     newton_steps: Int[Array, ""]
+    fractions: Float[Array, " n"]
     s: Float[Array, "E n"]
     x: Float[Array, "E n"]
     y: Float[Array, "E n"]
@@ -165,12 +168,13 @@ class _Residual(eqx.Module):
     topo: Topology
     cfg: ShootingConfig
 
-    def ends(self, z, scaled: _Scaled):
-        return jax.vmap(lambda z0, a: _integrate(z0, a, None, self.cfg))(z, scaled.ode_args)
-
     def __call__(self, z, scaled: _Scaled):
+        zend = jax.vmap(lambda z0, a: _integrate(z0, a, None, self.cfg))(z, scaled.ode_args)
+        return self.assemble(z, zend, scaled)
+
+    def assemble(self, z, zend, scaled: _Scaled):
+        """Residuals ``(E, 6)`` from the start states ``z`` and end states ``zend`` (dimensionless)."""
         t, d = self.topo, scaled.data
-        zend = self.ends(z, scaled)
         is_root = np.array([p < 0 for p in t.parent])[:, None]
         par = np.array([max(p, 0) for p in t.parent])
         sfix = np.array(t.start_fixed)
@@ -204,17 +208,18 @@ def _solve(topo: Topology, cfg: ShootingConfig, st: Stacked, guess, fractions):
         throw=False,
     )
     z = sol.value
-    res = fn(z, scaled)
-    res_norm = jnp.max(jnp.abs(res))
+    # one integration at the solution gives both the samples and the end states (for the residual)
+    ts = jnp.concatenate([fractions, jnp.ones(1, fractions.dtype)])
+    ys = jax.vmap(lambda z0, a: _integrate(z0, a, ts, cfg))(z, scaled.ode_args)  # (E, n + 1, 6)
+    zend = ys[:, -1]
+    res_norm = jnp.max(jnp.abs(fn.assemble(z, zend, scaled)))
     ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(res_norm)
-    samples = jax.vmap(lambda z0, a: _integrate(z0, a, fractions, cfg))(z, scaled.ode_args)  # (E, n, 6)
-    samples = samples * scaled.state_scale
-    start = z * scaled.state_scale
-    end = fn.ends(z, scaled) * scaled.state_scale
+    samples = ys[:, :-1] * scaled.state_scale
     return ContinuumResult(
         converged=ok,
         residual=jnp.where(jnp.isfinite(res_norm), res_norm, jnp.inf),
         newton_steps=sol.stats["num_steps"],
+        fractions=fractions,
         s=st.L[:, None] * fractions[None, :],
         x=samples[..., 0],
         y=samples[..., 1],
@@ -222,14 +227,14 @@ def _solve(topo: Topology, cfg: ShootingConfig, st: Stacked, guess, fractions):
         n_x=samples[..., 3],
         n_y=samples[..., 4],
         m=samples[..., 5],
-        start_state=start,
-        end_state=end,
+        start_state=z * scaled.state_scale,
+        end_state=zend * scaled.state_scale,
     )
 
 
 def solve_network(
     elements: Sequence[Element],
-    guess,
+    guess=None,
     *,
     fractions=None,
     config: ShootingConfig | None = None,
@@ -240,7 +245,8 @@ def solve_network(
     Arguments:
     - ``elements``: the network (see :mod:`jaxdeploy.continuum._network` for the supported topology).
     - ``guess``: ``(E, 6)`` initial guess of each element's start state ``(x, y, theta, n_x, n_y, m)``
-      in SI units. It selects the branch (buckling mode, sign); it is not differentiated through.
+      in SI units, or None for :func:`straight_guess` (straight elements, forces and moments from
+      statics). It selects the branch (buckling mode, sign); it is not differentiated through.
     - ``fractions``: arc-length fractions ``s / L`` in ``[0, 1]``, non-decreasing, where the shape is
       sampled (default 65 equispaced points). ``fractions[-1]`` should be 1 to include the end.
     - ``config``: :class:`ShootingConfig` accuracy knobs.
@@ -255,6 +261,8 @@ def solve_network(
     if not isinstance(cfg, ShootingConfig):
         raise ValueError(f"config must be a ShootingConfig, got {type(cfg).__name__}")
     E = topo.size
+    if guess is None:
+        guess = straight_guess(elements)
     if _validate.is_concrete(guess):
         _validate.finite("guess", guess)
         if np.shape(guess) != (E, 6):
