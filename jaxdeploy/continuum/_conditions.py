@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .. import _validate
@@ -54,12 +55,16 @@ class EndCondition(eqx.Module):
 
 
 def _vec3(a, b, c):
+    """Stack three scalars: NumPy on the host when all are concrete (no device dispatch per call),
+    ``jnp`` when any is traced (so that conditions stay differentiable)."""
+    if _validate.is_concrete((a, b, c)):
+        return np.array([float(a), float(b), float(c)])
     return jnp.stack([jnp.asarray(a, float), jnp.asarray(b, float), jnp.asarray(c, float)])
 
 
 def _xy(name, position):
     _validate.finite(name, position)
-    p = jnp.asarray(position, float)
+    p = np.asarray(position, float) if _validate.is_concrete(position) else jnp.asarray(position, float)
     if p.shape != (2,):
         raise ValueError(f"{name} must have shape (2,) (x, y) [m], got shape {p.shape}")
     return p

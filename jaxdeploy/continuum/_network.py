@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -138,6 +139,20 @@ class Stacked(eqx.Module):
     start_load: Float[Array, "E 3"]
     end_value: Float[Array, "E 3"]
     end_load: Float[Array, "E 3"]
+
+
+def as_arrays(elements: Sequence[Element]) -> list[Element]:
+    """The elements with every concrete numeric leaf (Python or NumPy scalar) as a float64-or-default
+    NumPy array, so that ``jit`` traces it instead of specialising on its value."""
+
+    def conv(x):
+        if isinstance(x, (bool, str)) or x is None:
+            return x
+        if _validate.is_concrete(x) and not isinstance(x, jnp.ndarray):
+            return np.asarray(x, dtype=float)
+        return x
+
+    return [jax.tree_util.tree_map(conv, el) for el in elements]
 
 
 def stack(elements: Sequence[Element]) -> Stacked:

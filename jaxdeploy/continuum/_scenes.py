@@ -5,13 +5,13 @@ Geometry: the rod starts at the origin; for the pinned elastica the chord lies a
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import _validate
 from ._conditions import clamped, free, pinned, roller
-from ._guess import straight_guess
 from ._network import Element
 from ._shooting import ContinuumResult, ShootingConfig, solve_network
 
@@ -70,6 +70,31 @@ def elastica_force_angle_guess(B, L, force):
     return jax.lax.stop_gradient(2.0 * jnp.arcsin(k))
 
 
+class _ChordGuess(eqx.Module):
+    """:func:`elastica_chord_guess` evaluated inside the compiled solve (hashable: static fields only)."""
+
+    mode: int = eqx.field(static=True)
+    direction: float = eqx.field(static=True)
+
+    def __call__(self, elements):
+        el = elements[0]
+        return elastica_chord_guess(el.B, el.L, el.end.value[0], self.mode, self.direction)
+
+
+class _ForceGuess(eqx.Module):
+    """Guess of the pinned-roller rod under end force ``F = -end.load[0]``: end slope ``angle``
+    (``None``: :func:`elastica_force_angle_guess`), ``n = (-F, 0)``, ``m = 0``."""
+
+    angle: object = None
+
+    def __call__(self, elements):
+        el = elements[0]
+        F = -jnp.asarray(el.end.load[0], float)
+        th = elastica_force_angle_guess(el.B, el.L, F) if self.angle is None else jnp.asarray(self.angle, F.dtype)
+        zero = jnp.zeros_like(F)
+        return jax.lax.stop_gradient(jnp.stack([zero, zero, th, -F, zero, zero])[None])
+
+
 def _check_mode(mode, direction):
     if not isinstance(mode, int) or mode < 1:
         raise ValueError(f"mode must be an integer >= 1, got {mode!r}")
@@ -101,9 +126,8 @@ def solve_elastica_chord(
             "(singular equilibrium), got 0.0"
         )
     _check_mode(mode, direction)
-    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=pinned(jnp.stack([jnp.asarray(chord, float), 0.0])))
-    return solve_network([el], elastica_chord_guess(B, L, chord, mode, direction), fractions=fractions,
-                         config=config, throw=throw)
+    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=pinned((chord, 0.0)))
+    return solve_network([el], _ChordGuess(mode, float(direction)), fractions=fractions, config=config, throw=throw)
 
 
 def solve_elastica_force(
@@ -118,13 +142,12 @@ def solve_elastica_force(
     _validate.positive("B", B)
     _validate.positive("L", L)
     _validate.finite("force", force)
-    if angle_guess is None:
-        angle_guess = elastica_force_angle_guess(B, L, force)
-    else:
+    if angle_guess is not None:
         _validate.finite("angle_guess", angle_guess)
-    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=roller(y=0.0, force_x=-jnp.asarray(force, float)))
-    guess = jnp.stack([0.0, 0.0, jnp.asarray(angle_guess, float), -jnp.asarray(force, float), 0.0, 0.0])
-    return solve_network([el], jax.lax.stop_gradient(guess[None]), fractions=fractions, config=config, throw=throw)
+        if _validate.is_concrete(angle_guess):
+            angle_guess = np.asarray(angle_guess, float)
+    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=roller(y=0.0, force_x=-force))
+    return solve_network([el], _ForceGuess(angle_guess), fractions=fractions, config=config, throw=throw)
 
 
 def solve_cantilever(
@@ -141,8 +164,8 @@ def solve_cantilever(
     _validate.positive("B", B)
     _validate.positive("L", L)
     el = Element(B=B, L=L, start=clamped((0.0, 0.0), clamp_angle), end=free(tip_force, tip_moment),
-                 load=jnp.asarray(load, float), kappa0=kappa0)
-    return solve_network([el], straight_guess([el]), fractions=fractions, config=config, throw=throw)
+                 load=load, kappa0=kappa0)
+    return solve_network([el], None, fractions=fractions, config=config, throw=throw)
 
 
 def midspan_amplitude(result: ContinuumResult, element: int = 0):
@@ -151,7 +174,9 @@ def midspan_amplitude(result: ContinuumResult, element: int = 0):
     Needs the fraction 0.5 among the sampled fractions (checked when concrete; the default
     65-point sampling has it)."""
     fr = result.fractions
-    if _validate.is_concrete(fr) and not np.any(np.isclose(np.asarray(fr), 0.5, rtol=0.0, atol=1e-12)):
-        raise ValueError(f"midspan_amplitude needs fraction 0.5 among the sampled fractions, got {np.asarray(fr).tolist()}")
-    idx = jnp.argmin(jnp.abs(fr - 0.5))
-    return result.y[element, idx]
+    if _validate.is_concrete(fr):
+        fr = np.asarray(fr)
+        if not np.any(np.isclose(fr, 0.5, rtol=0.0, atol=1e-12)):
+            raise ValueError(f"midspan_amplitude needs fraction 0.5 among the sampled fractions, got {fr.tolist()}")
+        return result.y[element, int(np.argmin(np.abs(fr - 0.5)))]
+    return result.y[element, jnp.argmin(jnp.abs(fr - 0.5))]

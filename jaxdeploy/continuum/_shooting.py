@@ -35,8 +35,9 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .. import _validate
 from ._guess import straight_guess
-from ._network import Element, Stacked, Topology, stack, topology
+from ._network import Element, Stacked, Topology, as_arrays, stack, topology
 
+_DEFAULT_FRACTIONS = np.linspace(0.0, 1.0, 65)
 SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
 
 
@@ -194,7 +195,12 @@ class _Residual(eqx.Module):
 
 
 @eqx.filter_jit
-def _solve(topo: Topology, cfg: ShootingConfig, st: Stacked, guess, fractions):
+def _solve(topo: Topology, cfg: ShootingConfig, throw: bool, elements, guess, fractions):
+    """The whole solve in one compiled call: stacking, guess (``guess`` is an ``(E, 6)`` array or a
+    static callable ``guess(elements)``), Newton, sampling, and the convergence check."""
+    st = stack(elements)
+    if callable(guess):
+        guess = guess(elements)
     scaled = _scale(st)
     z0 = jax.lax.stop_gradient(guess / scaled.state_scale)
     fn = _Residual(topo, cfg)
@@ -215,7 +221,7 @@ def _solve(topo: Topology, cfg: ShootingConfig, st: Stacked, guess, fractions):
     res_norm = jnp.max(jnp.abs(fn.assemble(z, zend, scaled)))
     ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(res_norm)
     samples = ys[:, :-1] * scaled.state_scale
-    return ContinuumResult(
+    out = ContinuumResult(
         converged=ok,
         residual=jnp.where(jnp.isfinite(res_norm), res_norm, jnp.inf),
         newton_steps=sol.stats["num_steps"],
@@ -230,6 +236,15 @@ def _solve(topo: Topology, cfg: ShootingConfig, st: Stacked, guess, fractions):
         start_state=z * scaled.state_scale,
         end_state=zend * scaled.state_scale,
     )
+    if throw:
+        out = eqx.error_if(
+            out, jnp.invert(ok), "continuum rod solve did not converge (try a better guess or looser tolerances)"
+        )
+    return out
+
+
+def _straight(elements):
+    return straight_guess(elements)
 
 
 def solve_network(
@@ -246,7 +261,9 @@ def solve_network(
     - ``elements``: the network (see :mod:`jaxdeploy.continuum._network` for the supported topology).
     - ``guess``: ``(E, 6)`` initial guess of each element's start state ``(x, y, theta, n_x, n_y, m)``
       in SI units, or None for :func:`straight_guess` (straight elements, forces and moments from
-      statics). It selects the branch (buckling mode, sign); it is not differentiated through.
+      statics), or a hashable callable ``guess(elements) -> (E, 6)`` evaluated inside the compiled
+      solve (a module-level function or an ``eqx.Module``; a fresh closure per call would recompile).
+      It selects the branch (buckling mode, sign); it is not differentiated through.
     - ``fractions``: arc-length fractions ``s / L`` in ``[0, 1]``, non-decreasing, where the shape is
       sampled (default 65 equispaced points). ``fractions[-1]`` should be 1 to include the end.
     - ``config``: :class:`ShootingConfig` accuracy knobs.
@@ -262,13 +279,15 @@ def solve_network(
         raise ValueError(f"config must be a ShootingConfig, got {type(cfg).__name__}")
     E = topo.size
     if guess is None:
-        guess = straight_guess(elements)
-    if _validate.is_concrete(guess):
-        _validate.finite("guess", guess)
-        if np.shape(guess) != (E, 6):
-            raise ValueError(f"guess must have shape ({E}, 6) (start state per element), got {np.shape(guess)}")
+        guess = _straight
+    elif not callable(guess):
+        if _validate.is_concrete(guess):
+            _validate.finite("guess", guess)
+            if np.shape(guess) != (E, 6):
+                raise ValueError(f"guess must have shape ({E}, 6) (start state per element), got {np.shape(guess)}")
+            guess = np.asarray(guess, float) if not isinstance(guess, jax.Array) else guess
     if fractions is None:
-        fractions = np.linspace(0.0, 1.0, 65)
+        fractions = _DEFAULT_FRACTIONS
     if _validate.is_concrete(fractions):
         fr = np.asarray(fractions, float)
         if fr.ndim != 1 or fr.size == 0:
@@ -276,10 +295,5 @@ def solve_network(
         _validate.in_range("fractions", fr, 0.0, 1.0)
         if np.any(np.diff(fr) < 0):
             raise ValueError(f"fractions must be non-decreasing, got {fr.tolist()}")
-    st = stack(elements)
-    out = _solve(topo, cfg, st, jnp.asarray(guess, float), jnp.asarray(fractions, float))
-    if throw:
-        out = eqx.error_if(
-            out, jnp.invert(out.converged), "continuum rod solve did not converge (try a better guess or looser tolerances)"
-        )
-    return out
+        fractions = fr
+    return _solve(topo, cfg, bool(throw), as_arrays(elements), guess, fractions)
