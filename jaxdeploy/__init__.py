@@ -11,3 +11,4 @@ from jaxdeploy.tube import Tube, extrema, pressure, volume, axial_stretch, press
 from jaxdeploy.bulging import BulgeResult, bulge, master_curve, maxwell, REGIMES
 
 __version__ = "0.1.0"
+from jaxdeploy import inflation  # noqa: E402,F401  (deployment sequences, issue 4)
