@@ -1,0 +1,119 @@
+"""The outcome of a design run, saved and loaded as strict JSON (no NaN: non-finite -> null).
+
+A :class:`DesignResult` holds the design (``values``: ``{key: float}`` in SI), the design
+space (bounds, freezing), the history (one list per quantity, one entry per iteration:
+``loss``, ``term/<name>``, ``grad_norm``, ``accepted``, ``converged``,
+``solver_iterations``, ``residual``, ``time`` in s since the start), the final loss and
+terms, the stop ``status`` (``"max_steps"``, ``"target_loss"``, ``"gtol"`` or ``"failed"``),
+the optimiser, the problem description (its scene as JSON) and free-form ``report``
+entries (metrics of the example that produced it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+
+import numpy as np
+
+from .params import DesignSpace
+
+__all__ = ["DesignResult"]
+
+FORMAT = "jaxdeploy.design.result/1"
+
+
+def _jsonable(obj):
+    from jaxdeploy.cli._common import to_jsonable
+
+    return to_jsonable(obj)
+
+
+@dataclasses.dataclass
+class DesignResult:
+    """See the module docstring. ``outputs`` (final evaluator outputs) is kept in memory only."""
+
+    values: dict
+    space: DesignSpace
+    history: dict
+    final: dict
+    status: str = "max_steps"
+    iterations: int = 0
+    elapsed: float = 0.0
+    optimizer: dict = dataclasses.field(default_factory=dict)
+    problem: dict = dataclasses.field(default_factory=dict)
+    report: dict = dataclasses.field(default_factory=dict)
+    outputs: dict | None = None
+
+    @property
+    def scene(self):
+        """The evaluator's scene (JSON dict) with the design's lengths and pressures, or None."""
+        sc = self.problem.get("evaluator", {}).get("scene")
+        if sc is None:
+            return None
+        sc = json.loads(json.dumps(sc))
+        for k, v in self.values.items():
+            fam, name = k.split("/")
+            if fam == "length":
+                for e in sc["elements"]:
+                    if e["name"] == name:
+                        e["length"] = v
+            if fam == "pressure":
+                for s in sc["supplies"]:
+                    if s["name"] == name:
+                        s["pressure"] = v
+        return sc
+
+    def to_dict(self) -> dict:
+        return _jsonable({
+            "format": FORMAT, "values": self.values, "space": self.space.to_dict(), "status": self.status,
+            "iterations": self.iterations, "elapsed_s": self.elapsed, "final": self.final,
+            "optimizer": self.optimizer, "problem": self.problem, "scene": self.scene, "report": self.report,
+            "history": self.history,
+        })
+
+    def save(self, path) -> None:
+        """Write strict JSON to ``path`` (parent folders created)."""
+        folder = os.path.dirname(os.path.abspath(path))
+        os.makedirs(folder, exist_ok=True)
+        with open(path, "w") as fh:
+            json.dump(self.to_dict(), fh, indent=1, allow_nan=False)
+
+    @classmethod
+    def from_dict(cls, d) -> "DesignResult":
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise ValueError(f"not a jaxdeploy design result (format {FORMAT!r}), got format "
+                             f"{d.get('format') if isinstance(d, dict) else type(d).__name__!r}")
+        space = DesignSpace.from_dict(d["space"])
+        values = {k: float(v) for k, v in d["values"].items()}
+        if set(values) != set(space.keys):
+            raise ValueError(f"result values {sorted(values)} do not match its design space {sorted(space.keys)}")
+        return cls(values=values, space=space, history=d.get("history", {}), final=d.get("final", {}),
+                   status=d.get("status", "max_steps"), iterations=int(d.get("iterations", 0)),
+                   elapsed=float(d.get("elapsed_s") or 0.0), optimizer=d.get("optimizer", {}),
+                   problem=d.get("problem", {}), report=d.get("report", {}))
+
+    @classmethod
+    def load(cls, path) -> "DesignResult":
+        if not os.path.exists(path):
+            raise ValueError(f"result file {str(path)!r} does not exist")
+        with open(path) as fh:
+            try:
+                d = json.load(fh)
+            except json.JSONDecodeError as err:
+                raise ValueError(f"result file {str(path)!r} is not valid JSON: {err}") from err
+        return cls.from_dict(d)
+
+    def summary(self) -> str:
+        vals = ", ".join(f"{k}={v:.6g}" for k, v in self.values.items())
+        return (f"{self.status} after {self.iterations} iterations ({self.elapsed:.1f} s): "
+                f"loss {self.final.get('loss', float('nan')):.3e}; {vals}")
+
+    def __eq__(self, other):  # arrays inside make the dataclass default unusable
+        return isinstance(other, DesignResult) and self.to_dict() == other.to_dict()
+
+    def history_array(self, name) -> np.ndarray:
+        if name not in self.history:
+            raise ValueError(f"history has no {name!r}; it has {sorted(self.history)}")
+        return np.asarray([np.nan if v is None else v for v in self.history[name]], float)

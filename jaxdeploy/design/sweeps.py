@@ -1,0 +1,90 @@
+"""Parameter sweeps: ``vmap`` on one device, and the same sweep sharded across devices.
+
+A sweep evaluates ``fn(values) -> {name: array}`` over a grid of ``G`` designs, where the
+swept keys take the grid's columns and every other key keeps its value in ``values``.
+
+* :func:`sweep` is ``jax.jit(jax.vmap(fn))`` over the grid: one compiled call.
+* :func:`sharded_sweep` places the grid on a 1-D ``jax.sharding.Mesh`` (axis ``"sweep"``)
+  with ``NamedSharding(mesh, PartitionSpec("sweep"))``, pads it to a multiple of the device
+  count (repeating the last row; padded rows are dropped from the result), and runs the
+  same vmapped function under ``jit``: each device evaluates its block of the grid. The
+  global array is built by ``jax.make_array_from_callback``, which asks each process only
+  for the rows of its addressable devices, so the same code runs on JAX's multi-host runtime
+  (after ``jax.distributed.initialize()``, ``jax.devices()`` spans all hosts); results are
+  gathered with ``multihost_utils.process_allgather`` when there are several processes.
+
+On one CPU, ``XLA_FLAGS=--xla_force_host_platform_device_count=4`` (set before JAX starts)
+gives four host devices to try it.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+__all__ = ["sweep", "sharded_sweep", "grid_of"]
+
+
+def grid_of(grid: dict) -> tuple:
+    """``(keys, G x K array)`` from ``{key: 1-D array}`` (all of one length ``G``)."""
+    if not grid:
+        raise ValueError("a sweep grid must name at least one parameter, got none")
+    keys = tuple(grid)
+    cols = [np.asarray(grid[k], float).reshape(-1) for k in keys]
+    sizes = {c.size for c in cols}
+    if len(sizes) != 1:
+        raise ValueError(f"sweep grid columns must have one length, got {dict(zip(keys, [c.size for c in cols]))}")
+    if 0 in sizes:
+        raise ValueError("sweep grid columns must not be empty")
+    arr = np.stack(cols, axis=1)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("sweep grid must be finite")
+    return keys, arr
+
+
+def _batched(fn, values, keys):
+    base = {k: jnp.asarray(v, float) for k, v in values.items()}
+    missing = [k for k in keys if k not in base]
+    if missing:
+        raise ValueError(f"swept keys {missing} are not in the design values {sorted(base)}")
+
+    def one(row):
+        v = dict(base)
+        v.update({k: row[i] for i, k in enumerate(keys)})
+        return fn(v)
+
+    return jax.vmap(one)
+
+
+def sweep(fn, values: dict, grid: dict) -> dict:
+    """``fn`` over the grid by ``vmap`` (one device): ``{name: array with leading axis G}``."""
+    keys, arr = grid_of(grid)
+    return jax.device_get(jax.jit(_batched(fn, values, keys))(jnp.asarray(arr)))
+
+
+def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
+    """``fn`` over the grid, sharded along the grid axis over ``devices`` (default all).
+
+    Same result as :func:`sweep` (to round-off); see the module docstring for multi-host use.
+    """
+    keys, arr = grid_of(grid)
+    devices = list(jax.devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("devices must hold at least one device")
+    n = len(devices)
+    G = arr.shape[0]
+    pad = (-G) % n
+    if pad:
+        arr = np.concatenate([arr, np.repeat(arr[-1:], pad, axis=0)], axis=0)
+    mesh = Mesh(np.asarray(devices), ("sweep",))
+    sharding = NamedSharding(mesh, PartitionSpec("sweep"))
+    x = jax.make_array_from_callback(arr.shape, sharding, lambda idx: arr[idx])
+    f = jax.jit(_batched(fn, values, keys), in_shardings=sharding, out_shardings=sharding)
+    out = f(x)
+    if jax.process_count() > 1:  # pragma: no cover - multi-host only
+        from jax.experimental import multihost_utils
+
+        out = multihost_utils.process_allgather(out, tiled=True)
+    return jax.tree_util.tree_map(lambda a: np.asarray(a)[:G], jax.device_get(out))
