@@ -8,17 +8,12 @@ holonomic constraints ``c(q) = 0`` and the tension-only ties ``g(q) <= 0``:
 with ``FB(a, b) = a + b - sqrt(a^2 + b^2 + eps^2)`` the (smoothed) Fischer-Burmeister
 function, zero iff ``a >= 0, b >= 0, a b = 0`` (up to ``eps^2``).
 
-Solve in two phases, both through optimistix, inside one ``jit``:
-
-1. *globalised Newton*, on gradient-stopped parameters: plain ``optimistix.Newton`` from
-   the guess (fast when the guess is good, e.g. warm starts); if it fails or leaves a
-   non-finite state, Newton with a backtracking Armijo line search on ``||r||^2 / 2``
-   (``optimistix.AbstractGaussNewton`` with ``NewtonDescent`` and ``BacktrackingArmijo``;
-   for a square Jacobian the Gauss-Newton step is the Newton step) restarts from the guess
-   (a ``lax.cond``: under ``vmap`` both branches run);
-2. *polish*: ``optimistix.root_find`` with ``optimistix.Newton`` from phase 1's answer
-   (usually one step) with ``ImplicitAdjoint``. Gradients of anything computed from the
-   equilibrium therefore cost one extra (transposed) linear solve with the KKT Jacobian.
+Solve: one ``optimistix.root_find`` inside one ``jit``, with :class:`DampedNewton` (Newton
+steps on the KKT residual, globalised by a backtracking Armijo line search on
+``||r||^2 / 2``; a full step whenever it is accepted, so quadratic convergence near the
+solution) and ``optimistix.ImplicitAdjoint``: gradients of anything computed from the
+equilibrium cost one extra (transposed) LU solve with the KKT Jacobian. Continuation
+(:func:`continuation`) is the second globalisation, for loads far beyond a cold start's reach.
 
 Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on the null
 space of the active constraint Jacobian (equalities and taut ties), in units of
@@ -45,28 +40,95 @@ import optimistix as optx
 
 from . import rods as R
 
-__all__ = ["Equilibrium", "solve", "continuation", "stack_models", "perturb", "kkt_residual", "stability"]
+__all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual", "stability"]
 
 _FB_EPS = 1e-7
 
 
-class _DampedNewton(optx.AbstractGaussNewton):
-    """Newton on a square residual with a backtracking Armijo line search on ``||r||^2/2``."""
+class _DampedNewtonState(eqx.Module):
+    f: jnp.ndarray  # residual at the current iterate
+    diffsize: jnp.ndarray  # scaled size of the last step
+    result: optx.RESULTS
+    k: jnp.ndarray  # steps taken in the current mode
+    damped: jnp.ndarray  # False: plain Newton phase; True: line-searched phase
+    y0: jnp.ndarray  # the guess (restart point of the damped phase)
+    f0: jnp.ndarray
+
+
+class DampedNewton(optx.AbstractRootFinder):
+    """Newton's method globalised by a restart with a backtracking Armijo line search.
+
+    Phase 1: plain (full-step) Newton from the guess for at most ``newton_steps`` steps; fast
+    and, from a good guess, the most robust. If it has not converged by then, or meets a
+    non-finite residual, phase 2 restarts from the guess with a backtracking Armijo line
+    search on ``||r||^2 / 2``: the full step is tried first, then halved up to
+    ``max_halvings`` times until ``||r(y + t p)||^2 <= (1 - 2e-4 t) ||r(y)||^2`` (finite).
+
+    Why our own: ``optimistix.Newton`` has no globalisation, and running a line-searched
+    Gauss-Newton through ``optimistix.root_find`` makes its implicit adjoint differentiate the
+    normal equations (third derivatives of the energy). As an ``AbstractRootFinder`` this
+    keeps optimistix's loop, ``max_steps``, result codes and ``ImplicitAdjoint`` on the KKT
+    residual itself. One Jacobian (forward mode) and one dense LU (lineax) per step.
+    Terminates when ``max|r| <= atol`` and the last step is below ``atol + rtol |y|``.
+    """
 
     rtol: float
     atol: float
-    norm: Callable
-    descent: optx.NewtonDescent
-    search: optx.BacktrackingArmijo
-    verbose: Callable
+    norm: Callable = eqx.field(static=True, default=optx.max_norm)
+    newton_steps: int = eqx.field(static=True, default=15)
+    max_halvings: int = eqx.field(static=True, default=20)
 
-    def __init__(self, rtol, atol):
-        self.rtol = rtol
-        self.atol = atol
-        self.norm = optx.max_norm
-        self.descent = optx.NewtonDescent(linear_solver=lx.LU())
-        self.search = optx.BacktrackingArmijo(decrease_factor=0.5, slope=0.1)
-        self.verbose = optx.GaussNewton(rtol, atol).verbose
+    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
+        f, _ = fn(y, args)
+        return _DampedNewtonState(f=f, diffsize=jnp.asarray(jnp.inf, f.dtype), result=optx.RESULTS.successful,
+                                  k=jnp.zeros((), jnp.int32), damped=jnp.asarray(False), y0=y, f0=f)
+
+    def step(self, fn, y, args, options, state, tags):
+        res = lambda z: fn(z, args)[0]  # noqa: E731
+        J = jax.jacfwd(res)(y)
+        sol = lx.linear_solve(lx.MatrixLinearOperator(J), -state.f, lx.LU(), throw=False)
+        p = jnp.where(jnp.isfinite(sol.value), sol.value, 0.0)
+        phi0 = jnp.sum(state.f**2)
+
+        def bad(t, f_new):
+            phi = jnp.sum(f_new**2)
+            return ~jnp.isfinite(phi) | (state.damped & (phi > (1 - 2e-4 * t) * phi0))
+
+        def cond(c):
+            t, k, f_new = c
+            return bad(t, f_new) & (k < self.max_halvings) & state.damped
+
+        def body(c):
+            t, k, _ = c
+            t = t / 2
+            return t, k + 1, res(y + t * p)
+
+        t0 = jnp.ones((), y.dtype)
+        t, _, f_new = jax.lax.while_loop(cond, body, (t0, jnp.zeros((), jnp.int32), res(y + p)))
+        new_y = y + t * p
+        finite = jnp.all(jnp.isfinite(f_new)) & jnp.all(jnp.isfinite(new_y))
+        diffsize = self.norm(t * p / (self.atol + self.rtol * jnp.abs(new_y)))
+        converged = (self.norm(f_new) <= self.atol) & (diffsize <= 1)
+        restart = ~state.damped & ~converged & (~finite | (state.k + 1 >= self.newton_steps))
+        new_y = jnp.where(restart, state.y0, jnp.where(finite, new_y, y))
+        f_new = jnp.where(restart, state.f0, jnp.where(finite, f_new, state.f))
+        diffsize = jnp.where(restart, jnp.inf, diffsize)
+        _, aux = fn(new_y, args)
+        result = optx.RESULTS.where(sol.result == lx.RESULTS.successful, optx.RESULTS.successful,
+                                    optx.RESULTS.singular)
+        result = optx.RESULTS.where(state.damped | restart, result, optx.RESULTS.successful)
+        new_state = _DampedNewtonState(f=f_new, diffsize=diffsize, result=result,
+                                       k=jnp.where(restart, 0, state.k + 1), damped=state.damped | restart,
+                                       y0=state.y0, f0=state.f0)
+        return new_y, new_state, aux
+
+    def terminate(self, fn, y, args, options, state, tags):
+        small = (self.norm(state.f) <= self.atol) & (state.diffsize <= 1)
+        exact = self.norm(state.f) <= self.atol * 1e-3
+        return small | exact, optx.RESULTS.successful
+
+    def postprocess(self, fn, y, aux, args, options, state, tags, result):
+        return y, aux, {}
 
 
 def kkt_residual(y, model: R.Model):
@@ -164,33 +226,42 @@ def _tolerances(dtype, rtol, atol):
 TRACE_COUNT = {"solve": 0}
 
 
-def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol):
+def scale_loads(model: R.Model, factor) -> R.Model:
+    """The model with every declared load (point forces, torques, weights) times ``factor``."""
+    sc = model.scene
+    nl, nt = len(sc.loads), len(sc.torques)
+    heavy = [i for i, e in enumerate(sc.elements) if e.weight is not None]
+    if not (nl or nt or heavy):
+        return model
+    nodes = lambda sc: ([sc.loads[i].force for i in range(nl)] + [sc.torques[i].torque for i in range(nt)]  # noqa: E731
+                        + [sc.elements[i].weight for i in heavy])
+    return model.with_scene(eqx.tree_at(nodes, sc, replace_fn=lambda x: factor * x))
+
+
+def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1):
     TRACE_COUNT["solve"] += 1  # trace-time only: counts compilations, not calls
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
     y0 = jax.lax.stop_gradient(y0)
-    frozen = jax.lax.stop_gradient(model)
-    # phase 1: plain Newton from the guess; on failure, Newton with an Armijo line search
-    newton = optx.Newton(rtol, atol, linear_solver=lx.LU())
-    sol_a = optx.root_find(kkt_residual, newton, y0, args=frozen, max_steps=max_steps, throw=False)
-    ok_a = (sol_a.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol_a.value))
+    if load_steps > 1:  # load continuation from the guess (no gradient flows through it)
+        frozen = jax.lax.stop_gradient(model)
 
-    def damped(_):
-        sol_b = optx.root_find(kkt_residual, _DampedNewton(rtol, atol), y0, args=frozen,
-                               max_steps=max_steps, throw=False)
-        ok_b = jnp.all(jnp.isfinite(sol_b.value))
-        return jnp.where(ok_b, sol_b.value, y0), jnp.asarray(sol_b.stats["num_steps"], jnp.int32)
+        def ramp(y, s):
+            sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y, args=scale_loads(frozen, s),
+                                 max_steps=max_steps, throw=False)
+            ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
+            return jnp.where(ok, sol.value, y), None
 
-    y1, steps_b = jax.lax.cond(ok_a, lambda _: (sol_a.value, jnp.zeros((), jnp.int32)), damped, None)
-    # phase 2: polish with Newton under the implicit adjoint (gradients: one transposed solve)
-    sol2 = optx.root_find(kkt_residual, newton, jax.lax.stop_gradient(y1), args=model, max_steps=8,
-                          throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
-    y = sol2.value
+        factors = (jnp.arange(1, load_steps, dtype=dtype) / load_steps)
+        y0, _ = jax.lax.scan(ramp, y0, factors)
+    sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y0, args=model, max_steps=max_steps,
+                         throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
+    y = sol.value
     r = jax.lax.stop_gradient(kkt_residual(y, model))
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
     L_ref, B_ref = R.scales(model)
     ok_B = jnp.all(model.scene.stiffness() > 0)
-    converged = (sol2.result == optx.RESULTS.successful) & (rnorm <= conv_tol) & jnp.all(jnp.isfinite(y)) & ok_B
+    converged = (sol.result == optx.RESULTS.successful) & (rnorm <= conv_tol) & jnp.all(jnp.isfinite(y)) & ok_B
     q = R.split_state(model, y)[0]
     nodes = R.node_positions(model, q)
     if with_stability:
@@ -199,8 +270,8 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol)
     else:
         lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
     stable = converged & (lmin > -stability_tol) if with_stability else jnp.asarray(False)
-    iters = sol_a.stats["num_steps"] + steps_b + sol2.stats["num_steps"]
-    return Equilibrium(y, nodes, converged, sol2.result, iters, rnorm, stable, lmin, mode)
+    iters = sol.stats["num_steps"]
+    return Equilibrium(y, nodes, converged, sol.result, iters, rnorm, stable, lmin, mode)
 
 
 _solve_jit = eqx.filter_jit(_solve_impl)
@@ -224,7 +295,8 @@ def _prepare_guess(model, guess):
 
 
 def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
-          stability: bool = True, stability_tol: float = 1e-9, throw: bool = False) -> Equilibrium:
+          stability: bool = True, stability_tol: float = 1e-9, throw: bool = False,
+          load_steps: int = 1) -> Equilibrium:
     """Static equilibrium of ``model`` (jitted; compiled once per topology and options).
 
     ``guess``: ``None`` (the scene layout), a previous :class:`Equilibrium` (warm start), or
@@ -232,7 +304,10 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     residual (default 1e-10 in float64, 1e-5 in float32). ``max_steps``: globalised Newton
     steps. ``stability``: compute the reduced-Hessian verdict (an extra ``O(n^3)`` SVD and
     eigendecomposition; switch off for speed inside optimisation loops). ``throw``: raise
-    (``eqx.error_if``) instead of returning ``converged = False``.
+    (``eqx.error_if``) instead of returning ``converged = False``. ``load_steps``: if > 1,
+    first ramp all loads (forces, torques, weights) from the guess in that many equal
+    steps (a ``lax.scan`` of solves, one more compiled solve): the robust cold start for
+    large deflections; each step costs about one warm solve.
 
     Differentiable (implicit function theorem) in every leaf of ``model.scene``.
     """
@@ -240,9 +315,11 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
     if not isinstance(max_steps, int) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    if not isinstance(load_steps, int) or load_steps < 1:
+        raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
     model = _strong(model)
     y0 = _strong(_prepare_guess(model, guess))
-    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
+    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps)
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
     return eq

@@ -95,10 +95,20 @@ def test_no_recompilation_when_values_change(frame):
 def test_vmap_over_pressures_equals_loop(frame):
     def tip_y(P):
         m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, P)
-        return S.solve(m, stability=False).nodes[1, -1, 1]
+        eq = S.solve(m, stability=False)
+        return eq.nodes[1, -1, 1], eq.converged
 
-    P = jnp.array([2e4, 5e4, 1e5, 2e5])
-    batched = jax.vmap(tip_y)(P)
-    looped = jnp.stack([tip_y(p) for p in P])
+    P = jnp.array([6e4, 8e4, 1e5, 2e5])
+    batched, ok = jax.vmap(tip_y)(P)
+    assert bool(jnp.all(ok))
+    looped = jnp.stack([tip_y(p)[0] for p in P])
     np.testing.assert_allclose(batched, looped, rtol=1e-12, atol=1e-14)
     assert len(set(np.round(np.asarray(looped), 12))) == 4  # pressure matters
+
+
+def test_cold_start_failure_is_flagged_and_load_ramp_fixes_it(frame):
+    soft = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, jnp.asarray(2e4))
+    cold = S.solve(soft, stability=False)
+    assert not bool(cold.converged) and float(cold.residual_norm) > 1e-3  # flagged, not silent
+    ramped = S.solve(soft, stability=False, load_steps=4)
+    assert bool(ramped.converged) and float(ramped.residual_norm) < 1e-10
