@@ -45,7 +45,8 @@ def elastica_chord_guess(B, L, chord, mode: int = 1, direction: float = 1.0):
     A coarse (``~1e-4``) inversion of the closed form ``d / L = 2E(k)/K(k) - 1`` by bisection on ``k``
     gives the end slope ``theta0 = 2 arcsin(k)`` and the compressive force ``F = (2 mode K(k) / L)^2 B``
     (``n_x = -F``); each of the ``mode`` half-waves is a first-mode elastica of the same ``k``.
-    ``direction`` (+1/-1) picks the side. Newton then converges in a few steps for ``-L < d < L``.
+    ``direction`` (+1/-1) picks the side. From it Newton converges in 3 to 6 steps for
+    ``-0.6 <= d / L < 1`` (tested); deeper loops (``d / L <~ -0.7``) need continuation or a guess of your own.
     """
 
     def g(k):

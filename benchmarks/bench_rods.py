@@ -1,0 +1,416 @@
+"""Rod solvers on one scene: jaxdeploy (discrete and continuum) vs PyElastica vs scipy's solve_bvp.
+
+Scene: the post-buckled planar elastica, length ``L = 1 m``, stiffness ``B = 1 N m^2``, pinned at
+``s = 0``, on a roller along ``y = 0`` at ``s = L``, pushed by the first-mode end force of end slope
+``theta0 = pi/3`` (``k = sin(theta0/2) = 1/2``): ``F = (2K(k)/L)^2 B``, closed-form mid-span amplitude
+``a = k L / K(k)`` (PHYSICS.md section 5). Every solver starts from the same kind of rough first-mode
+guess, ``theta(s) = theta_g cos(pi s / L)`` with ``theta_g`` from ``F/F_c = 1 + k^2/2``.
+
+Solvers:
+- jaxdeploy discrete (``jaxdeploy.scenes.pinned_elastica`` + ``solve_pinned_elastica``): reduced
+  coordinates, KKT Newton, ``n`` segments; warm (compiled) solve timed, compile time apart.
+- jaxdeploy continuum (``jaxdeploy.continuum.solve_elastica_force``): Dopri8 shooting + Newton.
+- PyElastica 1.0.0: ``CosseratRod`` with 100 elements, stretch/shear stiffness ``E A = 4 B / r^2``
+  with ``r = 0.01 m`` (axial strain ~3e-4: close to inextensible), position Verlet with
+  ``AnalyticalLinearDamper`` (uniform damping tuned near critical for the slowest mode), stepped
+  until the largest node speed falls below ``--pe-vtol`` or the wall-time cap.
+- scipy ``solve_bvp`` on the elastica BVP ``(theta, m, x, y)`` with the unknown reaction ``n_y``.
+
+Run: ``python benchmarks/bench_rods.py [--quick]``; writes ``benchmarks/RESULTS_rods.md``.
+Targets (reported, not asserted): >= 1000x faster than PyElastica, >= 10x faster than solve_bvp at
+equal accuracy, gradient <= 3 solves, warm solve <= 5 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+import equinox as eqx  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+from scipy.integrate import solve_bvp  # noqa: E402
+from scipy.special import ellipk  # noqa: E402
+
+from jaxdeploy import continuum  # noqa: E402
+
+L, B, THETA0 = 1.0, 1.0, np.pi / 3
+K_MOD = np.sin(THETA0 / 2)
+FORCE = B * (2 * ellipk(K_MOD**2) / L) ** 2
+AMP = K_MOD * L / ellipk(K_MOD**2)
+F_EULER = np.pi**2 * B / L**2
+
+
+def guess_slope():
+    """Rough first-mode end slope from ``F/F_c = 1 + k^2/2`` (shared by every solver's guess)."""
+    kg = np.sqrt(np.clip(2 * (FORCE / F_EULER - 1), 1e-6, 0.81))
+    return 2 * np.arcsin(kg)
+
+
+def timed(fn, repeats):
+    """Median and minimum wall time [s] of ``fn()`` (outputs blocked on), after one untimed call."""
+    jax.block_until_ready(fn())
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn())
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts), min(ts)
+
+
+def first_call(fn):
+    t = time.perf_counter()
+    out = jax.block_until_ready(fn())
+    return out, time.perf_counter() - t
+
+
+# ----------------------------------------------------------------------------- jaxdeploy discrete
+
+
+def discrete_available():
+    try:
+        from jaxdeploy.scenes import pinned_elastica, solve_pinned_elastica  # noqa: F401
+        from jaxdeploy.solve import solve  # noqa: F401
+    except Exception as err:  # the benchmark still runs the other solvers
+        return f"{type(err).__name__}: {err}"
+    return None
+
+
+def bench_discrete(n, repeats, rtol=None, atol=None):
+    from jaxdeploy.scenes import pinned_elastica
+    from jaxdeploy.scenes.elastica import chord_amplitude
+    from jaxdeploy.solve import solve
+
+    model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
+
+    def run():
+        eq = solve(model, guess, rtol=rtol, atol=atol, stability=False)
+        return chord_amplitude(eq.nodes[0]), eq
+
+    (amp, eq), t_first = first_call(run)
+    t_med, t_min = timed(run, repeats)
+    return dict(n=n, rtol=rtol, err=float(amp) - AMP, converged=bool(eq.converged), iters=int(eq.iterations),
+                compile=t_first - t_med, warm=t_med, warm_min=t_min, model=model, guess=guess)
+
+
+def bench_discrete_gradient(model, guess, repeats):
+    """Jitted value vs jitted value-and-gradient of the amplitude w.r.t. the end force."""
+    from jaxdeploy.scenes.elastica import chord_amplitude
+    from jaxdeploy.solve import solve
+
+    def amp_of(F):
+        scene = eqx.tree_at(lambda s: s.loads[0].force, model.scene, jnp.stack([-F, jnp.zeros_like(F)]))
+        eq = solve(model.with_scene(scene), guess, stability=False)
+        return chord_amplitude(eq.nodes[0])
+
+    value = jax.jit(amp_of)
+    vgrad = jax.jit(jax.value_and_grad(amp_of))
+    F = jnp.asarray(FORCE)
+    t_v = timed(lambda: value(F), repeats)[1]
+    _, t_vg_first = first_call(lambda: vgrad(F))
+    t_vg = timed(lambda: vgrad(F), repeats)[1]
+    g = float(vgrad(F)[1])
+    h = 1e-5 * FORCE
+    fd = (float(value(F + h)) - float(value(F - h))) / (2 * h)
+    return dict(value=t_v, value_and_grad=t_vg, ratio=t_vg / t_v, grad=g, fd=fd, compile=t_vg_first - t_vg)
+
+
+# ----------------------------------------------------------------------------- jaxdeploy continuum
+
+
+def bench_continuum(rtol, repeats):
+    cfg = continuum.ShootingConfig(rtol=rtol, atol=rtol * 1e-2, newton_rtol=max(rtol, 1e-10),
+                                   newton_atol=max(rtol, 1e-10))
+    ag = float(guess_slope())
+
+    def run():
+        return continuum.solve_elastica_force(B, L, FORCE, angle_guess=ag, config=cfg, throw=False)
+
+    res, t_first = first_call(run)
+    t_med, t_min = timed(run, repeats)
+    return dict(rtol=rtol, err=float(continuum.midspan_amplitude(res)) - AMP, converged=bool(res.converged),
+                iters=int(res.newton_steps), compile=t_first - t_med, warm=t_med, warm_min=t_min, cfg=cfg)
+
+
+def bench_continuum_gradient(cfg, repeats):
+    ag = float(guess_slope())
+
+    def amp_of(F):
+        return continuum.midspan_amplitude(continuum.solve_elastica_force(B, L, F, angle_guess=ag, config=cfg))
+
+    value = jax.jit(amp_of)
+    vgrad = jax.jit(jax.value_and_grad(amp_of))
+    F = jnp.asarray(FORCE)
+    t_v = timed(lambda: value(F), repeats)[1]
+    t_vg = timed(lambda: vgrad(F), repeats)[1]
+    return dict(value=t_v, value_and_grad=t_vg, ratio=t_vg / t_v)
+
+
+# ----------------------------------------------------------------------------- scipy solve_bvp
+
+
+def _bvp_rhs(s, u, p):
+    th, m, x, y = u
+    ny, nx = p[0], -FORCE
+    return np.vstack([m / B, nx * np.sin(th) - ny * np.cos(th), np.cos(th), np.sin(th)])
+
+
+def _bvp_bc(ua, ub, p):
+    return np.array([ua[1], ub[1], ua[2], ua[3], ub[3]])  # m(0)=m(L)=0, x(0)=y(0)=0, y(L)=0
+
+
+def solve_bvp_elastica(tol, nodes=11):
+    """scipy ``solve_bvp``: ``theta' = m/B, m' = n_x sin(theta) - n_y cos(theta), x' = cos, y' = sin``."""
+    s = np.linspace(0.0, L, nodes)
+    thg = guess_slope()
+    th = thg * np.cos(np.pi * s / L)
+    m = -B * thg * np.pi / L * np.sin(np.pi * s / L)
+    y = thg * L / np.pi * np.sin(np.pi * s / L)
+    sol = solve_bvp(_bvp_rhs, _bvp_bc, s, np.vstack([th, m, s.copy(), y]), p=[0.0], tol=tol, max_nodes=100000)
+    return sol
+
+
+def bench_bvp(tol, repeats):
+    t_med, t_min = timed(lambda: solve_bvp_elastica(tol), repeats)
+    sol = solve_bvp_elastica(tol)
+    return dict(tol=tol, err=float(sol.sol(L / 2)[3]) - AMP, status=int(sol.status), nodes=len(sol.x),
+                warm=t_med, warm_min=t_min)
+
+
+# ----------------------------------------------------------------------------- PyElastica
+
+
+def run_pyelastica(n=100, cap=120.0, vtol=1e-6, r=0.01, rho=1000.0, cfl=0.5, gamma=16.0, check_every=1000):
+    """Damped dynamics of a PyElastica Cosserat rod to static equilibrium (see module doc).
+
+    ``gamma`` [1/s]: uniform damping, near critical for the slowest (post-buckled) mode
+    (``2 omega``, ``omega ~ 8 rad/s`` here); ``dt = cfl * ds / sqrt(E / rho)``. Returns the wall time,
+    steps, final speed and amplitude error, and the first wall time at which the amplitude came
+    within 1e-3 of the closed form.
+    """
+    import elastica as ea
+
+    I = np.pi * r**4 / 4
+    E = B / I
+
+    class Sim(ea.BaseSystemCollection, ea.Constraints, ea.Forcing, ea.Damping):
+        pass
+
+    sim = Sim()
+    rod = ea.CosseratRod.straight_rod(n, np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                                      L, r, rho, youngs_modulus=E, shear_modulus=E / 3)
+    ds = L / n
+    th = guess_slope() * np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    rod.position_collection[0] = np.concatenate([[0.0], np.cumsum(np.cos(th) * ds)])
+    rod.position_collection[1] = np.concatenate([[0.0], np.cumsum(np.sin(th) * ds)])
+    rod.position_collection[2] = 0.0
+    for i in range(n):  # directors (d1, d2, d3) = (e_z, t x e_z, t): shear free initial shape
+        t = np.array([np.cos(th[i]), np.sin(th[i]), 0.0])
+        d1 = np.array([0.0, 0.0, 1.0])
+        rod.director_collection[:, :, i] = np.stack([d1, np.cross(t, d1), t])
+    sim.append(rod)
+    sim.constrain(rod).using(ea.GeneralConstraint, constrained_position_idx=(0,),
+                             translational_constraint_selector=np.array([True, True, True]))  # pin
+    sim.constrain(rod).using(ea.GeneralConstraint, constrained_position_idx=(-1,),
+                             translational_constraint_selector=np.array([False, True, True]))  # roller
+    sim.add_forcing_to(rod).using(ea.EndpointForces, np.zeros(3), np.array([-FORCE, 0.0, 0.0]), ramp_up_time=1e-12)
+    dt = cfl * ds / np.sqrt(E / rho)
+    sim.dampen(rod).using(ea.AnalyticalLinearDamper, uniform_damping_constant=gamma, time_step=dt)
+    sim.finalize()
+    stepper = ea.PositionVerlet()
+    t0 = time.perf_counter()
+    tm, steps, t_1e3 = 0.0, 0, None
+    while True:
+        for _ in range(check_every):
+            tm = stepper.step(sim, tm, dt)
+        steps += check_every
+        wall = time.perf_counter() - t0
+        vmax = float(np.max(np.abs(rod.velocity_collection)))
+        err = float(np.max(rod.position_collection[1])) - AMP
+        if t_1e3 is None and abs(err) < 1e-3:
+            t_1e3 = wall
+        if vmax < vtol or wall > cap or not np.isfinite(vmax):
+            break
+    return dict(wall=wall, steps=steps, sim_time=tm, vmax=vmax, err=err, dt=dt, capped=vmax >= vtol,
+                t_1e3=t_1e3, r=r, gamma=gamma)
+
+
+# ----------------------------------------------------------------------------- report
+
+
+def fmt_t(t):
+    return "n/a" if t is None else (f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer sweeps and repeats, PyElastica capped at 20 s")
+    ap.add_argument("--pe-cap", type=float, default=None, help="PyElastica wall-time cap [s] (default 120, quick 20)")
+    ap.add_argument("--pe-vtol", type=float, default=1e-6, help="PyElastica equilibrium speed tolerance [m/s]")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "RESULTS_rods.md"))
+    args = ap.parse_args(argv)
+    quick = args.quick
+    reps = 5 if quick else 20
+    cap = args.pe_cap if args.pe_cap is not None else (20.0 if quick else 120.0)
+    segs = [10, 50, 100] if quick else [10, 20, 50, 100, 200, 400]
+    newton_tols = [1e-4, 1e-8] if quick else [1e-4, 1e-6, 1e-8, 1e-10]
+    cont_rtols = [1e-6, 1e-10] if quick else [1e-4, 1e-6, 1e-8, 1e-10, 1e-12]
+    bvp_tols = [1e-2, 1e-3, 1e-4, 1e-6] if quick else [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8]
+    load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    out = []
+
+    def emit(line=""):
+        print(line, flush=True)
+        out.append(line)
+
+    emit("# Rod solvers: accuracy and time on the post-buckled pinned elastica")
+    emit()
+    emit(f"Generated by `python benchmarks/bench_rods.py{' --quick' if quick else ''}` on "
+         f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}; {platform.processor() or platform.machine()}, "
+         f"{os.cpu_count()} cores (shared: load average {load0:.1f} at start), CPU only; jax {jax.__version__}, "
+         "float64. Warm calls timed after one untimed call; compile time = first call minus median warm call.")
+    emit()
+    emit(f"Scene: L = {L} m, B = {B} N m^2, pinned + roller, end force F = {FORCE:.10g} N "
+         f"(= {FORCE / F_EULER:.4f} F_Euler, end slope pi/3); closed-form amplitude a = k L / K(k) = {AMP:.12f} m.")
+    emit()
+
+    disc_missing = discrete_available()
+    summary = {}
+    # --- discrete
+    if disc_missing is None:
+        emit("## jaxdeploy discrete solver (reduced-coordinate rod, KKT Newton)")
+        emit()
+        emit("| segments | amplitude error [m] | Newton steps | warm solve (median) | (min) | compile |")
+        emit("|---:|---:|---:|---:|---:|---:|")
+        rows = {}
+        for n in segs:
+            r = bench_discrete(n, reps)
+            rows[n] = r
+            emit(f"| {n} | {r['err']:+.3e} | {r['iters']} | {fmt_t(r['warm'])} | {fmt_t(r['warm_min'])} | "
+                 f"{fmt_t(r['compile'])} |")
+        emit()
+        emit("Newton tolerance (rtol = atol) at 100 segments:")
+        emit()
+        emit("| Newton tol | amplitude error [m] | Newton steps | warm solve (median) | (min) |")
+        emit("|---:|---:|---:|---:|---:|")
+        for tol in newton_tols:
+            r = bench_discrete(100, reps, rtol=tol, atol=tol)
+            emit(f"| {tol:.0e} | {r['err']:+.3e} | {r['iters']} | {fmt_t(r['warm'])} | {fmt_t(r['warm_min'])} |")
+        emit()
+        d100 = rows[100]
+        g = bench_discrete_gradient(d100["model"], d100["guess"], reps)
+        emit(f"Gradient d a / d F at 100 segments: {g['grad']:.8e} (central FD {g['fd']:.8e}); jitted value "
+             f"{fmt_t(g['value'])}, jitted value-and-gradient {fmt_t(g['value_and_grad'])}: ratio {g['ratio']:.2f} "
+             f"(gradient compile {fmt_t(g['compile'])}).")
+        emit()
+        summary["discrete"] = (d100["err"], d100["warm_min"])
+        summary["discrete_jit"] = g["value"]
+        summary["grad_ratio"] = g["ratio"]
+    else:
+        emit(f"## jaxdeploy discrete solver: not available ({disc_missing}); the continuum solver stands in.")
+        emit()
+    # --- continuum
+    emit("## jaxdeploy continuum solver (Dopri8 shooting + Newton)")
+    emit()
+    emit("| ODE rtol | amplitude error [m] | Newton steps | warm solve (median) | (min) | compile |")
+    emit("|---:|---:|---:|---:|---:|---:|")
+    crow = {}
+    for rt in cont_rtols:
+        r = bench_continuum(rt, reps)
+        crow[rt] = r
+        emit(f"| {rt:.0e} | {r['err']:+.3e} | {r['iters']} | {fmt_t(r['warm'])} | {fmt_t(r['warm_min'])} | "
+             f"{fmt_t(r['compile'])} |")
+    emit()
+    c_ref = crow[1e-6]
+    cg = bench_continuum_gradient(c_ref["cfg"], reps)
+    emit(f"Continuum gradient (rtol 1e-6): jitted value {fmt_t(cg['value'])}, value-and-gradient "
+         f"{fmt_t(cg['value_and_grad'])}: ratio {cg['ratio']:.2f}.")
+    emit()
+    summary["continuum"] = (c_ref["err"], c_ref["warm_min"])
+    if "discrete" not in summary:
+        summary["discrete"] = summary["continuum"]
+        summary["grad_ratio"] = cg["ratio"]
+    # --- solve_bvp
+    emit("## scipy.integrate.solve_bvp")
+    emit()
+    emit("| tol | amplitude error [m] | mesh nodes | time (median) | (min) |")
+    emit("|---:|---:|---:|---:|---:|")
+    brow = []
+    for tol in bvp_tols:
+        r = bench_bvp(tol, reps)
+        brow.append(r)
+        emit(f"| {tol:.0e} | {r['err']:+.3e} | {r['nodes']} | {fmt_t(r['warm'])} | {fmt_t(r['warm_min'])} |")
+    emit()
+    ref_err, ref_t = summary["discrete"]
+    eq_bvp = next((r for r in brow if abs(r["err"]) <= abs(ref_err)), brow[-1])
+    # --- PyElastica
+    emit("## PyElastica 1.0.0 (damped Cosserat dynamics to rest)")
+    emit()
+    run_pyelastica(n=10, cap=0.0, check_every=10)  # numba JIT warm-up, not timed
+    pe = run_pyelastica(n=100, cap=cap, vtol=args.pe_vtol)
+    emit(f"100 elements, r = {pe['r']} m (E A / B = {4 / pe['r'] ** 2:.0e}), dt = {pe['dt']:.3e} s, damping "
+         f"{pe['gamma']} 1/s, stopped at max node speed < {args.pe_vtol:g} m/s: {pe['steps']} steps ({pe['sim_time']:.3f} s simulated) in {fmt_t(pe['wall'])}, "
+         f"final max speed {pe['vmax']:.2e} m/s, amplitude error {pe['err']:+.3e} m; within 1e-3 after "
+         f"{fmt_t(pe['t_1e3'])}." + (f" **Capped at {cap:.0f} s before reaching {args.pe_vtol:g} m/s: the ratio "
+                                      "below is a lower bound.**" if pe["capped"] else ""))
+    emit()
+    # --- summary
+    name = "discrete (100 segments)" if disc_missing is None else "continuum (rtol 1e-6)"
+    r_pe = pe["wall"] / ref_t
+    r_bvp = eq_bvp["warm_min"] / ref_t
+    emit("## Summary")
+    emit()
+    emit("| solver | amplitude error [m] | time (fastest warm call) | time / jaxdeploy discrete |")
+    emit("|---|---:|---:|---:|")
+    emit(f"| jaxdeploy {name}, warm | {ref_err:+.3e} | {fmt_t(ref_t)} | 1 |")
+    if disc_missing is None:
+        tj = summary["discrete_jit"]
+        emit(f"| jaxdeploy discrete (100 segments) inside a user's `jax.jit` | {ref_err:+.3e} | {fmt_t(tj)} | "
+             f"{tj / ref_t:.2f} |")
+        ce, ct = summary["continuum"]
+        emit(f"| jaxdeploy continuum (rtol 1e-6), warm | {ce:+.3e} | {fmt_t(ct)} | {ct / ref_t:.2f} |")
+        ceq = next((r for r in sorted(crow.values(), key=lambda r: -r["rtol"]) if abs(r["err"]) <= abs(ref_err)), None)
+        if ceq is not None:
+            emit(f"| jaxdeploy continuum (rtol {ceq['rtol']:.0e}, loosest at equal or better accuracy), warm | "
+                 f"{ceq['err']:+.3e} | {fmt_t(ceq['warm_min'])} | {ceq['warm_min'] / ref_t:.2f} |")
+    emit(f"| solve_bvp tol {eq_bvp['tol']:.0e} (loosest at equal or better accuracy) | {eq_bvp['err']:+.3e} | "
+         f"{fmt_t(eq_bvp['warm_min'])} | {r_bvp:.3g} |")
+    emit(f"| PyElastica to rest{' (capped)' if pe['capped'] else ''} | {pe['err']:+.3e} | {fmt_t(pe['wall'])} | "
+         f"{'>= ' if pe['capped'] else ''}{r_pe:.3g} |")
+    emit()
+    emit("Times in this summary are the fastest of the warm calls of each public function (the machine is shared "
+         "with other jobs, so medians, in the tables above, are noisy); PyElastica is one run after a numba "
+         "warm-up, slowed by the same load, so its ratio is indicative only. Gradient: fastest jitted "
+         "value-and-gradient over fastest jitted value.")
+    emit()
+    ge = summary["grad_ratio"]
+    emit("| target | measured | met |")
+    emit("|---|---:|---|")
+    emit(f"| >= 1000x faster than PyElastica | {'>= ' if pe['capped'] else ''}{r_pe:.3g}x | {'yes' if r_pe >= 1000 else 'no'} |")
+    emit(f"| >= 10x faster than solve_bvp at equal accuracy | {r_bvp:.3g}x | {'yes' if r_bvp >= 10 else 'no'} |")
+    emit(f"| gradient <= 3 solves | {ge:.2f} | {'yes' if ge <= 3 else 'no'} |")
+    tj = summary.get("discrete_jit")
+    inside = f" (inside `jax.jit`: {fmt_t(tj)})" if tj is not None else ""
+    emit(f"| warm solve <= 5 ms | {fmt_t(ref_t)}{inside} | {'yes' if ref_t <= 5e-3 else 'no'}"
+         f"{'' if tj is None or ref_t <= 5e-3 else (' (yes inside jit)' if tj <= 5e-3 else '')} |")
+    emit()
+    Path(args.out).write_text("\n".join(out) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
