@@ -86,10 +86,17 @@ def test_gas_reduces_to_incompressible_as_dead_volume_vanishes():
 
 
 def test_gas_moles_control_compresses_the_injected_gas():
-    seq = simulate(_gas_model(1e-6, "moles"), injection(), record=False)
+    vd, pa = 1e-6, 101325.0
+    seq = simulate(_gas_model(vd, "moles"), injection(), record=False)
     assert float(np.max(np.asarray(seq.volume_error))) < 1e-10
-    # Injected gas at ambient is compressed: nucleation needs more injected (ambient) volume.
-    assert float(seq.nucleation_volume[0]) > float(run("shelled").nucleation_volume[0]) * 1.5
+    # At nucleation the tubes hold what they hold in the incompressible case at P_m, and Boyle's
+    # law for the pocket fed with V_n (at ambient) gives V_n = (dV_tubes + V_d)(P_a + P_m)/P_a - V_d.
+    m = model("shelled")
+    held = float(np.sum(np.asarray(m.volume_scale) * (np.asarray(m.v_peak) - 1.0)))
+    pm = float(m.peak_pressure_pa()[0])
+    expected = (held + vd) * (pa + pm) / pa - vd
+    dv = float(injection()[1])
+    assert expected - 1e-3 * expected <= float(seq.nucleation_volume[0]) <= expected + dv + 1e-3 * expected
 
 
 def test_seeded_runs_are_deterministic():
@@ -144,6 +151,15 @@ def test_independent_supplies_do_not_share_pressure():
     np.testing.assert_allclose(np.asarray(seq.pressure)[:, 0], np.asarray(alone_a.pressure)[:, 0], rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(np.asarray(seq.pressure)[:, 1], np.asarray(alone_b.pressure)[:, 0], rtol=1e-9, atol=1e-6)
     assert not np.allclose(np.asarray(seq.pressure)[:, 0], np.asarray(seq.pressure)[:, 1])
+
+
+def test_new_parameters_reuse_the_compiled_sequence():
+    run("noisy", 1)
+    before = seq_mod._run._cached._cache_size()
+    for seed in (7, 8):
+        simulate(assemble(paper_network(4, RATIO, 0.2, seed)), injection())
+    simulate(assemble(paper_network(4, RATIO, 0.15, 1, imperfections=Imperfections(0.01, seed=2))), injection())
+    assert seq_mod._run._cached._cache_size() == before + 1  # only the new effect set compiles
 
 
 @pytest.mark.slow
