@@ -1,10 +1,12 @@
-"""Bracketed scalar root finding: optimistix bisection to isolate, optimistix Newton to polish.
+"""Bracketed scalar root finding through ``optimistix.Bisection`` with the implicit adjoint.
 
-Bisection alone reaches float64 precision only linearly and its termination test also asks
-``|f| < atol`` in the units of ``f``; Newton alone can leave a bracket. Composing the two
-(both through ``optimistix.root_find`` with ``throw=False``) gives a robust root to machine
-precision, and the final Newton solve carries the implicit-function-theorem adjoint
-(``optimistix.ImplicitAdjoint``), so gradients of the root cost one scalar division.
+Every scalar root of the bulging layer (extrema of ``p(l1)``, phases at a given pressure,
+the Maxwell pressure itself) has a known sign-changing bracket, so bisection is both robust
+(it never leaves the bracket, never produces NaN) and, run to an interval of
+``atol + rtol |y|`` (default near machine precision: about 48 halvings), as precise as float64
+allows. Gradients come from ``optimistix.ImplicitAdjoint``: ``dy/dθ = -f_θ / f_y`` at the
+root, a scalar division. A Newton polish was tried and dropped: it trebled compile time for
+the nested constructions and failed near the thresholds, where the Maxwell residual is flat.
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ def default_tolerances(dtype, rtol=None, atol=None):
 
 
 
+def shrink(dtype, rel):
+    """``1 - max(rel, 64 eps)``: a factor that stays below 1 in ``dtype`` (keeps brackets inside limits)."""
+    return 1.0 - max(rel, 64.0 * float(jnp.finfo(dtype).eps))
+
+
 class _Oriented(eqx.Module):
     """``sign * fn(y, args)``, so that bisection can run with a fixed ``flip=False``.
 
@@ -41,58 +48,32 @@ class _Oriented(eqx.Module):
         return sign * self.fn(y, inner)
 
 
-class _Guarded(eqx.Module):
-    """``fn(y, args)`` where the bracket held a sign change, else ``y - anchor``.
-
-    Without a bracketed root the Newton stage would wander (possibly into NaN, which
-    optimistix's implicit adjoint turns into an exception from lineax); the stand-in
-    residual keeps that discarded branch finite, gradients included.
-    """
-
-    fn: Callable
-
-    def __call__(self, y, args):
-        inner, use, anchor = args
-        return jnp.where(use, self.fn(y, inner), y - anchor)
-
-
-def bracketed_root(fn, args, lower, upper, *, rtol, atol, bisect_steps=48, newton_steps=24):
+def bracketed_root(fn, args, lower, upper, *, rtol, atol, max_steps=80):
     """Root of the scalar ``fn(y, args)`` known to change sign on ``[lower, upper]``.
 
-    Returns ``(root, ok)`` where ``ok`` is True when the bracket held a sign change and Newton converged to the tolerances
-    ``|dy| < atol + rtol |y|`` (Cauchy test of optimistix) inside the bracket. ``fn`` must be a
-    stable callable (a module-level function or an ``eqx.Module``) to avoid recompilation.
-    The bisection stage is stop-gradient'ed by optimistix; derivatives flow through the Newton
-    stage's implicit adjoint only.
+    Returns ``(root, ok)``: ``ok`` is True when ``[lower, upper]`` held a sign change and the
+    bisection interval shrank below ``2 (atol + rtol |y|)`` within ``max_steps`` halvings.
+    Without a sign change ``root`` is an end of the bracket (finite) and ``ok`` is False.
+    ``fn`` must be a stable callable (a module-level function or an ``eqx.Module``) so that
+    compiled callers are reused across calls.
     """
-    dtype = jnp.result_type(lower, upper, float)
+    dtype = jnp.result_type(lower, upper)
     lower = jnp.asarray(lower, dtype)
     upper = jnp.asarray(upper, dtype)
     f_lo = fn(lower, args)
     f_hi = fn(upper, args)
     bracketed = (f_lo * f_hi <= 0) & jnp.isfinite(f_lo) & jnp.isfinite(f_hi)
     sign = jnp.where(f_hi >= f_lo, 1.0, -1.0).astype(dtype)
-    coarse = optx.root_find(
+    sol = optx.root_find(
         _Oriented(fn),
-        optx.Bisection(rtol=0.0, atol=jnp.inf, flip=False),
+        optx.Bisection(rtol=rtol, atol=atol, flip=False),
         0.5 * (lower + upper),
         (args, sign),
         options=dict(lower=lower, upper=upper),
-        max_steps=bisect_steps,
+        max_steps=max_steps,
         throw=False,
     )
-    # Bisection with atol=inf never meets its own interval test, so it always runs
-    # `bisect_steps` halvings: a guaranteed bracket width of (upper - lower) / 2**bisect_steps.
-    y0 = jnp.clip(coarse.value, lower, upper)
-    fine = optx.root_find(
-        _Guarded(fn),
-        optx.Newton(rtol=rtol, atol=atol),
-        y0,
-        (args, bracketed, y0),
-        max_steps=newton_steps,
-        throw=False,
-    )
-    inside = (fine.value >= lower - atol) & (fine.value <= upper + atol)
-    ok = bracketed & (fine.result == optx.RESULTS.successful) & inside & jnp.isfinite(fine.value)
-    root = jnp.where(ok, fine.value, y0)
+    root = jnp.clip(sol.value, lower, upper)
+    width = jnp.abs(sol.state.upper - sol.state.lower)
+    ok = bracketed & jnp.isfinite(root) & (width <= 2.0 * (atol + rtol * jnp.abs(root)))
     return root, ok

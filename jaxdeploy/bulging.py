@@ -10,9 +10,10 @@ Equal ``g`` is equivalent to the equal-area rule ``P_p (v_b - v_u) = int_{v_u}^{
 The construction is solved as one scalar root in the pressure ``pp``: for each trial ``pp``
 the unbulged hoop stretch is the root of ``p(l1) = pp`` on the rising branch ``(1, l1_m]``
 and the bulged one on the stiffening branch ``[l1_valley, l1_lock)``; the residual
-``H(pp) = g_u(pp) - g_b(pp)`` is monotone (``dH/dpp = (v_b - v_u)/2 > 0``). Every root is a
-bisection followed by a Newton polish (optimistix), so results are at machine precision and
-differentiable by the implicit function theorem.
+``H(pp) = g_u(pp) - g_b(pp)`` is monotone (``dH/dpp = (v_b - v_u)/2 > 0``). Every root is an
+optimistix bisection in a guaranteed bracket (see :mod:`jaxdeploy._roots`), so results are at
+machine precision, never NaN, and differentiable by the implicit function theorem (first
+derivatives: ``grad``, ``jacfwd``; second derivatives are not supported).
 
 Shell of radius ``R_s`` (``l_s = R_s / R``), two readings (PHYSICS.md section 3):
 
@@ -29,7 +30,8 @@ Regimes (:data:`REGIMES`; no NaN is ever returned):
 
 * ``BULGING``: free core with a propagating bulge.
 * ``NO_PEAK``: ``p(l1)`` is monotone (Gent with ``Jm`` below about 18): no instability;
-  ``p_peak = p_prop = inf``, ``drop = 0`` (free core), or ``p_prop = p(l_s)`` with a shell.
+  ``p_peak = p_prop = inf``, ``drop = 0`` (free core); with a shell the core can reach
+  (``l_s`` below the locking stretch) ``p_prop = p(l_s)``, its filling pressure.
 * ``NO_PROPAGATION``: a peak but no stiffening branch (neo-Hookean): the Maxwell line goes to
   ``p = 0`` with ``v_b -> inf``; ``p_prop = 0``, ``drop = 1``, bulged stretches ``inf``.
 * ``SHELL_BELOW_PEAK``: ``l_s <= l1_m``: the core fills the shell before the peak, there is no
@@ -39,9 +41,9 @@ Regimes (:data:`REGIMES`; no NaN is ever returned):
   are the free core's.
 * ``SHELL_ACTIVE``: the shell sets the bulged state.
 
-Accuracy knobs: ``n_grid`` (scan that brackets the extrema), ``rtol``/``atol`` (Newton
-polish of every root; default near machine precision), ``bisect_steps`` (halvings before
-the polish). See ``benchmarks/bench_bulging.py`` for what each costs in time.
+Accuracy knobs: ``n_grid`` (scan that brackets the extrema of ``p(l1)``; extrema closer than a
+cell are missed) and ``rtol``/``atol`` (bisection interval of every root; default 1e-13, floored
+at 8 machine epsilons of the dtype). ``benchmarks/bench_bulging.py`` charts what each costs.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxdeploy import _validate
-from jaxdeploy._roots import bracketed_root, default_tolerances
+from jaxdeploy._roots import bracketed_root, default_tolerances, shrink
 from jaxdeploy.tube import Tube, axial_stretch, energy, extrema, pressure, pressure_scale
 
 SHELL_MODELS = ("sliding", "wall")
@@ -147,32 +149,53 @@ class _Branches(eqx.Module):
             # I1(ls, l2) = limit solved for x = l2^2: x^2 - (limit - ls^2) x + ls^-2 = 0.
             c = limit - ls**2
             x = 0.5 * (c + jnp.sqrt(jnp.maximum(c**2 - 4.0 / ls**2, 0.0)))
-            hi = jnp.sqrt(x) * (1.0 - 1e-12)
+            hi = jnp.sqrt(x) * shrink(ls.dtype, 1e-12)
         return bracketed_root(
             _axial_balance_residual, (self.tube, ls, pp), lo, hi, rtol=self.rtol, atol=self.atol
         )
 
 
+# In each residual the phases' stretches enter through ``lax.stop_gradient``: both phases are
+# stationary points of ``g`` (hoop and axial balance), so by the envelope theorem the first
+# derivatives of the residual with respect to ``pp`` and to every parameter are exactly the
+# partial ones at fixed stretches. This keeps the traced program small (no derivative of the
+# inner root finds is traced) while the implicit adjoint of the outer root stays exact. The
+# price: exact to first order only (grad, jacfwd, jvp), not for second derivatives.
+_sg = jax.lax.stop_gradient
+
+
+def _scaled_difference(tube, lu, l2u, lb, l2b, pp):
+    """``(g_u - g_b) / (1 + w_b)``: the same root, with rounding noise at machine epsilon.
+
+    The bulged phase's wall energy ``w_b`` reaches ``O(Jm)`` and ``g_b = w_b - pp v_b / 2`` is a
+    difference of two such terms; unscaled, its rounding noise would exceed the Newton
+    polish's absolute tolerance. A positive constant factor (stop-gradient'ed) leaves the
+    root and the implicit derivative ``-H_theta / H_pp`` unchanged.
+    """
+    w_b = energy(tube, lb, l2b)
+    return (_g(tube, lu, l2u, pp) - _g(tube, lb, l2b, pp)) / _sg(1.0 + jnp.abs(w_b))
+
+
 def _free_residual(pp, br: _Branches):
-    lu, _ = br.rising(pp)
-    lb, _ = br.stiffening(pp)
+    lu, _ = _sg(br).rising(_sg(pp))
+    lb, _ = _sg(br).stiffening(_sg(pp))
     t = br.tube
-    return _g(t, lu, axial_stretch(t, lu), pp) - _g(t, lb, axial_stretch(t, lb), pp)
+    return _scaled_difference(t, lu, axial_stretch(t, lu), lb, axial_stretch(t, lb), pp)
 
 
 def _sliding_residual(pp, args):
     br, ls = args
-    lu, _ = br.rising(pp)
-    l2s, _ = br.shell_axial(ls, pp)
+    lu, _ = _sg(br).rising(_sg(pp))
+    l2s, _ = _sg(br).shell_axial(_sg(ls), _sg(pp))
     t = br.tube
-    return _g(t, lu, axial_stretch(t, lu), pp) - _g(t, ls, l2s, pp)
+    return _scaled_difference(t, lu, axial_stretch(t, lu), ls, l2s, pp)
 
 
 def _wall_residual(pp, args):
     br, ls = args
-    lu, _ = br.rising(pp)
+    lu, _ = _sg(br).rising(_sg(pp))
     t = br.tube
-    return _g(t, lu, axial_stretch(t, lu), pp) - _g(t, ls, axial_stretch(t, ls), pp)
+    return _scaled_difference(t, lu, axial_stretch(t, lu), ls, axial_stretch(t, ls), pp)
 
 
 # --- the construction ----------------------------------------------------------------
@@ -182,7 +205,7 @@ def _free(tube: Tube, n_grid, rtol, atol):
     ext = extrema(tube, n_grid=n_grid, rtol=rtol, atol=atol)
     dtype = ext.l1_max.dtype
     rtol, atol = default_tolerances(dtype, rtol, atol)
-    top = jnp.where(ext.has_valley, ext.l1_max * (1.0 - 1e-9), ext.l1_max)
+    top = jnp.where(ext.has_valley, ext.l1_max * shrink(dtype, 1e-9), ext.l1_max)
     br = _Branches(tube, ext.lambda_peak, ext.lambda_valley, top, rtol, atol)
     ok_ext = ext.converged
     bulging = ext.has_peak & ext.has_valley
@@ -238,10 +261,13 @@ def _shelled(tube, free: BulgeResult, br: _Branches, ext, ls, shell_model):
         l2b, ok_b = br.shell_axial(ls_safe, pp)
     else:
         l2b, ok_b = axial_stretch(tube, ls_safe), jnp.array(True)
-    # Below the peak: the uniform core fills the shell at p(l_s); no instability.
-    ls_below = jnp.where(below, ls, 1.0 + 0.5 * (ext.lambda_peak - 1.0))
+    # Below the peak: the uniform core fills the shell at p(l_s); no instability. Without a
+    # peak, a shell beyond the locking stretch is never reached: the free result stands.
+    fills = below & (ls < ext.l1_max)
+    ls_below = jnp.where(fills, ls, 1.0 + 0.5 * (jnp.minimum(ext.lambda_peak, ext.l1_max) - 1.0))
     l2_below = axial_stretch(tube, ls_below)
     p_below = pressure(tube, ls_below)
+    inactive = inactive | (below & ~fills)
 
     def pick(active_value, inactive_value, below_value):
         return jnp.where(active, active_value, jnp.where(inactive, inactive_value, below_value))
@@ -289,7 +315,29 @@ def _check(tube, shell_model, n_grid):
 
 
 def _as_arrays(tree):
-    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=jnp.result_type(float)), tree)
+    """Leaves as JAX float arrays (Python floats would be static under filter_jit and recompile)."""
+
+    def convert(x):
+        # Strongly typed (not weak) so Python floats and NumPy scalars share one compiled program.
+        dtype = jnp.result_type(x) if jnp.issubdtype(jnp.result_type(x), jnp.floating) else jnp.result_type(float)
+        return jnp.asarray(x, dtype=dtype)
+
+    return jax.tree_util.tree_map(convert, tree)
+
+
+def contact_axial_stretch(tube: Tube, shell_ratio, p, *, rtol=None, atol=None):
+    """Axial stretch of a core that fills its shell (``l1 = R_s/R``) at dimensionless pressure ``p``.
+
+    Sliding reading: the root of ``dw/dl2 (l_s, l2) = p l_s^2 / 2`` (closed ends; the fixed
+    stretch for ``fixed_stretch``). The contact branch's volume is ``v = l_s^2 l2``.
+    """
+    from jaxdeploy.tube import stretch_limit
+
+    ls = jnp.asarray(shell_ratio, jnp.result_type(float))
+    rtol, atol = default_tolerances(ls.dtype, rtol, atol)
+    br = _Branches(tube, ls, ls, stretch_limit(tube), rtol, atol)
+    l2, _ = br.shell_axial(ls, jnp.asarray(p, ls.dtype))
+    return l2
 
 
 def maxwell(
@@ -313,7 +361,7 @@ def maxwell(
     if shell_ratios is not None:
         _validate.finite("shell_ratio", shell_ratios)
         _validate.greater_than("shell_ratio", shell_ratios, 1.0, "1 (R_s must exceed R)")
-        shell_ratios = jnp.atleast_1d(jnp.asarray(shell_ratios, dtype=jnp.result_type(float)))
+        shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
         if shell_ratios.ndim != 1:
             raise ValueError(f"shell_ratio must be a scalar or 1-D array, got shape {shell_ratios.shape}")
     return _construct(_as_arrays(tube), shell_ratios, shell_model, n_grid, rtol, atol)
@@ -337,7 +385,12 @@ def bulge(
         return maxwell(tube, None, shell_model=shell_model, n_grid=n_grid, rtol=rtol, atol=atol)[0]
     scalar = jnp.ndim(shell_ratio) == 0
     _, shells = maxwell(
-        tube, jnp.reshape(jnp.asarray(shell_ratio, float), (-1,)), shell_model=shell_model, n_grid=n_grid, rtol=rtol, atol=atol
+        tube,
+        jnp.reshape(_as_arrays(shell_ratio), (-1,)),
+        shell_model=shell_model,
+        n_grid=n_grid,
+        rtol=rtol,
+        atol=atol,
     )
     if scalar:
         return jax.tree_util.tree_map(lambda x: x[0], shells)

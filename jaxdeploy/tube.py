@@ -25,15 +25,14 @@ Pa) and ``pi R^2 L`` (m^3) for SI values.
 from __future__ import annotations
 
 import warnings
-from typing import ClassVar
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
+import numpy as np
+import optimistix as optx  # Newton for the general (non-I1) end condition
 
 from jaxdeploy import _validate
-from jaxdeploy._roots import bracketed_root, default_tolerances
+from jaxdeploy._roots import bracketed_root, default_tolerances, shrink
 from jaxdeploy.materials import Material, latex
 
 END_CONDITIONS = ("closed", "zero_axial_force", "fixed_stretch")
@@ -67,12 +66,12 @@ class Tube(eqx.Module):
         if not isinstance(self.material, Material):
             raise ValueError(f"material must be a jaxdeploy Material, got {self.material!r}")
         if _validate.is_concrete((self.radius, self.thickness)):
-            ratio = jnp.asarray(self.thickness) / jnp.asarray(self.radius)
-            if bool(jnp.any(ratio >= THIN_WALL_MAX)):
+            ratio = np.asarray(self.thickness, float) / np.asarray(self.radius, float)
+            if bool(np.any(ratio >= THIN_WALL_MAX)):
                 raise ValueError(
                     f"H/R must be < {THIN_WALL_MAX} (thin-wall membrane model), got {ratio.tolist()}"
                 )
-            if bool(jnp.any(ratio >= THIN_WALL_WARN)):
+            if bool(np.any(ratio >= THIN_WALL_WARN)):
                 warnings.warn(
                     f"H/R = {ratio.tolist()} >= {THIN_WALL_WARN}: the thin-wall membrane model loses "
                     "accuracy for thick walls",
@@ -109,7 +108,9 @@ def _axial_residual(l2, args):
 
 def axial_stretch(tube: Tube, l1, *, rtol=None, atol=None):
     """Axial stretch ``l2`` of the uniform state at hoop stretch ``l1`` under the end condition."""
-    l1 = jnp.asarray(l1, float)
+    l1 = jnp.asarray(l1)
+    if not jnp.issubdtype(l1.dtype, jnp.floating):
+        l1 = l1.astype(jnp.result_type(float))
     if tube.end_condition == "fixed_stretch":
         return jnp.broadcast_to(jnp.asarray(tube.axial_stretch, l1.dtype), l1.shape)
     if tube.end_condition == "closed":
@@ -174,18 +175,15 @@ def stretch_limit(tube: Tube, lambda_max=20.0, *, rtol=None, atol=None):
     (neo-Hookean, Mooney-Rivlin, Ogden), where it bounds the search for extrema.
     """
     limit = tube.material.i1_limit
+    dtype = jnp.result_type(tube.radius)
     if isinstance(limit, float) and limit == float("inf"):
-        return jnp.asarray(lambda_max, float)
-    limit = jnp.asarray(limit, float)
+        return jnp.asarray(lambda_max, dtype)
+    limit = jnp.asarray(limit, dtype)
     rtol, atol = default_tolerances(limit.dtype, rtol, atol)
     l1_lock, _ = bracketed_root(
         _i1_residual, (tube, limit), 1.0 + 1e-9, jnp.sqrt(limit), rtol=rtol, atol=atol
     )
     return l1_lock
-
-
-def _slope(l1, tube):
-    return pressure_slope(tube, l1)
 
 
 class Extrema(eqx.Module):
@@ -206,9 +204,6 @@ class Extrema(eqx.Module):
     l1_max: jax.Array
     converged: jax.Array
 
-    #: Accuracy knob documentation.
-    knobs: ClassVar[str] = "n_grid: sign-change scan of dp/dl1; rtol/atol: Newton polish"
-
 
 def _slope_root(l1, args):
     tube, scale = args
@@ -219,7 +214,7 @@ def extrema(tube: Tube, *, n_grid=256, lambda_max=20.0, rtol=None, atol=None) ->
     """Locate the pressure peak ``(l1_m, p_m)`` and valley of the uniform path.
 
     Accuracy knobs: ``n_grid`` points (geometric in ``l1`` on ``(1, l1_max)``) bracket the sign
-    changes of ``dp/dl1``; each is then refined by bisection and Newton on ``dp/dl1 = 0`` to
+    changes of ``dp/dl1``; each is then refined by bisection on ``dp/dl1 = 0`` to
     ``rtol``/``atol`` (default: near machine precision), not taken from the grid. Extrema closer
     together than one grid cell are missed (refine ``n_grid``). Cost: ``n_grid`` slope
     evaluations plus ~60 per extremum.
@@ -227,7 +222,7 @@ def extrema(tube: Tube, *, n_grid=256, lambda_max=20.0, rtol=None, atol=None) ->
     l1_max = stretch_limit(tube, lambda_max)
     dtype = l1_max.dtype
     rtol, atol = default_tolerances(dtype, rtol, atol)
-    top = l1_max * (1.0 - 1e-6)
+    top = l1_max * shrink(dtype, 1e-6)
     t = jnp.linspace(0.0, 1.0, n_grid + 1, dtype=dtype)[1:]
     grid = top ** t
     slopes = jax.vmap(lambda x: pressure_slope(tube, x))(grid)

@@ -3,3 +3,32 @@
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+import contextlib
+
+import jax.monitoring
+import pytest
+
+_COMPILES = [0]
+
+
+def _on_event(event, duration, **kwargs):
+    if event.endswith("backend_compile_duration"):
+        _COMPILES[0] += 1
+
+
+jax.monitoring.register_event_duration_secs_listener(_on_event)
+
+
+@contextlib.contextmanager
+def _count():
+    box = {}
+    start = _COMPILES[0]
+    yield box
+    box["n"] = _COMPILES[0] - start
+
+
+@pytest.fixture
+def count_compiles():
+    """Context manager factory: ``with count_compiles() as c: ...; c["n"]`` = XLA compilations."""
+    return _count
