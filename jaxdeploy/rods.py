@@ -19,7 +19,9 @@ cell), which keeps the order 2; a rigid joint then has its own unknown joint ang
 constraint on the angle linearly interpolated between segment midpoints.
 
 Positions at a fraction ``f`` of an element are exact points of the discrete polyline,
-``x(f) = x_0 + h sum_k clip(f N - k, 0, 1) t_k``. Joints and supports are holonomic
+``x(f) = x_0 + h sum_k clip(f N - k, 0, 1) t_k``. A *slider* support (frictionless contact
+through a fixed point, e.g. a three-point-bending support the beam slides over) adds the
+contact fraction as an unknown: stationarity in it makes the reaction normal to the rod. Joints and supports are holonomic
 constraints (Lagrange multipliers); ties are tension-only (``|x_a - x_b| <= l``,
 complementarity handled by a smoothed Fischer-Burmeister function in the solver).
 
@@ -63,6 +65,7 @@ class Model(eqx.Module):
     springs: tuple = eqx.field(static=True)  # ((e, seg, sign, target, alpha_ref), ...)
     hard: tuple = eqx.field(static=True)  # ((e, f, target, alpha_ref), ...)
     n_phi: int = eqx.field(static=True)  # joint-angle unknowns (one per rigid joint)
+    sliders: tuple = eqx.field(static=True)  # ((e, f0, support index), ...): contact fraction unknowns
     phi_ref: tuple = eqx.field(static=True)  # (e, f) of each rigid joint's first member
     loads: tuple = eqx.field(static=True)  # ((e, f), ...)
     torques: tuple = eqx.field(static=True)
@@ -75,13 +78,13 @@ class Model(eqx.Module):
     @property
     def n_q(self) -> int:
         """Number of primal unknowns: angles, element origins, joint angles."""
-        return self.n_elements * (self.n + 2) + self.n_phi
+        return self.n_elements * (self.n + 2) + self.n_phi + len(self.sliders)
 
     @property
     def n_eq(self) -> int:
         """Number of equality constraints (multipliers)."""
         nsup = sum(1 if r[0] == "roller" else 2 for r in self.sup_rows)
-        return 2 * len(self.pos_pairs) + nsup + len(self.hard)
+        return 2 * len(self.pos_pairs) + nsup + len(self.hard) + 2 * len(self.sliders)
 
     @property
     def n_y(self) -> int:
@@ -133,9 +136,12 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
                 else:
                     springs.append((idx[e], es[0], es[1], target, ref))
             n_phi += 1
-    sup_rows = []
+    sup_rows, sliders = [], []
     for si, s in enumerate(scene.supports):
         e = idx[s.element]
+        if s.kind == "slider":
+            sliders.append((e, s.fraction, si))
+            continue
         sup_rows.append((s.kind, e, s.fraction, si))
         if s.kind == "clamped":
             es = end_seg(s.fraction)
@@ -158,6 +164,8 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
         effects.append("joints")
     if sup_rows:
         effects.append("supports")
+    if sliders:
+        effects.append("sliders")
     if hard:
         effects.append("angle_constraints")
     if scene.ties:
@@ -165,6 +173,7 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
     return Model(
         scene=scene, n=n, effects=tuple(effects), supply_index=supply_index, pos_pairs=tuple(pos_pairs),
         sup_rows=tuple(sup_rows), springs=tuple(springs), hard=tuple(hard), n_phi=n_phi, phi_ref=tuple(phi_ref),
+        sliders=tuple(sliders),
         loads=tuple((idx[l.element], l.fraction) for l in scene.loads),
         torques=tuple((idx[t.element], t.fraction) for t in scene.torques),
         ties=tuple((idx[t.a[0]], t.a[1], idx[t.b[0]], t.b[1]) for t in scene.ties),
@@ -189,7 +198,8 @@ class _Ctx:
         self.h = self.L / n
         self.theta = q[: E * n].reshape(E, n)
         self.start = q[E * n: E * n + 2 * E].reshape(E, 2)
-        self.phi = q[E * n + 2 * E:]
+        self.phi = q[E * n + 2 * E: E * n + 2 * E + model.n_phi]
+        self.sigma = q[E * n + 2 * E + model.n_phi:]  # slider contact fractions
         self.t = jnp.stack([jnp.cos(self.theta), jnp.sin(self.theta)], axis=-1)
         self.kappa = None
         if "natural_curvature" in model.effects:
@@ -202,6 +212,13 @@ class _Ctx:
         e = np.asarray([p[0] for p in ef], int)
         f = np.asarray([p[1] for p in ef], float)
         W = np.clip(f[:, None] * n - np.arange(n)[None, :], 0.0, 1.0)
+        return self.start[e] + self.h[e][:, None] * jnp.einsum("mk,mkd->md", W, self.t[e])
+
+    def points_at(self, e, f):
+        """Positions at traced fractions ``f`` (M,) of static elements ``e`` (M,)."""
+        n = self.model.n
+        e = np.asarray(e, int)
+        W = jnp.clip(f[:, None] * n - jnp.arange(n)[None, :], 0.0, 1.0)
         return self.start[e] + self.h[e][:, None] * jnp.einsum("mk,mkd->md", W, self.t[e])
 
     def angles(self, ef):
@@ -303,6 +320,10 @@ def _constraints(c: _Ctx):
                 rows.append(d)
     if m.hard:
         rows.append(c.angles([(h[0], h[1]) for h in m.hard]) - c.targets(m.hard))
+    if m.sliders:  # frictionless sliding contact: the rod passes through the support point
+        x = c.points_at([s[0] for s in m.sliders], c.sigma)
+        p = jnp.stack([m.scene.supports[s[2]].position for s in m.sliders]) / c.L_ref
+        rows.append((x - p).reshape(-1))
     if not rows:
         return jnp.zeros((0,), c.theta.dtype)
     return jnp.concatenate(rows)
@@ -378,7 +399,8 @@ def initial_guess(model: Model):
     phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
     phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
     lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
-    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, lam])
+    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
 
 
 def state_from_shape(model: Model, theta, start, phi=None):
@@ -388,7 +410,8 @@ def state_from_shape(model: Model, theta, start, phi=None):
     theta = jnp.asarray(theta, c.L.dtype).reshape(model.n_elements, model.n)
     start = jnp.asarray(start, c.L.dtype).reshape(model.n_elements, 2) / c.L_ref
     if phi is None:
-        c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_phi,))]))
+        c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_q - theta.size - start.size,))]))
         phi = c2.angles(model.phi_ref) if model.phi_ref else jnp.zeros((0,), c.L.dtype)
     lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
-    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), lam])
+    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), sigma, lam])

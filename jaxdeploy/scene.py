@@ -16,7 +16,9 @@ Conventions
   and the tangent angles keep the offsets ``offsets[m] = theta_m - theta_first``).
 * Supports: ``"clamped"`` (position and tangent angle ``angle`` imposed), ``"pinned"``
   (position imposed), ``"roller"`` (the point slides along the line through ``position``
-  with direction ``angle``).
+  with direction ``angle``), ``"slider"`` (frictionless contact: the element passes through
+  the fixed point ``position`` and may slide along itself; ``fraction`` is the initial
+  contact point and ``angle`` the element's layout tangent there, used for validation).
 * Effects are declared by the scene: gravity exists only if some element has a
   ``weight`` (N/m, acting along -y), natural curvature only if some element has a
   ``curvature`` (1/m), point loads / torques / ties only if listed.
@@ -53,7 +55,7 @@ __all__ = [
 ]
 
 JOINT_KINDS = ("pinned", "rigid")
-SUPPORT_KINDS = ("clamped", "pinned", "roller")
+SUPPORT_KINDS = ("clamped", "pinned", "roller", "slider")
 
 
 def _f(x):
@@ -475,10 +477,10 @@ def _check_scene(s: Scene) -> None:
             rows += [[1.0, 0.0, -p[1]], [0.0, 1.0, p[0]]]
         if sp.kind == "clamped":
             rows.append([0.0, 0.0, 1.0])
-        if sp.kind == "roller":
+        if sp.kind in ("roller", "slider"):
             n = np.array([-np.sin(a), np.cos(a)])
             rows.append([n[0], n[1], n[0] * -p[1] + n[1] * p[0]])
-        removed += {"clamped": 3, "pinned": 2, "roller": 1}[sp.kind]
+        removed += {"clamped": 3, "pinned": 2, "roller": 1, "slider": 1}[sp.kind]
     comps = {find(i) for i in range(len(names))}
     if len(comps) > 1:
         groups = {}

@@ -117,10 +117,15 @@ def test_convergence_order_two():
     assert np.all(np.abs(orders - 2.0) < 0.15), orders
 
 
-def test_three_point_bending_small_deflection():
-    L, P = 0.175, 5e4
+def test_three_point_bending_small_deflection_and_softening():
+    """F = 48 B delta / L^3 (L: span) at small load; the beam sliding over the supports softens."""
+    L, P = 0.14, 5e4
     m = assemble(three_point_bending_scene(1e-5, P, L), N)
-    eq = solve(m)
     B = float(m.scene.stiffness()[0])
+    eq = solve(m)
+    assert bool(eq.converged) and bool(eq.stable)
     assert float(midspan_deflection(eq)) == pytest.approx(1e-5 * L**3 / (48 * B), rel=4 / N**2)
-    assert bool(eq.stable)
+    F = 48 * B * 0.1 / L**2  # linear-law force for delta = 0.1 L
+    big = solve(m.with_scene(three_point_bending_scene(F, P, L)), eq, load_steps=4)
+    assert bool(big.converged)
+    assert float(midspan_deflection(big)) > 0.1 * L * 1.03  # softer than the linear law

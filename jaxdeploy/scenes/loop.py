@@ -110,10 +110,11 @@ def loop_metrics(eqs):
     return amp / l_o, chord / l_o
 
 
-def loop_sweep(li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3):
+def loop_sweep(li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False):
     """Follow the buckled branch over ``stiffness_ratios`` (any order; swept from the largest
     down). Returns a list of dicts: ``stiffness_ratio``, ``amplitude_over_lo``,
-    ``chord_over_lo``, ``converged``, ``stable`` (in the order given)."""
+    ``chord_over_lo``, ``converged``, ``stable`` (in the order given); with
+    ``return_nodes``, also the node positions (m), shape (n_ratios, 2, n_segments + 1, 2)."""
     ratios = np.asarray(stiffness_ratios, float).reshape(-1)
     V.positive("stiffness_ratios", ratios)
     order = np.argsort(-ratios)
@@ -125,4 +126,6 @@ def loop_sweep(li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfect
     for k, i in enumerate(order):
         out[i] = {"stiffness_ratio": float(ratios[i]), "amplitude_over_lo": float(amp[k]),
                   "chord_over_lo": float(chord[k]), "converged": bool(eqs.converged[k]), "stable": bool(eqs.stable[k])}
+    if return_nodes:
+        return out, np.asarray(eqs.nodes)[np.argsort(order)]
     return out
