@@ -286,3 +286,25 @@ def test_network_and_config_reject_bad_input():
         c.pinned((0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="force must be > pi"):
         c.pinned_elastica(B, L, force=0.5 * F_EULER)
+
+
+@pytest.mark.slow
+def test_float32_defaults_converge():
+    """float32 (x64 off, in a fresh interpreter): the precision's default tolerances converge."""
+    import subprocess
+    import sys
+
+    code = (
+        "import jax; from jaxdeploy import continuum as c\n"
+        "r = c.solve_elastica_chord(2.0, 1.5, 0.75)\n"
+        "cf = c.pinned_elastica(2.0, 1.5, chord=0.75)\n"
+        "assert r.y.dtype == 'float32' and bool(r.converged)\n"
+        "assert abs(float(c.midspan_amplitude(r)) - cf.amplitude) < 1e-5, float(c.midspan_amplitude(r)) - cf.amplitude\n"
+    )
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = os.pathsep.join([root] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]

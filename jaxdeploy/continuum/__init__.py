@@ -5,6 +5,10 @@ Supported: single elements with any combination of fixed/loaded end components (
 free, roller), natural curvature and uniform distributed loads, and tree-like networks (children start
 at their parent's end through rigid or pinned joints; loops only through the ground). Differentiable
 in every numeric input by the implicit function theorem.
+
+Accuracy: float64 defaults (ODE rtol 1e-10) reproduce the elliptic-integral elastica to about
+1e-10 relative; float32 defaults (rtol 1e-5) to about 1e-6. Cost: 5-15 s compilation per topology and
+configuration, then a few ms per solve (``benchmarks/RESULTS_rods.md``).
 """
 
 from ._closed_form import PinnedElastica, pinned_elastica

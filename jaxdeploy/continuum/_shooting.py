@@ -41,38 +41,53 @@ _DEFAULT_FRACTIONS = np.linspace(0.0, 1.0, 65)
 SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
 
 
-class ShootingConfig(eqx.Module):
-    """Accuracy knobs of the continuum solver (all static).
+_DEFAULTS = {  # (rtol, atol, newton_rtol, newton_atol) per floating-point precision
+    "float64": (1e-10, 1e-12, 1e-10, 1e-10),
+    "float32": (1e-5, 1e-7, 1e-4, 1e-4),
+}
 
-    - ``rtol``, ``atol`` (default ``1e-10``, ``1e-12``): diffrax PID step control, on the dimensionless
-      state. The shape error scales like ``rtol`` (see ``benchmarks/RESULTS_rods.md`` for the cost).
+
+class ShootingConfig(eqx.Module):
+    """Accuracy knobs of the continuum solver (all static). ``None`` picks the precision's default.
+
+    - ``rtol``, ``atol`` (default ``1e-10``, ``1e-12`` in float64; ``1e-5``, ``1e-7`` in float32): diffrax
+      PID step control on the dimensionless state. Shape errors scale like ``rtol`` (about ``1e-10`` m
+      per m of rod at the float64 default; ``benchmarks/RESULTS_rods.md`` shows the cost of each rtol).
     - ``solver`` (default ``"dopri8"``): explicit Runge-Kutta scheme, one of ``"tsit5"``, ``"dopri5"``,
-      ``"dopri8"``. Dopri8 needs the fewest steps at tight tolerances.
+      ``"dopri8"``. Dopri8 needs the fewest steps at tight tolerances (about 40 steps per element at
+      ``rtol = 1e-12`` for a first-mode elastica, against about 300 for Tsit5).
     - ``max_steps`` (default 256): ODE step cap per element; DirectAdjoint's cost grows with it.
       Exceeding it is reported as non-convergence.
-    - ``newton_rtol``, ``newton_atol`` (default ``1e-10``, ``1e-10``): Newton's Cauchy termination on
-      the dimensionless unknowns and residual.
+    - ``newton_rtol``, ``newton_atol`` (default ``1e-10`` in float64, ``1e-4`` in float32): Newton's
+      Cauchy termination on the dimensionless unknowns and residual.
     - ``newton_max_steps`` (default 50).
     """
 
-    rtol: float = eqx.field(static=True, default=1e-10)
-    atol: float = eqx.field(static=True, default=1e-12)
+    rtol: float | None = eqx.field(static=True, default=None)
+    atol: float | None = eqx.field(static=True, default=None)
     solver: str = eqx.field(static=True, default="dopri8")
     max_steps: int = eqx.field(static=True, default=256)
-    newton_rtol: float = eqx.field(static=True, default=1e-10)
-    newton_atol: float = eqx.field(static=True, default=1e-10)
+    newton_rtol: float | None = eqx.field(static=True, default=None)
+    newton_atol: float | None = eqx.field(static=True, default=None)
     newton_max_steps: int = eqx.field(static=True, default=50)
 
     def __check_init__(self):
-        _validate.in_range("ShootingConfig.rtol", self.rtol, 0.0, 1.0, lower_open=True, upper_open=True)
-        _validate.in_range("ShootingConfig.atol", self.atol, 0.0, 1.0, lower_open=True, upper_open=True)
-        _validate.in_range("ShootingConfig.newton_rtol", self.newton_rtol, 0.0, 1.0, lower_open=True, upper_open=True)
-        _validate.in_range("ShootingConfig.newton_atol", self.newton_atol, 0.0, 1.0, lower_open=True, upper_open=True)
+        for name in ("rtol", "atol", "newton_rtol", "newton_atol"):
+            v = getattr(self, name)
+            if v is not None:
+                _validate.in_range(f"ShootingConfig.{name}", v, 0.0, 1.0, lower_open=True, upper_open=True)
         _validate.one_of("ShootingConfig.solver", self.solver, SOLVERS)
         for name in ("max_steps", "newton_max_steps"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
                 raise ValueError(f"ShootingConfig.{name} must be an integer >= 1, got {v!r}")
+
+    def resolved(self) -> "ShootingConfig":
+        """This configuration with ``None`` tolerances replaced by the current precision's defaults."""
+        prec = "float64" if jax.config.jax_enable_x64 else "float32"
+        d = _DEFAULTS[prec]
+        pick = [v if v is not None else dv for v, dv in zip((self.rtol, self.atol, self.newton_rtol, self.newton_atol), d)]
+        return ShootingConfig(pick[0], pick[1], self.solver, self.max_steps, pick[2], pick[3], self.newton_max_steps)
 
 
 class ContinuumResult(eqx.Module):
@@ -277,6 +292,7 @@ def solve_network(
     cfg = ShootingConfig() if config is None else config
     if not isinstance(cfg, ShootingConfig):
         raise ValueError(f"config must be a ShootingConfig, got {type(cfg).__name__}")
+    cfg = cfg.resolved()
     E = topo.size
     if guess is None:
         guess = _straight
