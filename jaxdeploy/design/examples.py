@@ -193,3 +193,104 @@ def write_outputs(out_dir, name, res, report, fig=None):
 
 def _finite(x):
     return x if isinstance(x, float) and math.isfinite(x) else None
+
+
+# -- runners: figure + JSON (the CLI and design_examples/ call these) ------------------------
+def run_wing(out_dir=None, *, steps=200, progress=None):
+    """Wing outline match; writes ``wing.png`` and ``wing.json`` into ``out_dir`` (if given)."""
+    from .wing import WING_TARGET, wing_design
+
+    res, rep = wing_design(steps=steps, progress=progress)
+    paths = {}
+    if out_dir is not None:
+        from jaxdeploy.plot.design import outline_figure
+
+        fig = outline_figure(WING_TARGET, res.start_outputs["outline"], res.outputs["outline"], res.history,
+                             title="wing network", rms_over_span=rep["rms_over_span"])
+        paths = write_outputs(out_dir, "wing", res, rep, fig)
+    return rep, paths
+
+
+def run_loop(out_dir=None, *, steps=60, progress=None):
+    """Loop reconfiguration; writes ``loop.png`` and ``loop.json``."""
+    res, rep = loop_design(steps=steps, progress=progress)
+    paths = {}
+    if out_dir is not None:
+        from jaxdeploy.plot.design import loop_figure
+
+        fig = loop_figure(res.start_outputs["nodes"], res.outputs["nodes"], res.outputs["nodes@reference"],
+                          title=f"inner amplitude {rep['amplitude_over_lo']:.4f} l_o "
+                                f"(target {rep['target_amplitude_over_lo']:.4f})")
+        paths = write_outputs(out_dir, "loop", res, rep, fig)
+    return rep, paths
+
+
+def run_shell(out_dir=None, *, steps=40, progress=None):
+    """Shell for synchronised deployment; writes ``shell.png`` and ``shell.json``."""
+    res, rep = shell_design(steps=steps, progress=progress)
+    paths = {}
+    if out_dir is not None:
+        from jaxdeploy.bulging import master_curve
+        from jaxdeploy.plot.design import shell_figure
+
+        tube, F, _ = _paper_tube_and_fluctuation()
+        ratios = np.linspace(1.6, 5.5, 80)
+        drop = np.asarray(master_curve(tube, ratios))
+        fig = shell_figure(ratios, drop / (1 - drop), F, rep["margin_asked"], rep["shell_ratio"])
+        paths = write_outputs(out_dir, "shell", res, rep, fig)
+    return rep, paths
+
+
+def run_sensitivity(out_dir=None, *, sweep_points=9):
+    """Wing sensitivity: ranked Jacobian of the tip position, plus a vmap sweep of the tip over
+    the most influential length; writes ``sensitivity.png`` and ``sensitivity.json``."""
+    import json
+
+    import jax.numpy as jnp
+
+    from .sweeps import sweep
+    from .wing import TRUE_DESIGN, wing_sensitivity
+
+    sens, ranking = wing_sensitivity()
+    top_length = next(k for k, _, _ in ranking if k.startswith("length"))
+    x0 = TRUE_DESIGN[top_length]
+    grid = np.linspace(0.8 * x0, 1.2 * x0, sweep_points)
+    tip = _tip_sweep(top_length, grid)
+    rep = {
+        "example": "wing_sensitivity", "output": "tip position (m)", "normalisation": "d tip / d ln x (m)",
+        "ranking": [{"key": k, "magnitude_m": m, "d_tip_d_lnx_m": v} for k, m, v in ranking],
+        "lengths_by_tip_motion": [k for k, _, _ in ranking if k.startswith("length")],
+        "sweep": {"key": top_length, "values": grid.tolist(), "tip": np.asarray(tip).tolist()},
+        "jacobian": sens.to_dict(),
+    }
+    paths = {}
+    if out_dir is not None:
+        from jaxdeploy.plot.design import sensitivity_figure
+
+        os.makedirs(out_dir, exist_ok=True)
+        fig = sensitivity_figure(ranking, title="wing: which parameters move the tip most")
+        png = os.path.join(out_dir, "sensitivity.png")
+        fig.savefig(png, dpi=120, bbox_inches="tight")
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        jpath = os.path.join(out_dir, "sensitivity.json")
+        from jaxdeploy.cli._common import dump_json
+
+        with open(jpath, "w") as fh:
+            fh.write(dump_json(rep))
+        paths = {"json": jpath, "figure": png}
+    return rep, paths
+
+
+def _tip_sweep(key, grid):
+    """Tip position over ``grid`` values of ``key`` by :func:`jaxdeploy.design.sweeps.sweep`,
+    with the same stable callable as the sensitivity study."""
+    import jax.numpy as jnp
+
+    from .sweeps import sweep
+    from .wing import TRUE_DESIGN, wing_sensitivity
+
+    fn = wing_sensitivity.last_fn
+    out = sweep(fn, {k: jnp.asarray(v) for k, v in TRUE_DESIGN.items()}, {key: grid})
+    return out["tip"]

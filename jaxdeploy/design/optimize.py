@@ -298,7 +298,8 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     the same problem and optimiser is continued. ``progress``: a tqdm bar (default: only on a
     terminal). ``callback(iteration, record)``: called after every iteration (raise to
     interrupt). ``keep_outputs``: return the evaluator's outputs at the result in
-    ``result.outputs`` (in memory; they are not part of the JSON).
+    ``result.outputs`` and at the start in ``result.start_outputs`` (in memory; they are not
+    part of the JSON; the start's are None for a resumed run).
 
     History entry ``k`` describes the iterate after iteration ``k`` (entry 0: the start).
     """
@@ -316,6 +317,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     carry0 = problem.init_carry()
     history: dict = {}
     status, elapsed0, start = "max_steps", 0.0, 0
+    start_outputs = None
     resumed = checkpoint is not None and resume and os.path.exists(checkpoint)
     if resumed:
         template = _Iterate(u0, opt_state0, carry0, jnp.zeros(()), u0, *_record_template(problem, opt, u0, carry0))
@@ -325,6 +327,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     else:
         J, g, c, rec, out = _eval(problem, opt, u0, carry0)
         it = _Iterate(u0, opt_state0, c, J, g, rec, out)
+        start_outputs = jax.device_get(out) if keep_outputs else None
         _append(history, rec, 0, time.perf_counter() - t0, 1, bool(rec["ok"]))
         if not bool(rec["ok"]):
             raise ValueError("the initial design cannot be evaluated (solve failed or non-finite loss); "
@@ -373,7 +376,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     return DesignResult(
         values=as_numpy(problem.space.values(it.u)), space=problem.space, history=history, final=final,
         status=status, iterations=k, elapsed=elapsed0 + time.perf_counter() - t0, optimizer=opt.describe(),
-        problem=problem.describe(), outputs=outputs,
+        problem=problem.describe(), outputs=outputs, start_outputs=start_outputs,
     )
 
 

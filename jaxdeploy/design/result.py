@@ -32,7 +32,8 @@ def _jsonable(obj):
 
 @dataclasses.dataclass
 class DesignResult:
-    """See the module docstring. ``outputs`` (final evaluator outputs) is kept in memory only."""
+    """See the module docstring. ``outputs`` and ``start_outputs`` (evaluator outputs at the
+    result and at the start) are kept in memory only."""
 
     values: dict
     space: DesignSpace
@@ -45,6 +46,7 @@ class DesignResult:
     problem: dict = dataclasses.field(default_factory=dict)
     report: dict = dataclasses.field(default_factory=dict)
     outputs: dict | None = None
+    start_outputs: dict | None = None
 
     @property
     def scene(self):

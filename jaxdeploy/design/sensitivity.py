@@ -18,13 +18,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .params import DesignSpace
 
-__all__ = ["Sensitivity", "jacobian", "rank"]
+__all__ = ["Sensitivity", "jacobian", "rank", "evaluate"]
 
 
 @dataclasses.dataclass
@@ -59,12 +60,29 @@ class Sensitivity:
                 "jacobian": {k: np.asarray(v).tolist() for k, v in self.jac.items()}}
 
 
-def jacobian(fn, values: dict, keys=None) -> Sensitivity:
-    """Jacobians of ``fn(values) -> {name: array}`` w.r.t. the parameters ``keys`` (default all).
+def _with(base, keys, x):
+    v = dict(base)
+    v.update({k: x[i] for i, k in enumerate(keys)})
+    return v
 
-    ``fn`` must be traceable (e.g. a solve inside); it is evaluated with the other keys fixed.
-    Returns a :class:`Sensitivity`. Raises ``ValueError`` for keys missing from ``values``.
-    """
+
+@eqx.filter_jit
+def _outputs(fn, keys, base, x):
+    return fn(_with(base, keys, x))
+
+
+@eqx.filter_jit
+def _jacobian(fn, keys, base, x):
+    return jax.jacfwd(lambda y: fn(_with(base, keys, y)))(x)
+
+
+def evaluate(fn, values: dict, keys=None):
+    """``fn(values)`` through the same compiled path as :func:`jacobian` (for finite differences)."""
+    keys, base, x0 = _prepare(values, keys)
+    return jax.device_get(_outputs(fn, keys, base, x0))
+
+
+def _prepare(values, keys):
     keys = tuple(values) if keys is None else tuple(keys)
     if not keys:
         raise ValueError("keys must name at least one parameter, got none")
@@ -72,15 +90,19 @@ def jacobian(fn, values: dict, keys=None) -> Sensitivity:
     if missing:
         raise ValueError(f"keys {missing} are not in the design values {sorted(values)}")
     base = {k: jnp.asarray(v, float) for k, v in values.items()}
-    x0 = jnp.stack([base[k] for k in keys])
+    return keys, base, jnp.stack([base[k] for k in keys])
 
-    def f(x):
-        v = dict(base)
-        v.update({k: x[i] for i, k in enumerate(keys)})
-        return fn(v)
 
-    outputs = jax.jit(f)(x0)
-    jac = jax.jit(jax.jacfwd(f))(x0)
+def jacobian(fn, values: dict, keys=None) -> Sensitivity:
+    """Jacobians of ``fn(values) -> {name: array}`` w.r.t. the parameters ``keys`` (default all).
+
+    ``fn`` must be traceable (e.g. a solve inside) and stable (a module-level function or
+    one object reused across calls: it keys the compiled code). Other keys stay fixed.
+    Returns a :class:`Sensitivity`. Raises ``ValueError`` for keys missing from ``values``.
+    """
+    keys, base, x0 = _prepare(values, keys)
+    outputs = _outputs(fn, keys, base, x0)
+    jac = _jacobian(fn, keys, base, x0)
     return Sensitivity(keys, {k: float(base[k]) for k in keys}, jax.device_get(outputs), jax.device_get(jac))
 
 

@@ -19,12 +19,13 @@ gives four host devices to try it.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-__all__ = ["sweep", "sharded_sweep", "grid_of"]
+__all__ = ["sweep", "sharded_sweep", "grid_of", "output_shards"]
 
 
 def grid_of(grid: dict) -> tuple:
@@ -44,24 +45,41 @@ def grid_of(grid: dict) -> tuple:
     return keys, arr
 
 
-def _batched(fn, values, keys):
+def _base(values, keys):
     base = {k: jnp.asarray(v, float) for k, v in values.items()}
     missing = [k for k in keys if k not in base]
     if missing:
         raise ValueError(f"swept keys {missing} are not in the design values {sorted(base)}")
+    return base
 
+
+def _rows(fn, keys, base, arr):
     def one(row):
         v = dict(base)
         v.update({k: row[i] for i, k in enumerate(keys)})
         return fn(v)
 
-    return jax.vmap(one)
+    return jax.vmap(one)(arr)
+
+
+@eqx.filter_jit
+def _sweep_impl(fn, keys, base, arr):
+    return _rows(fn, keys, base, arr)
+
+
+@eqx.filter_jit
+def _sharded_impl(fn, keys, base, arr, sharding):
+    out = _rows(fn, keys, base, jax.lax.with_sharding_constraint(arr, sharding))
+    return jax.tree_util.tree_map(lambda a: jax.lax.with_sharding_constraint(a, sharding), out)
 
 
 def sweep(fn, values: dict, grid: dict) -> dict:
-    """``fn`` over the grid by ``vmap`` (one device): ``{name: array with leading axis G}``."""
+    """``fn`` over the grid by ``vmap`` (one device): ``{name: array with leading axis G}``.
+
+    ``fn``: a stable traceable callable (module-level function or an ``equinox.Module``);
+    it keys the compiled code, so repeated sweeps of one ``fn`` compile once per grid size."""
     keys, arr = grid_of(grid)
-    return jax.device_get(jax.jit(_batched(fn, values, keys))(jnp.asarray(arr)))
+    return jax.device_get(_sweep_impl(fn, keys, _base(values, keys), jnp.asarray(arr)))
 
 
 def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
@@ -70,6 +88,7 @@ def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
     Same result as :func:`sweep` (to round-off); see the module docstring for multi-host use.
     """
     keys, arr = grid_of(grid)
+    base = _base(values, keys)
     devices = list(jax.devices() if devices is None else devices)
     if not devices:
         raise ValueError("devices must hold at least one device")
@@ -81,10 +100,24 @@ def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
     mesh = Mesh(np.asarray(devices), ("sweep",))
     sharding = NamedSharding(mesh, PartitionSpec("sweep"))
     x = jax.make_array_from_callback(arr.shape, sharding, lambda idx: arr[idx])
-    f = jax.jit(_batched(fn, values, keys), in_shardings=sharding, out_shardings=sharding)
-    out = f(x)
+    out = _sharded_impl(fn, keys, base, x, sharding)
     if jax.process_count() > 1:  # pragma: no cover - multi-host only
         from jax.experimental import multihost_utils
 
         out = multihost_utils.process_allgather(out, tiled=True)
     return jax.tree_util.tree_map(lambda a: np.asarray(a)[:G], jax.device_get(out))
+
+
+def output_shards(fn, values: dict, grid: dict, devices=None) -> list:
+    """Device ids holding the shards of the first output of :func:`sharded_sweep` (a check
+    that the work was spread: one entry per device)."""
+    keys, arr = grid_of(grid)
+    devices = list(jax.devices() if devices is None else devices)
+    pad = (-arr.shape[0]) % len(devices)
+    if pad:
+        arr = np.concatenate([arr, np.repeat(arr[-1:], pad, axis=0)], axis=0)
+    sharding = NamedSharding(Mesh(np.asarray(devices), ("sweep",)), PartitionSpec("sweep"))
+    x = jax.make_array_from_callback(arr.shape, sharding, lambda idx: arr[idx])
+    out = _sharded_impl(fn, keys, _base(values, keys), x, sharding)
+    first = jax.tree_util.tree_leaves(out)[0]
+    return sorted(int(s.device.id) for s in first.addressable_shards)

@@ -1,0 +1,18 @@
+"""Design example: see :func:`jaxdeploy.design.examples.run_loop` (also ``jaxdeploy design loop``).
+
+Usage: ``python design_examples/design_loop.py [OUT_DIR]`` (default ``out/design``).
+"""
+
+import sys
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from jaxdeploy.cli._common import dump_json  # noqa: E402
+from jaxdeploy.design.examples import run_loop  # noqa: E402
+
+if __name__ == "__main__":
+    report, paths = run_loop(sys.argv[1] if len(sys.argv) > 1 else "out/design")
+    print(dump_json({k: v for k, v in report.items() if k not in ("jacobian",)}))
+    print(paths)
