@@ -3,6 +3,7 @@
 1. The paper's four shelled tubes (R_s = 9.1 mm), 10^4 volume steps: warm wall time (target <= 1 s).
 2. Cost against the number of tubes N (4 ... 1,000; thickness scatter 2 %, one supply): linear?
 3. Accuracy against time over the volume step (quiet shelled network), against 10^5 steps.
+4. Accuracy against cost over the rising-branch table size ``n_table``.
 
 Run: ``python benchmarks/bench_deploy.py [--quick]`` (CPU; float64).
 """
@@ -96,10 +97,33 @@ def main(argv=None):
         v = np.asarray(seq.injected)[:, 0]
         dp = np.abs(np.asarray(seq.pressure)[:, 0] - np.interp(v, v_ref, p_ref))
         lines.append(f"| {n} | {v_end / n * 1e6:.4f} | {t:.4f} | {e_nuc:.1e} | {e_cap:.1e} | {np.mean(dp) * 1e-3:.2e} |")
-    lines += ["", "Events (nucleation, capping) are resolved to one volume step, so their error is first order in",
-              "the step; the pressure between events is exact to the Newton tolerance, so the mean pressure error",
+    lines += ["", "Event volumes (nucleation, capping) are located inside the step, so their error is set by the",
+              "rising-branch table (n_table) and by two events sharing a step, not by the step itself;",
+              "the state changes take effect at the end of the step, and the pressure between events is exact to the Newton tolerance, so the mean pressure error",
               "comes from the steps next to events (where it is up to one pressure drop, P_m - P_p ~ 11 kPa) and",
               "falls with the step like the share of such steps.", ""]
+    # 4. The rising-branch table: two shelled tubes with H = 0.9 and 1.0 mm (the thin one nucleates
+    # while the thick one sits on its rising branch, read from the table).
+    from jaxdeploy.inflation import Element, Network
+    from jaxdeploy.inflation.paper import SHELL_LENGTH, paper_tube
+
+    net = Network(tuple(Element(paper_tube(thickness=h), SHELL_RADIUS, SHELL_LENGTH) for h in (0.9e-3, 1.0e-3)))
+    big = assemble(net, n_table=2049)
+    inj2 = linear_injection(1.02 * float(full_deployment_volume(big)[0]), 10_000)
+    ref2 = simulate(big, inj2, record=False)
+    lines += ["## 4. Accuracy against cost over the rising-branch table (2 tubes, H = 0.9 / 1.0 mm, 10^4 steps; "
+              "reference n_table = 2049)", "",
+              "| n_table | warm time (s) | max rel. error nucleation volumes | max abs. pressure error (kPa), rising branch |",
+              "|---|---|---|---|"]
+    p2 = np.asarray(ref2.pressure)[:, 0]
+    rising = np.asarray(ref2.injected)[:, 0] < 0.95 * float(ref2.nucleation_volume[0])
+    for n_table in (17, 33, 65, 129, 257):
+        t, seq = _timed(assemble(net, n_table=n_table), inj2, repeats=3, record=False)
+        e = np.max(np.abs(np.asarray(seq.nucleation_volume) - np.asarray(ref2.nucleation_volume))
+                   / np.asarray(ref2.nucleation_volume))
+        dp = np.max(np.abs(np.asarray(seq.pressure)[:, 0] - p2)[rising]) * 1e-3
+        lines.append(f"| {n_table} | {t:.3f} | {e:.1e} | {dp:.2e} |")
+    lines += ["", "The default n_table = 129. The CPU is shared with other jobs: timings vary by up to 2x run to run.", ""]
     text = "\n".join(lines)
     OUT.write_text(text + "\n")
     print(text)

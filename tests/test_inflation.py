@@ -68,8 +68,8 @@ def test_first_nucleation_volume_matches_the_peak_volume():
     m = model("shelled")
     seq = run("shelled")
     expected = float(np.sum(np.asarray(m.volume_scale) * (np.asarray(m.v_peak) - 1.0)))
-    dv = float(injection()[1] - injection()[0])
-    assert expected <= float(seq.nucleation_volume[0]) <= expected + dv * (1 + 1e-9)
+    # The event is located inside the volume step: exact, not merely to one step.
+    assert float(seq.nucleation_volume[0]) == pytest.approx(expected, rel=1e-12)
     # v_peak and P_m are those of the closed-form Gent tube at its pressure maximum.
     l1 = np.linspace(1.5, 1.7, 200001)
     p, v = gent_closed_end(l1)
@@ -140,5 +140,5 @@ def test_event_order_of_two_tubes_follows_their_peak_pressures(thick):
     v_thick = rising_volume(pm[thin] / pm[thick] * float(m.pm[thick]))
     S = float(m.volume_scale[0])
     expected = S * (float(m.v_peak[thin]) - 1.0) + S * (v_thick - 1.0)
-    dv = inj[1] - inj[0]
-    assert expected - 1e-3 * expected <= nuc[thin] <= expected + dv + 1e-3 * expected
+    # Located inside the step; the thick tube's volume comes from the rising-branch table.
+    assert nuc[thin] == pytest.approx(expected, rel=1e-4)

@@ -76,9 +76,8 @@ def test_gas_reduces_to_incompressible_as_dead_volume_vanishes():
             # The pocket delays nucleation by the volume it loses at P_m: V_d P_m / (P_a + P_m).
             pm = float(model("shelled").peak_pressure_pa()[0])
             shift = vd * pm / (101325.0 + pm)
-            dv = float(injection()[1])
             got = float(seq.nucleation_volume[0] - ref.nucleation_volume[0])
-            assert abs(got - shift) <= 1.5 * dv
+            assert got == pytest.approx(shift, rel=1e-8)
     assert errs[0] > errs[1] > errs[2] > errs[3]
     # First order in V_d: each decade of dead volume is a decade of pressure error.
     assert 8.0 < errs[1] / errs[2] < 12.0

@@ -36,9 +36,12 @@ or a front overshooting its cap within a step) is then given to the tubes in pro
 their compliance ``dV_i/dP``: the injected volume is conserved to rounding at every step
 (``volume_error``), and the constitutive mismatch is reported separately (``solve_residual``).
 
-A scan step, not an event solver (see ``benchmarks/bench_deploy.py``): events (nucleation,
-capping) are resolved to one volume step, so the step size is the accuracy knob; the cost is
-linear in the number of tubes and in the number of steps.
+A scan step, not an event solver (see ``benchmarks/bench_deploy.py``): the state changes of an
+event (nucleation, capping) take effect at the end of the step that contains it, so the pressure
+path is resolved to one volume step (the accuracy knob), while the recorded event volumes are
+located inside the step. Several events in one step are handled in order of the branches above
+(at most one quasi-static nucleation per supply per step). The cost is linear in the number of
+tubes and in the number of steps.
 """
 
 from __future__ import annotations
@@ -66,7 +69,10 @@ class Sequence(eqx.Module):
     (steps,): ``|sum_i dV_i + dV_supply - V_inj| / V_inj`` (relative; ``V_inj`` floored at
     ``1e-9 S``); ``solve_residual`` (steps,): the same before the compliance-weighted correction
     (the pressure solve's accuracy); ``nucleation_volume``/``cap_volume`` (tubes,): injected
-    volume of the tube's supply when it nucleated / reached its cap (``inf``: never);
+    volume of the tube's supply when it nucleated / reached its cap (``inf``: never), located
+    inside the step (exact up to the table's accuracy when one event falls in a step and the
+    supply is incompressible or stroke-driven; on the step grid for nucleations triggered by
+    fluctuations);
     ``final_*``: the last state; ``bracket_ok``: every Newton bracket held a root.
     """
 
@@ -257,9 +263,17 @@ def _step_fn(tubes: _Tubes, model: DeploymentModel, n_newton: int, record: bool)
         res = jnp.max(jnp.abs(rest2) / scale)
 
         vinj_si = xs["v_si"]
-        v_nuc = jnp.where(newly | triggered, tubes.spread(vinj_si), v_nuc)
+        # Events located inside the step (exact for an incompressible or stroke-driven supply):
+        # a quasi-static nucleation happened when the supply held sum dV(P_n) + dV_supply(P_n),
+        # i.e. at V_inj + f(P_n); a front capped when its overshoot (times the volume per unit
+        # ds of the tied fronts) was still to come. Triggered nucleations sit on the step grid.
+        to_si = model.volume_ref
+        v_event = tubes.spread(vinj + jnp.where(nucleate, f_cap, 0.0)) * to_si
+        v_nuc = jnp.where(newly, v_event, jnp.where(triggered, tubes.spread(vinj_si), v_nuc))
         capped_now = nuc_new & (s_new >= tubes.s_cap) & ~jnp.isfinite(v_cap)
-        v_cap = jnp.where(capped_now, tubes.spread(vinj_si), v_cap)
+        overshoot = jnp.where(tied, jnp.maximum(s + ds - tubes.s_cap, 0.0) * tubes.spread(denom), 0.0)
+        v_capped = jnp.where(newly, v_event, tubes.spread(vinj_si) - overshoot * to_si)
+        v_cap = jnp.where(capped_now, v_capped, v_cap)
         sv = jnp.where(nuc_new, s_new, 0.0)
         lengths = jnp.minimum(model.length * ((1.0 - sv) * l2r + sv * model.l2b), model.cap_length)
         out = dict(P=P * model.pressure_ref, err=err, res=res, ok=jnp.all(bracket_ok))
