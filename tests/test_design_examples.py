@@ -33,7 +33,7 @@ def test_wing_cli_matches_outline_below_one_percent(wing_run):
     assert data["history"]["loss"][0] > 100 * data["history"]["loss"][-1]
     # the JSON carries the designed scene
     lengths = {e["name"]: e["length"] for e in data["scene"]["elements"]}
-    assert lengths["le1"] == pytest.approx(data["values"]["length/le1"])
+    assert lengths["s1"] == pytest.approx(data["values"]["length/s1"])
     assert all(data["history"]["converged"])
 
 
@@ -44,7 +44,7 @@ def test_embedded_wing_target_is_the_model_at_the_true_design():
     res = optimize(prob, steps=0, progress=False, keep_outputs=True)
     np.testing.assert_allclose(res.start_outputs["outline"], W.WING_TARGET, atol=1e-9)
     assert res.final["loss"] < 1e-10
-    assert W.WING_TARGET.shape == (9 * (W.N_SEGMENTS + 1), 2)
+    assert W.WING_TARGET.shape == (len(W.OUTLINE) * (W.N_SEGMENTS + 1), 2)
 
 
 def test_loop_cli_reaches_target_amplitude(tmp_path):
@@ -58,7 +58,7 @@ def test_loop_cli_reaches_target_amplitude(tmp_path):
     assert os.path.exists(tmp_path / "loop.png")
 
 
-def test_wing_sensitivity_matches_finite_differences_and_ranks_spar_first():
+def test_wing_sensitivity_matches_finite_differences_and_ranks_spar_lengths_first():
     sens, ranking = W.wing_sensitivity()
     fn = W.wing_sensitivity.last_fn
     keys = list(W.TRUE_DESIGN)
@@ -72,8 +72,8 @@ def test_wing_sensitivity_matches_finite_differences_and_ranks_spar_first():
         scale = np.linalg.norm(np.asarray(sens.jac["tip"]) * np.abs([W.TRUE_DESIGN[q] for q in keys]), axis=0).max()
         assert np.linalg.norm((g - fd) * abs(W.TRUE_DESIGN[k])) < 1e-5 * scale, (k, g, fd)
     order = [k for k, _, _ in ranking]
-    # the spar's root element moves the tip most; the veins' pressure hardly at all
-    assert order[0] == "length/le1" and order[-1] == "pressure/veins"
+    # the spar's lengths move the tip most; some pressure least
+    assert set(order[:3]) == {"length/s1", "length/s2", "length/s3"} and order[-1].startswith("pressure/")
 
 
 def test_bad_cli_input_is_a_clean_error(capsys):
@@ -87,5 +87,5 @@ def test_shell_and_sensitivity_cli(tmp_path):
     assert main(["design", "sensitivity", "--out", str(tmp_path)]) == 0
     with open(tmp_path / "sensitivity.json") as fh:
         rep = json.load(fh)
-    assert rep["lengths_by_tip_motion"][0] == "length/le1"
+    assert rep["lengths_by_tip_motion"][0] in ("length/s1", "length/s2", "length/s3")
     assert os.path.exists(tmp_path / "shell.png") and os.path.exists(tmp_path / "sensitivity.png")

@@ -1,25 +1,25 @@
 """The wing network: outline matching (the README's main job) and its sensitivity study.
 
-Scene (an adapter in this module: ``jaxdeploy.scenes`` has no wing builder yet). A wing-like
-vein network deployed in a vertical plane (x: span, y: up) and loaded by its own weight:
+Scene: :func:`jaxdeploy.scenes.wing.wing_scene` (eight elements from a clamped root: spar
+``s1, s2, s3``, veins ``v1, v2, v3``, trailing edge ``t1, t2``, two closed loops, rigid and
+pinned joints, one supply ``P_<element>`` per element, ``B_eq = 1e-4 + 1e-8 P`` N m^2),
+deployed in a vertical plane under its own weight :data:`WEIGHT` (N/m, along -y): the shape
+depends on the lengths (geometry, loop closure) and on the pressures (sag through ``B_eq``).
 
-* a leading-edge spar of three elements ``le1, le2, le3`` (supply ``spar``), clamped at the
-  root (origin, tangent angle ``0.12`` rad), rigidly joined end to end with layout angles
-  ``0.12, 0.05, -0.10`` rad (the rigid joints keep these offsets);
-* three veins ``v1, v2, v3`` (supply ``veins``) rigidly attached at the spar's joints and at
-  its tip, swept back at ``-1.0, -0.8, -0.5`` rad, free at the trailing edge;
-* stiffness ``B_eq(P) = 2e-4 N m^2 + 1e-8 m^3 * P`` (a linear three-point-bending law of the
-  paper's form) and weight ``0.02 N/m`` for every element.
+Design: the 8 lengths ``length/<element>`` (m, bounds :data:`LENGTH_BOUNDS`) and the 8
+pressures ``pressure/P_<element>`` (Pa, bounds :data:`PRESSURE_BOUNDS`), 16 parameters.
 
-The outline is the connected path root -> ``le1`` -> out and back along ``v1`` -> ``le2`` ->
-``v2`` ... -> tip -> out and back along ``v3`` (every segment genuine, so the curve-to-curve
-distance needs no correspondences and no masking).
+Outline: the wing's boundary as one connected path, root -> ``s1, s2, s3`` (leading edge) ->
+``v3`` (tip) -> ``t2, t1`` reversed (trailing edge) -> ``v1`` reversed (inboard vein), see
+:data:`OUTLINE`; every segment is genuine, so the curve-to-curve distance needs no
+correspondences.
 
-Target (documented choice): the outline of this network at the "true" design
-:data:`TRUE_DESIGN` (lengths in m, pressures in Pa), computed by this model with
-:data:`N_SEGMENTS` segments per element and embedded below as :data:`WING_TARGET` (nothing
-perturbed; ``tests/test_design_wing.py`` regenerates it). The deliberately wrong start
-:data:`WRONG_START` changes every length by 20-30 % and both pressures by a factor 2.
+Target (documented choice): the outline of this model at the "true" design
+:data:`TRUE_DESIGN` (the scene's default lengths; spar at 150 kPa, veins 100 kPa, trailing
+edge 50 kPa) with :data:`N_SEGMENTS` segments per element, embedded below as
+:data:`WING_TARGET` (nothing perturbed; ``tests/test_design_examples.py`` regenerates it).
+The deliberately wrong start :data:`WRONG_START` changes every length by 10-20 % and sets
+every pressure to 100 kPa.
 """
 
 from __future__ import annotations
@@ -36,33 +36,35 @@ from .params import DesignSpace, Param
 from .problem import Problem
 
 __all__ = ["wing_scene", "wing_problem", "wing_design", "wing_sensitivity", "TRUE_DESIGN", "WRONG_START",
-           "WING_TARGET", "N_SEGMENTS", "OUTLINE", "ELEMENTS", "generate_target"]
+           "WING_TARGET", "N_SEGMENTS", "OUTLINE", "ELEMENTS", "generate_target", "WingOutputs"]
 
-ELEMENTS = ("le1", "le2", "le3", "v1", "v2", "v3")
-OUTLINE = ("le1", "v1", "-v1", "le2", "v2", "-v2", "le3", "v3", "-v3")
+ELEMENTS = ("s1", "s2", "s3", "v1", "v2", "v3", "t1", "t2")
+OUTLINE = ("s1", "s2", "s3", "v3", "-t2", "-t1", "-v1")
 N_SEGMENTS = 8
-WEIGHT = 0.02  # N/m
-_ANGLES = {"le1": 0.12, "le2": 0.05, "le3": -0.10, "v1": -1.0, "v2": -0.8, "v3": -0.5}
-
-TRUE_DESIGN = {
-    "length/le1": 0.20, "length/le2": 0.18, "length/le3": 0.14,
-    "length/v1": 0.18, "length/v2": 0.15, "length/v3": 0.10,
-    "pressure/spar": 1.2e5, "pressure/veins": 0.6e5,
-}
-WRONG_START = {
-    "length/le1": 0.26, "length/le2": 0.14, "length/le3": 0.18,
-    "length/v1": 0.13, "length/v2": 0.19, "length/v3": 0.13,
-    "pressure/spar": 0.6e5, "pressure/veins": 1.2e5,
-}
+WEIGHT = 0.01  # N/m
 LENGTH_BOUNDS = (0.03, 0.5)
 PRESSURE_BOUNDS = (1e4, 1e6)
 
 
+def _true_design():
+    from jaxdeploy.scenes.wing import DEFAULT_WING_LENGTHS
+
+    d = {f"length/{e}": float(L) for e, L in zip(ELEMENTS, DEFAULT_WING_LENGTHS)}
+    p = {"s": 1.5e5, "v": 1.0e5, "t": 0.5e5}
+    d.update({f"pressure/P_{e}": p[e[0]] for e in ELEMENTS})
+    return d
+
+
+TRUE_DESIGN = _true_design()
+_SCALE = {"s1": 1.15, "s2": 0.85, "s3": 1.2, "v1": 0.85, "v2": 1.15, "v3": 0.85, "t1": 1.1, "t2": 0.9}
+WRONG_START = {**{f"length/{e}": TRUE_DESIGN[f"length/{e}"] * _SCALE[e] for e in ELEMENTS},
+               **{f"pressure/P_{e}": 1.0e5 for e in ELEMENTS}}
+
+
 def wing_scene(design: dict | None = None):
-    """The wing network (see the module docstring) at ``design`` (keys as :data:`TRUE_DESIGN`;
-    default the true design). The layout places each element from its parent's end."""
-    from jaxdeploy.scene import Element, Joint, Scene, Supply, Support
-    from jaxdeploy.stiffness import LinearStiffness
+    """:func:`jaxdeploy.scenes.wing.wing_scene` at ``design`` (keys as :data:`TRUE_DESIGN`;
+    default the true design) with weight :data:`WEIGHT`."""
+    from jaxdeploy.scenes.wing import wing_scene as build
 
     d = dict(TRUE_DESIGN)
     if design:
@@ -70,23 +72,7 @@ def wing_scene(design: dict | None = None):
         if unknown:
             raise ValueError(f"wing design has unknown keys {unknown}; keys are {sorted(TRUE_DESIGN)}")
         d.update({k: float(v) for k, v in design.items()})
-    law = LinearStiffness(2e-4, 1e-8)
-    L = {e: d[f"length/{e}"] for e in ELEMENTS}
-    starts, p = {}, np.zeros(2)
-    joints_at = []
-    for e in ("le1", "le2", "le3"):
-        starts[e] = p.copy()
-        p = p + L[e] * np.array([math.cos(_ANGLES[e]), math.sin(_ANGLES[e])])
-        joints_at.append(p.copy())
-    for v, j in zip(("v1", "v2", "v3"), joints_at):
-        starts[v] = j
-    els = [Element(e, L[e], "spar" if e.startswith("le") else "veins", law, start=tuple(starts[e]),
-                   angle=_ANGLES[e], weight=WEIGHT) for e in ELEMENTS]
-    joints = [Joint("J1", "rigid", [("le1", 1.0), ("le2", 0.0), ("v1", 0.0)]),
-              Joint("J2", "rigid", [("le2", 1.0), ("le3", 0.0), ("v2", 0.0)]),
-              Joint("tip", "rigid", [("le3", 1.0), ("v3", 0.0)])]
-    return Scene(elements=els, supplies=[Supply("spar", d["pressure/spar"]), Supply("veins", d["pressure/veins"])],
-                 joints=joints, supports=[Support("root", "clamped", "le1", 0.0, (0.0, 0.0), _ANGLES["le1"])])
+    return build([d[f"length/{e}"] for e in ELEMENTS], [d[f"pressure/P_{e}"] for e in ELEMENTS], weight=WEIGHT)
 
 
 def _space(start):
@@ -101,8 +87,8 @@ def _evaluator(scene, n_segments=N_SEGMENTS, **kw):
     from .scene_eval import SceneEvaluator
 
     return SceneEvaluator(assemble(scene, n_segments), outline=OUTLINE,
-                          points=(("tip", "le3", 1.0), ("v1_end", "v1", 1.0), ("v2_end", "v2", 1.0),
-                                  ("v3_end", "v3", 1.0)), **kw)
+                          points=(("tip", "s3", 1.0), ("T1", "v1", 1.0), ("T2", "v2", 1.0),
+                                  ("T3", "v3", 1.0)), **kw)
 
 
 def generate_target(design=None, n_segments=N_SEGMENTS):
@@ -122,7 +108,7 @@ def generate_target(design=None, n_segments=N_SEGMENTS):
 
 
 def wing_problem(target=None, start=None, smoothing=1e-3):
-    """The outline-matching problem: 8 parameters (6 lengths, 2 pressures) from ``start``
+    """The outline-matching problem: 16 parameters (8 lengths, 8 pressures) from ``start``
     (default :data:`WRONG_START`) to match ``target`` (default :data:`WING_TARGET`)."""
     start = dict(WRONG_START if start is None else start)
     target = WING_TARGET if target is None else target
@@ -168,7 +154,7 @@ def start_outline(start=None, n_segments=N_SEGMENTS):
 
 
 def wing_sensitivity(design=None, n_segments=N_SEGMENTS):
-    """Jacobian of the tip position (and every vein end) w.r.t. the 6 lengths and 2 pressures.
+    """Jacobian of the tip position (and the trailing-edge joints) w.r.t. the 8 lengths and 8 pressures.
 
     Returns ``(sensitivity, ranking)`` with ranking by ``|d tip / d ln x|`` (m per 100 %
     change of each parameter, first order): which lengths move the tip most."""
@@ -194,7 +180,7 @@ def wing_sensitivity(design=None, n_segments=N_SEGMENTS):
 
 
 class WingOutputs(eqx.Module):
-    """``values -> {tip, v1_end, v2_end, v3_end, converged}`` (m), warm-started from ``y0``:
+    """``values -> {tip, T1, T2, T3, converged}`` (m), warm-started from ``y0``:
     an ``equinox.Module`` so that compiled Jacobians and sweeps are keyed by its structure."""
 
     ev: eqx.Module
@@ -205,91 +191,73 @@ class WingOutputs(eqx.Module):
 
         outs, _, diag = self.ev(values, (jax.lax.stop_gradient(self.y0),))
         pts = outs["points"]
-        return {"tip": pts["tip"], "v1_end": pts["v1_end"], "v2_end": pts["v2_end"], "v3_end": pts["v3_end"],
+        return {"tip": pts["tip"], "T1": pts["T1"], "T2": pts["T2"], "T3": pts["T3"],
                 "converged": diag["converged"].astype(float)}
 
 
 # Embedded target: generate_target() at TRUE_DESIGN with N_SEGMENTS = 8 (see the module doc).
 WING_TARGET = np.array([
-    [-0.000000000000, 0.000000000000],
-    [0.024933127924, 0.001827329183],
-    [0.049931274568, 0.001522921020],
-    [0.074831514815, -0.000708230176],
-    [0.099517508824, -0.004658128882],
-    [0.123913020705, -0.010122467825],
-    [0.147975365812, -0.016905059359],
-    [0.171689212086, -0.024820455426],
-    [0.195060971839, -0.033695186186],
-    [0.195060971839, -0.033695186186],
-    [0.196643382829, -0.056139472218],
-    [0.198214927913, -0.078584521695],
-    [0.199778508595, -0.101030127400],
-    [0.201336567708, -0.123476117060],
-    [0.202891096960, -0.145922351461],
-    [0.204443641990, -0.168368723193],
-    [0.205995305436, -0.190815155884],
-    [0.207546748508, -0.213261603808],
-    [0.207546748508, -0.213261603808],
-    [0.205995305436, -0.190815155884],
-    [0.204443641990, -0.168368723193],
-    [0.202891096960, -0.145922351461],
-    [0.201336567708, -0.123476117060],
-    [0.199778508595, -0.101030127400],
-    [0.198214927913, -0.078584521695],
-    [0.196643382829, -0.056139472218],
-    [0.195060971839, -0.033695186186],
-    [0.195060971839, -0.033695186186],
-    [0.215168114897, -0.043792354009],
-    [0.234995692475, -0.054428009483],
-    [0.254567334899, -0.065527595639],
-    [0.273909440801, -0.077022504917],
-    [0.293050237179, -0.088849588834],
-    [0.312018997549, -0.100950668539],
-    [0.330845394097, -0.113272064282],
-    [0.349558962457, -0.125764156149],
-    [0.349558962457, -0.125764156149],
-    [0.351961932438, -0.144359538244],
-    [0.354355354565, -0.162956151659],
-    [0.356741771135, -0.181553665363],
-    [0.359123327286, -0.200151802106],
-    [0.361501774708, -0.218750336668],
-    [0.363878474121, -0.237349094688],
-    [0.366254396785, -0.255947951951],
-    [0.368630125272, -0.274546834019],
-    [0.368630125272, -0.274546834019],
-    [0.366254396785, -0.255947951951],
-    [0.363878474121, -0.237349094688],
-    [0.361501774708, -0.218750336668],
-    [0.359123327286, -0.200151802106],
-    [0.356741771135, -0.181553665363],
-    [0.354355354565, -0.162956151659],
-    [0.351961932438, -0.144359538244],
-    [0.349558962457, -0.125764156149],
-    [0.349558962457, -0.125764156149],
-    [0.362430503904, -0.137620522404],
-    [0.375253403746, -0.149529478683],
-    [0.388035640312, -0.161482069547],
-    [0.400784585702, -0.173470163284],
-    [0.413506989256, -0.185486420929],
-    [0.426208964302, -0.197524270818],
-    [0.438895977716, -0.209577888143],
-    [0.451572841894, -0.221642179031],
-    [0.451572841894, -0.221642179031],
-    [0.456550795493, -0.233108214874],
-    [0.461523297694, -0.244576615890],
-    [0.466491795573, -0.256046752281],
-    [0.471457513062, -0.267518092648],
-    [0.476421451266, -0.278990203069],
-    [0.481384388677, -0.290462746478],
-    [0.486346881301, -0.301935482287],
-    [0.491309262731, -0.313408266193],
-    [0.491309262731, -0.313408266193],
-    [0.486346881301, -0.301935482287],
-    [0.481384388677, -0.290462746478],
-    [0.476421451266, -0.278990203069],
-    [0.471457513062, -0.267518092648],
-    [0.466491795573, -0.256046752281],
-    [0.461523297694, -0.244576615890],
-    [0.456550795493, -0.233108214874],
-    [0.451572841894, -0.221642179031],
+    [0.000000000000, -0.000000000000],
+    [0.021868134445, -0.000548015433],
+    [0.043687233179, -0.002110883130],
+    [0.065419312783, -0.004607348846],
+    [0.087036319157, -0.007957074272],
+    [0.108519003401, -0.012081380599],
+    [0.129855828580, -0.016903777956],
+    [0.151041929404, -0.022350314183],
+    [0.172078138678, -0.028349774523],
+    [0.172078138678, -0.028349774523],
+    [0.192999819082, -0.034737177287],
+    [0.213845156563, -0.041369486862],
+    [0.234625410456, -0.048202983271],
+    [0.255352531526, -0.055195985283],
+    [0.276038880642, -0.062308691185],
+    [0.296696983210, -0.069503023904],
+    [0.317339314790, -0.076742483272],
+    [0.337978113796, -0.083992007437],
+    [0.337978113796, -0.083992007437],
+    [0.358612494144, -0.091254098916],
+    [0.379236222549, -0.098546386052],
+    [0.399855389836, -0.105851559929],
+    [0.420475665482, -0.113153604663],
+    [0.441102263330, -0.120437771479],
+    [0.461739916083, -0.127690558106],
+    [0.482392857681, -0.134899693167],
+    [0.503064812779, -0.142054125183],
+    [0.503064812779, -0.142054125183],
+    [0.498203116008, -0.156244400180],
+    [0.493379573300, -0.170447689790],
+    [0.488588331136, -0.184661907972],
+    [0.483823670091, -0.198885058296],
+    [0.479080004720, -0.213115224804],
+    [0.474351883676, -0.227350563626],
+    [0.469633990084, -0.241589295314],
+    [0.464921142195, -0.255829697863],
+    [0.464921142195, -0.255829697863],
+    [0.452745829159, -0.252740306683],
+    [0.440570863226, -0.249649547892],
+    [0.428396492769, -0.246556444378],
+    [0.416222867345, -0.243460409914],
+    [0.404050037400, -0.240361249302],
+    [0.391877953894, -0.237259158316],
+    [0.379706467967, -0.234154723473],
+    [0.367535330767, -0.231048921701],
+    [0.367535330767, -0.231048921701],
+    [0.347405215024, -0.227214822697],
+    [0.327277022607, -0.223370639426],
+    [0.307152142486, -0.219509153298],
+    [0.287031425996, -0.215626030465],
+    [0.266915176825, -0.211719830996],
+    [0.246803138367, -0.207792009200],
+    [0.226694482587, -0.203846906197],
+    [0.206587804519, -0.199891735901],
+    [0.206587804519, -0.199891735901],
+    [0.202643754081, -0.178375228491],
+    [0.198664960497, -0.156865118621],
+    [0.194616346927, -0.135368040839],
+    [0.190462531225, -0.113891042908],
+    [0.186167849092, -0.092441769485],
+    [0.181696373884, -0.071028653541],
+    [0.177011935213, -0.049661116028],
+    [0.172078138678, -0.028349774523],
 ])
