@@ -7,7 +7,8 @@ dimensionless pressure ``p_i = P / c_i`` where ``P`` is its supply's pressure):
   to the peak, constant ``v_peak`` beyond);
 * **nucleated** with bulged fraction ``s_i`` of its reference length:
   ``V_i = S_i [(1 - s_i) v_r(p_i) + s_i v_b]`` (the unbulged part stays on the rising branch, the
-  bulged part is held by the shell or by the Gent stiffening branch at ``v_b``); the front
+  bulged part is held at ``v_b`` by the shell, or by the steep Gent stiffening branch near
+  locking for a bare tube: the bulged phase's own compliance is neglected); the front
   advances (``s_i`` grows) only while ``P`` equals the front pressure ``c_i P_p,i`` (times the
   declared fluctuation factor), and never recedes;
 * **capped**: ``s_i = s_cap``, the deployed length ``L [(1 - s) l2 + s l2b]`` has reached ``L_s``
@@ -24,8 +25,8 @@ same ``ds``, the quasi-static limit of a front velocity proportional to the over
 if ``P_n < P_f``, the unnucleated tube with the lowest ``P_m`` (first index on ties) nucleates
 and takes it: one nucleation per supply per step (hysteresis: after a nucleation at ``P_m`` the
 pressure falls to the plateau and the other tubes stay uniform unless fluctuations lift the
-plateau above their ``P_m``). With the ``"fluctuations"`` effect the front pressure carries the factor ``1 + F xi(V)`` and
-an excursion of the plateau above an unnucleated tube's ``P_m`` nucleates it at once (at
+plateau above their ``P_m``). With the ``"fluctuations"`` effect the front pressure carries
+the factor ``1 + F xi(V)`` and an excursion of the plateau above an unnucleated tube's ``P_m`` nucleates it at once (at
 ``s = 0``, so without a volume jump): the excursions are read as transient pressure spikes
 (stick-slip of the front in the wrinkled shell, fast compared with the injection) that every
 tube on the supply sees, and a tube pushed past its peak needs no extra injected volume to
@@ -34,7 +35,10 @@ bracketed (``[0, P_c]``), safeguarded Newton iteration warm-started from the pre
 (``n_newton`` iterations; the accuracy of ``P``). Whatever volume is left (Newton's residual,
 or a front overshooting its cap within a step) is then given to the tubes in proportion to
 their compliance ``dV_i/dP``: the injected volume is conserved to rounding at every step
-(``volume_error``), and the constitutive mismatch is reported separately (``solve_residual``).
+(``volume_error``), and the constitutive mismatch is reported separately (``solve_residual``:
+at rounding level except at the few steps where a front caps, up to ~2e-3 of ``V_inj`` there
+for the paper's network at 10^4 steps; the next step re-solves from scratch, so nothing
+accumulates).
 
 A scan step, not an event solver (see ``benchmarks/bench_deploy.py``): the state changes of an
 event (nucleation, capping) take effect at the end of the step that contains it, so the pressure
