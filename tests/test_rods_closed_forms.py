@@ -52,7 +52,7 @@ def test_cantilever_large_deflection_and_order():
     errs = []
     for n in (N, 2 * N):
         m = assemble(cantilever_scene(load), n)
-        eq = solve(m, stability=False)
+        eq = solve(m)
         assert bool(eq.converged)
         errs.append(np.linalg.norm(tip(m, eq) - ref))
     assert errs[1] < 1e-3
@@ -110,7 +110,7 @@ def test_convergence_order_two():
     errs = []
     for n in (8, 16, 32):
         m, g = pinned_elastica(n, end_slope=slope)
-        amp, eq = solve_pinned_elastica(m, g)
+        amp, eq = solve_pinned_elastica(m, g, stability=True)
         assert bool(eq.converged)
         errs.append(abs(float(amp) - a))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -126,6 +126,6 @@ def test_three_point_bending_small_deflection_and_softening():
     assert bool(eq.converged) and bool(eq.stable)
     assert float(midspan_deflection(eq)) == pytest.approx(1e-5 * L**3 / (48 * B), rel=4 / N**2)
     F = 48 * B * 0.1 / L**2  # linear-law force for delta = 0.1 L
-    big = solve(m.with_scene(three_point_bending_scene(F, P, L)), eq, load_steps=4)
+    big = solve(m.with_scene(three_point_bending_scene(F, P, L)), eq)
     assert bool(big.converged)
     assert float(midspan_deflection(big)) > 0.1 * L * 1.03  # softer than the linear law

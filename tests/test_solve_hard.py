@@ -39,7 +39,7 @@ def test_gravity_cantilever_closed_form():
     s = Scene([Element("rod", L, "p", ConstantStiffness(B), weight=w)], [Supply("p", 0.0)],
               supports=[Support("c", "clamped", "rod", 0.0, (0.0, 0.0))])
     m = assemble(s, N)
-    eq = solve(m, stability=False)
+    eq = solve(m)
     assert -float(tip(m, eq)[1]) == pytest.approx(w * L**4 / (8 * B), rel=4 / N**2)
 
 
@@ -150,7 +150,7 @@ def test_tension_only_tie():
 
 def test_float32_finite_with_documented_accuracy():
     m64, g64 = pinned_elastica(N, end_slope=1.0)
-    a64, _ = solve_pinned_elastica(m64, g64)
+    a64, _ = solve_pinned_elastica(m64, g64, stability=True)
     with jax.enable_x64(False):
         m32, g32 = pinned_elastica(N, end_slope=1.0)
         a32, eq = solve_pinned_elastica(m32, g32, stability=True)
