@@ -264,7 +264,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "RESULTS_rods.md"))
     args = ap.parse_args(argv)
     quick = args.quick
-    reps = 5 if quick else 20
+    reps = 5 if quick else 50
     cap = args.pe_cap if args.pe_cap is not None else (20.0 if quick else 120.0)
     segs = [10, 50, 100] if quick else [10, 20, 50, 100, 200, 400]
     newton_tols = [1e-4, 1e-8] if quick else [1e-4, 1e-6, 1e-8, 1e-10]
@@ -408,6 +408,8 @@ def main(argv=None):
     emit(f"| warm solve <= 5 ms | {fmt_t(ref_t)}{inside} | {'yes' if ref_t <= 5e-3 else 'no'}"
          f"{'' if tj is None or ref_t <= 5e-3 else (' (yes inside jit)' if tj <= 5e-3 else '')} |")
     emit()
+    load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    emit(f"Load average at the end: {load1:.1f} (on {os.cpu_count()} cores).")
     Path(args.out).write_text("\n".join(out) + "\n")
     print(f"wrote {args.out}")
 
