@@ -253,3 +253,24 @@ def extrema(tube: Tube, *, n_grid=256, lambda_max=20.0, rtol=None, atol=None) ->
         l1_max=l1_max,
         converged=ok_p & ok_v,
     )
+
+
+#: Branch labels of :func:`uniform_path`.
+RISING, FALLING, STIFFENING = 0, 1, 2
+
+
+def uniform_path(tube: Tube, l1_end, n=400, *, ext: Extrema | None = None):
+    """Sample the uniform path on ``l1 in [1, l1_end]``: dict of arrays ``l1, l2, p, v, branch``.
+
+    ``branch`` labels each sample: :data:`RISING` up to the peak, :data:`FALLING` between the
+    peak and the valley (unstable under pressure control), :data:`STIFFENING` beyond the
+    valley. Pass ``ext`` (from :func:`extrema`) to reuse a computed set of extrema.
+    """
+    ext = extrema(tube) if ext is None else ext
+    l1 = jnp.linspace(1.0, l1_end, n)
+    l2 = jax.vmap(lambda x: axial_stretch(tube, x))(l1)
+    p = jax.vmap(lambda x: pressure(tube, x))(l1)
+    after_peak = ext.has_peak & (l1 > ext.lambda_peak)
+    after_valley = ext.has_valley & (l1 > ext.lambda_valley)
+    branch = jnp.where(after_valley, STIFFENING, jnp.where(after_peak, FALLING, RISING))
+    return dict(l1=l1, l2=l2, p=p, v=l1**2 * l2, branch=branch)

@@ -93,3 +93,16 @@ def test_stretch_limit_is_gent_locking():
     l2 = float(axial_stretch(tube, lock))
     assert lock**2 + l2**2 + (lock * l2) ** -2 == pytest.approx(53.0, rel=1e-12)
     assert np.isfinite(float(pressure(tube, lock * (1 - 1e-9))))
+
+
+def test_uniform_path_branches_follow_the_slope():
+    from jaxdeploy.tube import FALLING, RISING, STIFFENING, uniform_path
+
+    tube = Tube(material=Gent(1.0, 97.2))
+    path = uniform_path(tube, 7.0, n=200)
+    slope = np.asarray(jax.vmap(lambda x: pressure_slope(tube, x))(path["l1"]))
+    branch = np.asarray(path["branch"])
+    assert set(branch.tolist()) == {RISING, FALLING, STIFFENING}
+    assert np.all(slope[branch == FALLING] < 0)
+    assert np.all(slope[(branch != FALLING)][1:] > 0)
+    np.testing.assert_allclose(path["v"], path["l1"] ** 2 * path["l2"], rtol=1e-15)

@@ -8,7 +8,7 @@ import numpy as np
 
 from jaxdeploy.bulging import SHELL_MODELS, bulge, contact_axial_stretch, maxwell
 from jaxdeploy.plot._style import new_figure, save
-from jaxdeploy.tube import Tube, axial_stretch, pressure
+from jaxdeploy.tube import Tube, uniform_path
 
 
 def master_curve_figure(tube: Tube, path, *, n_points=1000, ratio_max=7.0):
@@ -43,14 +43,12 @@ def master_curve_figure(tube: Tube, path, *, n_points=1000, ratio_max=7.0):
 
 
 def _uniform_curve(tube, l1_max, n=600):
-    l1 = jnp.linspace(1.0, l1_max, n)
-    p = jax.vmap(lambda x: pressure(tube, x))(l1)
-    v = l1**2 * jax.vmap(lambda x: axial_stretch(tube, x))(l1)
-    return np.asarray(v), np.asarray(p)
+    path = uniform_path(tube, l1_max, n)
+    return np.asarray(path["v"]), np.asarray(path["p"])
 
 
 def pv_figure(tube: Tube, path, *, shell_ratio=2.46, shell_model="sliding"):
-    """``P(v)`` without and with a shell, the Maxwell lines drawn and the equal areas shaded.
+    """``P(v)`` without (left) and with (right) a shell, Maxwell lines drawn, equal areas shaded.
 
     ``v = l1^2 l2`` and ``p = P R / (mu H)``. With a shell, the uniform path is followed up to
     the contact volume ``v_b*``; beyond it the sliding reading rises along the contact branch
@@ -58,38 +56,40 @@ def pv_figure(tube: Tube, path, *, shell_ratio=2.46, shell_model="sliding"):
     """
     free = bulge(tube)
     shell = bulge(tube, shell_ratio, shell_model=shell_model)
-    l1_end = float(free.lambda_bulge_hoop) * 1.08
-    v, p = _uniform_curve(tube, l1_end)
-    fig, ax = new_figure()
-    ax.plot(v, p, color="tab:blue", lw=2, label="no shell: uniform path")
+    fig, (ax0, ax1) = new_figure(10.0, 4.2, ncols=2)
+    p_top = float(free.p_peak) * 1.25
+
+    v, p = _uniform_curve(tube, float(free.lambda_bulge_hoop) * 1.08)
     vu, vb, pp = float(free.v_unbulged), float(free.v_bulge), float(free.p_prop)
-    ax.hlines(pp, vu, vb, color="tab:blue", ls="--", lw=1)
+    ax0.plot(v, p, color="tab:blue", lw=2, label="uniform path")
+    ax0.hlines(pp, vu, vb, color="tab:blue", ls="--", lw=1, label=f"$P_p$ = {pp:.4f}")
     sel = (v >= vu) & (v <= vb)
-    ax.fill_between(v[sel], p[sel], pp, color="tab:blue", alpha=0.18, lw=0)
+    ax0.fill_between(v[sel], p[sel], pp, color="tab:blue", alpha=0.2, lw=0)
+    ax0.set_title("free core: equal areas (shaded)")
+    ax0.set_xlim(0, vb * 1.08)
 
     ls = float(shell_ratio)
     v_s, p_s = _uniform_curve(tube, ls, n=400)
     if shell_model == "sliding":
-        p_c = np.linspace(float(shell.p_prop) * 0.9, float(free.p_peak) * 1.3, 100)
+        p_c = np.linspace(float(p_s[-1]), p_top, 120)
         l2_c = np.asarray(jax.vmap(lambda q: contact_axial_stretch(tube, ls, q))(jnp.asarray(p_c)))
         v_c, pc = ls**2 * l2_c, p_c
-        keep = v_c >= v_s[-1]
-        v_c, pc = v_c[keep], pc[keep]
     else:
         v_c = np.array([v_s[-1], v_s[-1]])
-        pc = np.array([p_s[-1], float(free.p_peak) * 1.3])
-    ax.plot(np.r_[v_s, v_c], np.r_[p_s, pc], color="tab:red", lw=2, label=f"shell $R_s/R$ = {ls:g} ({shell_model})")
+        pc = np.array([p_s[-1], p_top])
+    vv, pv = np.r_[v_s, v_c], np.r_[p_s, pc]
     vu_s, vb_s, pp_s = float(shell.v_unbulged), float(shell.v_bulge), float(shell.p_prop)
-    ax.hlines(pp_s, vu_s, vb_s, color="tab:red", ls="--", lw=1)
-    vv = np.r_[v_s, v_c]
-    pv = np.r_[p_s, pc]
+    ax1.plot(v[v <= vb_s * 2], p[v <= vb_s * 2], color="tab:blue", lw=1, alpha=0.5, label="no shell")
+    ax1.plot(vv, pv, color="tab:red", lw=2, label=f"shell $R_s/R$ = {ls:.3g} ({shell_model})")
+    ax1.hlines(pp_s, vu_s, vb_s, color="tab:red", ls="--", lw=1, label=f"$P_p^*$ = {pp_s:.4f}")
     sel = (vv >= vu_s) & (vv <= vb_s)
-    ax.fill_between(vv[sel], pv[sel], pp_s, color="tab:red", alpha=0.18, lw=0)
-    ax.axhline(float(free.p_peak), color="0.5", lw=0.6, ls=":")
-    ax.set_xlabel(r"volume per reference length $v = \lambda_1^2 \lambda_2$")
-    ax.set_ylabel(r"pressure $P R / (\mu H)$")
-    ax.set_ylim(0, float(free.p_peak) * 1.25)
-    ax.set_xlim(0, max(vb, vb_s) * 1.08)
-    ax.set_title("Maxwell construction: equal areas (shaded)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax1.fill_between(vv[sel], pv[sel], pp_s, color="tab:red", alpha=0.25, lw=0)
+    ax1.set_xlim(0, vb_s * 1.6)
+    ax1.set_title(f"core in a shell: drop {float(shell.drop):.3f} (free {float(free.drop):.3f})")
+    for ax in (ax0, ax1):
+        ax.axhline(float(free.p_peak), color="0.5", lw=0.6, ls=":")
+        ax.set_xlabel(r"volume per reference length $v = \lambda_1^2 \lambda_2$")
+        ax.set_ylabel(r"pressure $P R / (\mu H)$")
+        ax.set_ylim(0, p_top)
+        ax.legend(loc="lower right", fontsize=8)
     return save(fig, path)
