@@ -46,6 +46,17 @@ def test_pinned_chord_matches_elliptic_closed_form(ratio):
     assert abs(float(res.end_state[0, 5])) < 1e-8 * B / L
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("mode, direction", [(2, 1.0), (3, 1.0), (1, -1.0)])
+def test_guess_selects_mode_and_side(mode, direction):
+    # mode n: n half-waves, each a first-mode elastica of length L/n and chord d/n (force n^2 times)
+    res = c.solve_elastica_chord(B, L, 0.6 * L, mode=mode, direction=direction, config=CFG)
+    cf = c.pinned_elastica(B, L / mode, chord=0.6 * L / mode)
+    assert abs(-float(res.start_state[0, 3]) / cf.force - 1.0) < 1e-8
+    assert abs(float(jnp.max(jnp.abs(res.y))) - cf.amplitude) / L < 1e-8
+    assert np.sign(float(res.start_state[0, 2])) == direction
+
+
 @pytest.mark.parametrize("load_ratio", [1.05, 1.6, 3.0])
 def test_pinned_force_matches_elliptic_closed_form(load_ratio):
     F = load_ratio * F_EULER
