@@ -35,7 +35,6 @@ effect has no parameters (e.g. no weights, no gravity function call) in the comp
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 

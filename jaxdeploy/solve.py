@@ -19,6 +19,11 @@ Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on
 space of the active constraint Jacobian (equalities and taut ties), in units of
 ``B_ref / L_ref`` per (dimensionless coordinate)^2. ``stable`` is ``min_eigenvalue > -stability_tol``.
 
+Precision: float64 is the reference (tolerances 1e-10 on the dimensionless residual and
+step, ``converged`` requires ``max|r| <= 1e-8``). In float32 the defaults become 1e-5
+(``converged``: ``max|r| <= 1e-3``) and positions are good to ~1e-5 relative (tested on
+the pinned elastica: amplitude within 1e-5 of float64 at 16 segments).
+
 Branch choice at bifurcations (documented behaviour): Newton follows the branch it starts
 on. To pick a buckled branch, either declare an imperfection in the scene (a small natural
 curvature or transverse load), or start from an initial mode: :func:`perturb` adds the

@@ -1,6 +1,5 @@
 """Discrete rods against closed forms: cantilever, Euler load, pinned elastica, 3-point bending, order 2."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 from scipy.integrate import solve_bvp

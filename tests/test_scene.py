@@ -1,8 +1,6 @@
 """Scene description: validation before tracing, JSON round trip, declared effects."""
 
-import json
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 

@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pytest
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk

@@ -10,14 +10,13 @@ scipy's ``ellipk(m)`` takes ``m = k^2``). Euler load ``pi^2 B / L^2``.
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import _validate as V
 from ..rods import Model, assemble
 from ..scene import Element, PointLoad, Scene, Supply, Support
-from ..solve import Equilibrium, solve
+from ..solve import solve
 from ..stiffness import ConstantStiffness
 
 __all__ = ["pinned_elastica_scene", "pinned_elastica", "solve_pinned_elastica", "pinned_elastica_closed_form",

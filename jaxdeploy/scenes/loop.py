@@ -22,7 +22,6 @@ Contact between the two elements is not modelled.
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
