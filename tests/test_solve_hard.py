@@ -158,3 +158,20 @@ def test_float32_finite_with_documented_accuracy():
         assert np.all(np.isfinite(np.asarray(eq.y))) and bool(eq.converged) and bool(eq.stable)
         # documented float32 accuracy: ~1e-5 relative on positions
         assert abs(float(a32) - float(a64)) < 1e-5
+
+
+def test_rigid_interior_t_joint_transmits_the_moment():
+    """Element 'b' rigidly fixed upright at the midpoint of a clamped beam 'a'; a small
+    horizontal tip force F on 'b' puts the moment M = F l_b into 'a' at L/2:
+    tip deflection of 'a' = 3 M L^2 / (8 B) (Euler-Bernoulli)."""
+    L, lb, F = 1.0, 0.3, 1e-5
+    s = Scene([Element("a", L, "p", ConstantStiffness(1.0)),
+               Element("b", lb, "p", ConstantStiffness(1.0), start=(0.5, 0.0), angle=np.pi / 2)], [Supply("p", 0.0)],
+              joints=[Joint("t", "rigid", [("a", 0.5), ("b", 0.0)])],
+              supports=[Support("c", "clamped", "a", 0.0, (0.0, 0.0))],
+              loads=[PointLoad("f", "b", 1.0, (F, 0.0))])
+    m = assemble(s, N)
+    eq = solve(m)
+    assert bool(eq.converged) and bool(eq.stable)
+    assert -float(eq.nodes[0, -1, 1]) == pytest.approx(3 * F * lb * L**2 / 8, rel=4 / N**2)
+    assert float(eq.nodes[1, 0, 0]) == pytest.approx(0.5, abs=1e-9)  # b's base stays on a
