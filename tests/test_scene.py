@@ -131,3 +131,22 @@ def test_rigid_interior_joint_is_a_constraint():
     m = assemble(s, 4)
     assert "angle_constraints" in m.effects and len(m.hard) == 1 and len(m.springs) == 2
     assert float(s.joints[0].offsets[1]) == pytest.approx(np.pi / 2)
+
+
+def test_rod_scene_cli(tmp_path, capsys):
+    import json as _json
+
+    from jaxdeploy.cli import main
+    from jaxdeploy.scenes import cantilever_scene
+
+    p = tmp_path / "cantilever.json"
+    cantilever_scene((0.0, -1e-6), 0.5, 2e-3).save(p)
+    rc = main(["rod-scene", str(p), "--n-segments", "32", "--json", "--no-plot"])
+    out = _json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["converged"] and out["stable"]
+    tip_y = out["elements"][0]["nodes_m"][-1][1]
+    assert -tip_y == pytest.approx(1e-6 * 0.5**3 / (3 * 2e-3), rel=2e-3)
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"elements": 3, "supplies": []}')
+    assert main(["rod-scene", str(bad), "--json"]) == 2
+    assert "must be a list" in capsys.readouterr().err

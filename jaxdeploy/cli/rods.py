@@ -1,4 +1,4 @@
-"""Subcommands of the rod layer: ``three-point``, ``loop`` and ``wing`` (JSON and figures)."""
+"""Subcommands of the rod layer: ``three-point``, ``loop``, ``wing`` and ``rod-scene`` (JSON and figures)."""
 
 from __future__ import annotations
 
@@ -96,6 +96,35 @@ def _wing(args) -> int:
     return 0 if ok.all() else 1
 
 
+def _scene(args) -> int:
+    import numpy as np
+
+    from jaxdeploy.rods import assemble
+    from jaxdeploy.scene import Scene
+    from jaxdeploy.solve import solve
+
+    scene = Scene.load(args.file)
+    model = assemble(scene, args.n_segments)
+    eq = solve(model, load_steps=args.load_steps)
+    nodes = np.asarray(eq.nodes)
+    out = {"converged": bool(eq.converged), "stable": bool(eq.stable), "iterations": int(eq.iterations),
+           "residual_norm": float(eq.residual_norm), "min_eigenvalue": float(eq.min_eigenvalue),
+           "effects": list(model.effects),
+           "elements": [{"name": n, "nodes_m": nodes[i]} for i, n in enumerate(scene.element_names)]}
+    if not args.no_plot:
+        from jaxdeploy.plot.rods import plot_shapes
+
+        out["figure"] = str(plot_shapes([nodes], [args.file], os.path.join(args.out, "scene.png"), args.file))
+    if args.json:
+        print(dump_json(out))
+    else:
+        print(f"converged={out['converged']} stable={out['stable']} iterations={out['iterations']} "
+              f"residual={out['residual_norm']:.3g} effects={out['effects']}")
+        for el in out["elements"]:
+            print(f"  {el['name']}: end at ({el['nodes_m'][-1][0]:.6g}, {el['nodes_m'][-1][1]:.6g}) m")
+    return 0 if out["converged"] else 1
+
+
 def _positive_float(text):
     value = float(text)
     if not value > 0:
@@ -125,6 +154,15 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out", help="figure folder (default ./out/)")
     p.add_argument("--json", action="store_true", help="print a JSON list of objects")
     p.set_defaults(func=_loop)
+
+    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.scene.Scene.save)")
+    p.add_argument("file", help="scene JSON file")
+    p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
+    p.add_argument("--load-steps", type=int, default=1, help="ramp the loads in this many steps (large deflection)")
+    p.add_argument("--out", default="out", help="figure folder (default ./out/)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_scene)
 
     p = subparsers.add_parser("wing", help="winglike vein network deployed at increasing pressure")
     p.add_argument("--pressure", type=float, nargs="+", default=[1e4, 2e4, 5e4, 1e5], help="pressures, Pa")
