@@ -10,7 +10,6 @@ import pytest
 
 from jaxdeploy import design as D
 from jaxdeploy.design import examples as X
-from jaxdeploy.design import optimize as O
 
 
 def rosenbrock(v):

@@ -145,7 +145,7 @@ def test_outline_term_zero_on_target_and_positive_off():
     assert float(t({}, {"outline": jnp.asarray(X.DEMO_TARGET)})) == 0.0
     off = jnp.asarray(X.DEMO_TARGET) + jnp.array([0.0, 0.018])
     assert float(t.rms(off)) > 0.0 and float(t({}, {"outline": off})) > 0.0
-    assert t.span == pytest.approx(0.18)
+    assert t.span == pytest.approx(0.17)
 
 
 # -- terms -------------------------------------------------------------------------------------

@@ -25,6 +25,8 @@ VALUES = {"length/a": 0.2, "x/B": 1e-3, "x/F": 0.01}
 
 def test_jacobian_matches_closed_form_and_ranking():
     sens = S.jacobian(beam, VALUES)
+    fwd = S.jacobian(beam, VALUES, mode="fwd")
+    np.testing.assert_allclose(fwd.jac["tip"], sens.jac["tip"], rtol=1e-14)
     L, B, F = 0.2, 1e-3, 0.01
     np.testing.assert_allclose(sens.jac["tip"][0], [F * L**2 / B, -F * L**3 / (3 * B**2), L**3 / (3 * B)], rtol=1e-12)
     ranked = S.rank(sens, "tip")

@@ -16,13 +16,22 @@ Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
 * ``amplitude/<element>``: largest distance of the element's nodes from its chord (m);
 * ``tip/<label>`` is not separate: a named point is read from ``points``.
 
-``adjoint="unrolled"`` differentiates instead through ``unroll_steps`` plain Newton steps
+Gradients (``adjoint``): ``"implicit"`` (default) solves with :func:`jaxdeploy.solve.solve` on
+gradient-stopped parameters and attaches the implicit-function-theorem derivative by a
+custom VJP: with the KKT residual ``r(y, p) = 0`` at the solution, ``A = dr/dy`` (one
+forward-mode Jacobian), ``A^T lam = ybar`` (one LU solve, lineax) and
+``pbar = -(dr/dp)^T lam`` (one VJP) -- the cost of about one Newton step, so a gradient
+costs about two warm-started solves. ``"optimistix"`` differentiates through the solver's own
+``ImplicitAdjoint`` instead (same values, slower reverse mode: it transposes the
+linearised solve). ``adjoint="unrolled"`` differentiates instead through ``unroll_steps`` plain Newton steps
 (dense ``jnp.linalg.solve``) from the carry, with the gradient flowing through every step:
 the reference against which the implicit gradients are tested. It is for tests: cost and
 accuracy depend on how close the carry is.
 """
 
 from __future__ import annotations
+
+import functools
 
 import equinox as eqx
 import jax
@@ -58,6 +67,33 @@ def unrolled_newton(model, y0, steps: int):
     return y
 
 
+@functools.partial(jax.custom_vjp, nondiff_argnums=(0,))
+def _attach(static, dyn, y):
+    """Identity in ``y``; its VJP is the implicit derivative ``dy/dp`` of ``r(y, p) = 0``."""
+    return y
+
+
+def _attach_fwd(static, dyn, y):
+    return y, (dyn, y)
+
+
+def _attach_bwd(static, res, ybar):
+    import lineax as lx
+
+    from jaxdeploy.solve import kkt_residual
+
+    dyn, y = res
+    model = eqx.combine(dyn, static)
+    A = jax.jacfwd(kkt_residual)(y, model)
+    lam = lx.linear_solve(lx.MatrixLinearOperator(A.T), ybar, lx.LU(), throw=False).value
+    _, vjp = jax.vjp(lambda d: kkt_residual(y, eqx.combine(d, static)), dyn)
+    (dbar,) = vjp(-lam)
+    return dbar, jnp.zeros_like(y)
+
+
+_attach.defvjp(_attach_fwd, _attach_bwd)
+
+
 def _solve_one(ev, model, y0):
     from jaxdeploy.solve import kkt_residual, solve
     from jaxdeploy.rods import node_positions, split_state
@@ -68,8 +104,15 @@ def _solve_one(ev, model, y0):
         res = jnp.max(jnp.abs(jax.lax.stop_gradient(r)))
         nodes = node_positions(model, split_state(model, y)[0])
         return y, nodes, res < 1e-8, jnp.asarray(ev.unroll_steps), res
-    eq = solve(model, y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps, stability=False)
-    return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual_norm
+    if ev.adjoint == "optimistix":
+        eq = solve(model, y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps, stability=False)
+        return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual_norm
+    eq = solve(jax.lax.stop_gradient(model), y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps,
+               stability=False)
+    dyn, static = eqx.partition(model, eqx.is_inexact_array)
+    y = _attach(static, dyn, jax.lax.stop_gradient(eq.y))
+    nodes = node_positions(model, split_state(model, y)[0])
+    return y, nodes, eq.converged, eq.iterations, eq.residual_norm
 
 
 class SceneEvaluator(AbstractEvaluator):
@@ -111,8 +154,8 @@ class SceneEvaluator(AbstractEvaluator):
             if el.lstrip("-") not in names:
                 raise ValueError(f"outline/amplitude names element {el.lstrip('-')!r}, which does not exist; "
                                  f"elements are {sorted(names)}")
-        if adjoint not in ("implicit", "unrolled"):
-            raise ValueError(f"adjoint must be 'implicit' or 'unrolled', got {adjoint!r}")
+        if adjoint not in ("implicit", "optimistix", "unrolled"):
+            raise ValueError(f"adjoint must be 'implicit', 'optimistix' or 'unrolled', got {adjoint!r}")
         states = (("state", {}),) if states is None else tuple(states)
         if not states:
             raise ValueError("states must hold at least one load state, got none")

@@ -1,8 +1,9 @@
 """Sensitivities: Jacobians of outputs with respect to design parameters, ranked.
 
 For outputs ``y(x)`` (node positions, amplitude, drop, ...) of the physical design ``x``
-the Jacobian ``J_ij = dy_i / dx_j`` is computed by forward mode (``jax.jacfwd``; one JVP per
-parameter, through the implicit-function-theorem derivative of each solve). Parameters of
+the Jacobian ``J_ij = dy_i / dx_j`` is computed by reverse mode (``jax.jacrev``; one VJP per
+output entry, through the implicit-function-theorem derivative of each solve) or forward
+mode (``jax.jacfwd``). Parameters of
 different units are compared by the *normalised* sensitivity
 
     S_ij = J_ij * delta_j,   delta_j = |x_j|   (``normalise="value"``: change of y_i per
@@ -72,8 +73,9 @@ def _outputs(fn, keys, base, x):
 
 
 @eqx.filter_jit
-def _jacobian(fn, keys, base, x):
-    return jax.jacfwd(lambda y: fn(_with(base, keys, y)))(x)
+def _jacobian(fn, keys, base, x, mode):
+    jac = jax.jacrev if mode == "rev" else jax.jacfwd
+    return jac(lambda y: fn(_with(base, keys, y)))(x)
 
 
 def evaluate(fn, values: dict, keys=None):
@@ -93,16 +95,21 @@ def _prepare(values, keys):
     return keys, base, jnp.stack([base[k] for k in keys])
 
 
-def jacobian(fn, values: dict, keys=None) -> Sensitivity:
+def jacobian(fn, values: dict, keys=None, mode: str = "rev") -> Sensitivity:
     """Jacobians of ``fn(values) -> {name: array}`` w.r.t. the parameters ``keys`` (default all).
 
     ``fn`` must be traceable (e.g. a solve inside) and stable (a module-level function or
     one object reused across calls: it keys the compiled code). Other keys stay fixed.
+    ``mode``: ``"rev"`` (``jax.jacrev``, one VJP per output entry; works with the scene
+    evaluator's custom implicit VJP) or ``"fwd"`` (``jax.jacfwd``, one JVP per parameter; needs
+    an evaluator with ``adjoint="optimistix"`` or ``"unrolled"``).
     Returns a :class:`Sensitivity`. Raises ``ValueError`` for keys missing from ``values``.
     """
+    if mode not in ("rev", "fwd"):
+        raise ValueError(f"mode must be 'rev' or 'fwd', got {mode!r}")
     keys, base, x0 = _prepare(values, keys)
     outputs = _outputs(fn, keys, base, x0)
-    jac = _jacobian(fn, keys, base, x0)
+    jac = _jacobian(fn, keys, base, x0, mode)
     return Sensitivity(keys, {k: float(base[k]) for k in keys}, jax.device_get(outputs), jax.device_get(jac))
 
 

@@ -1,0 +1,130 @@
+"""Benchmark of the design layer on the wing outline match (writes benchmarks/RESULTS_design.md).
+
+Measures, in one run on this machine:
+
+1. the wing match from the wrong start (L-BFGS, implicit gradients): iterations, wall time
+   including compilation, time per iteration after compilation, final RMS / span;
+2. the gradient-to-solve cost ratio: one warm-started ``J, dJ/du`` (solve + implicit
+   adjoint) over one warm-started ``J`` alone (solve), both compiled, median of repeats;
+   (implicit gradients by the design layer's custom VJP; see ``jaxdeploy.design.scene_eval``);
+3. the same optimisation with central finite-difference gradients (``gradient="fd"``:
+   ``2 n = 32`` extra warm-started solves per evaluation) as the baseline; the ratio of the
+   two runs' times (after compilation) is printed.
+
+Usage: ``python benchmarks/bench_design.py [--repeats N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import equinox as eqx  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxdeploy.design import Optimizer, optimize  # noqa: E402
+import importlib  # noqa: E402
+
+O = importlib.import_module("jaxdeploy.design.optimize")  # the module (the package re-exports the function)
+from jaxdeploy.design.wing import wing_problem  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+@eqx.filter_jit
+def _loss_only(problem, u, carry):
+    return problem.loss(u, carry)[0]
+
+
+def _median_time(fn, repeats):
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn())
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def _run(problem, opt, steps=200):
+    """First run: wall time including every compilation; second (identical, all compiled):
+    time per iteration."""
+    kw = dict(method=opt, steps=steps, target_loss=(0.25 * 0.01) ** 2, progress=False, keep_outputs=True)
+    t0 = time.perf_counter()
+    res = optimize(problem, **kw)
+    wall = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    again = optimize(problem, **kw)
+    per_it = (time.perf_counter() - t1) / max(again.iterations, 1)
+    assert again.values == res.values
+    rms = float(problem.objective.terms[0].rms(res.outputs["outline"]))
+    return res, wall, per_it, rms
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=20)
+    args = ap.parse_args(argv)
+
+    problem = wing_problem()
+    implicit = Optimizer.create("lbfgs")
+    res, wall, per_it, rms = _run(problem, implicit)
+
+    # gradient-to-solve ratio at the result, warm-started from its equilibrium
+    u = problem.space.unconstrain(res.values)
+    carry = O._value_and_grad(problem, u, problem.init_carry(), None)[2]
+    jax.block_until_ready(_loss_only(problem, u, carry))
+    t_solve = _median_time(lambda: _loss_only(problem, u, carry), args.repeats)
+    t_grad = _median_time(lambda: O._value_and_grad(problem, u, carry, None)[:2], args.repeats)
+    ratio = t_grad / t_solve
+
+    fd = Optimizer.create("lbfgs", gradient="fd")
+    res_fd, wall_fd, per_it_fd, rms_fd = _run(problem, fd)
+
+    n = len(problem.space.free_keys)
+    rows = [
+        ("wing match, implicit gradients", res.iterations, wall, per_it, rms, res.status),
+        (f"wing match, central FD gradients (2n = {2 * n} extra solves/eval)", res_fd.iterations, wall_fd, per_it_fd,
+         rms_fd, res_fd.status),
+    ]
+    lines = [
+        "# Design benchmark (`python benchmarks/bench_design.py`)",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, jax {jax.__version__}, "
+        f"backend {jax.default_backend()}, float64. Wing: {n} parameters, "
+        f"{problem.evaluator.model.n} segments per element, L-BFGS (weak-Wolfe line search).",
+        "",
+        "| run | iterations | wall s (incl. compile) | s / iteration (after compile) | RMS / span | status |",
+        "| --- | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for name, it, w, p, r, st in rows:
+        lines.append(f"| {name} | {it} | {w:.1f} | {p * 1e3:.1f} ms | {r:.2e} | {st} |")
+    lines += [
+        "",
+        f"Gradient-to-solve cost ratio (warm-started, median of {args.repeats}): "
+        f"J + dJ/du {t_grad * 1e3:.2f} ms / J alone {t_solve * 1e3:.2f} ms = **{ratio:.2f}** (target <= 3).",
+        "",
+        f"Finite-difference baseline / implicit, time per iteration: **{per_it_fd / per_it:.1f}x**; "
+        f"whole run incl. compile: {wall_fd / wall:.2f}x.",
+        "",
+        "Requirement: RMS / span < 1e-2 within 200 iterations and 120 s including compilation: "
+        f"{'met' if rms < 1e-2 and res.iterations <= 200 and wall <= 120 else 'NOT met'} "
+        f"({res.iterations} iterations, {wall:.1f} s, RMS/span {rms:.2e}).",
+        "",
+    ]
+    text = "\n".join(lines)
+    with open(os.path.join(HERE, "RESULTS_design.md"), "w") as fh:
+        fh.write(text)
+    print(text)
+    print(f"gradient/solve ratio: {ratio:.2f}; FD/implicit time per iteration: {per_it_fd / per_it:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
