@@ -14,3 +14,4 @@ __version__ = "0.1.0"
 from jaxdeploy import inflation  # noqa: E402,F401  (deployment sequences, issue 4)
 from jaxdeploy import continuum  # noqa: E402,F401  (continuum reference rod solver, issue 3)
 from jaxdeploy.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque  # noqa: E402,F401  (rod networks, issue 3; see also jaxdeploy.rods, .solve, .stiffness, .scenes)
+from jaxdeploy import design  # noqa: E402,F401  (inverse design: jaxdeploy.design)

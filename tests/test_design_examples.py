@@ -81,6 +81,16 @@ def test_bad_cli_input_is_a_clean_error(capsys):
     assert "--steps" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name,runner", [("design_wing", "run_wing"), ("design_loop", "run_loop"),
+                                         ("design_shell", "run_shell"), ("wing_sensitivity", "run_sensitivity")])
+def test_example_scripts_compile_and_use_the_runners(name, runner):
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "design_examples", f"{name}.py")
+    with open(path) as fh:
+        src = fh.read()
+    compile(src, path, "exec")
+    assert f"import {runner}" in src and hasattr(X, runner)
+
+
 @pytest.mark.slow
 def test_shell_and_sensitivity_cli(tmp_path):
     assert main(["design", "shell", "--out", str(tmp_path), "--no-progress"]) == 0

@@ -118,7 +118,9 @@ def test_resumed_run_ends_where_uninterrupted_run_ends(demo_runs):
     prob, full, path = demo_runs
     with np.load(path) as data:
         assert json.loads(str(data["meta"]))["iteration"] == 3
+    traces = D.trace_count()
     resumed = D.optimize(prob, method="lbfgs", steps=8, checkpoint=path, checkpoint_every=3, progress=False)
+    assert D.trace_count() == traces  # a scene problem: resuming reuses the compiled step
     assert resumed.iterations == full.iterations == 8
     assert resumed.values == full.values
     assert resumed.history["loss"] == full.history["loss"]
