@@ -127,6 +127,16 @@ class _Branches(eqx.Module):
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
 
+    def loose(self):
+        """The same brackets at tolerance ``max(tol, 0.01 sqrt(tol))``, for stationary phases.
+
+        Inside the Maxwell residuals both phases are stationary points of ``g``, so an error
+        ``d`` in their stretches changes ``g`` by ``O(d^2)``: ``0.01 sqrt(tol)`` keeps the residual
+        at ``tol`` with about a third fewer halvings. Reported stretches use the full tolerance.
+        """
+        r, a = max(self.rtol, 0.01 * self.rtol**0.5), max(self.atol, 0.01 * self.atol**0.5)
+        return _Branches(self.tube, self.l1_peak, self.l1_valley, self.l1_top, r, a)
+
     def rising(self, pp):
         return bracketed_root(
             _pressure_residual, (self.tube, pp), 1.0, self.l1_peak, rtol=self.rtol, atol=self.atol
@@ -177,23 +187,23 @@ def _scaled_difference(tube, lu, l2u, lb, l2b, pp):
 
 
 def _free_residual(pp, br: _Branches):
-    lu, _ = _sg(br).rising(_sg(pp))
-    lb, _ = _sg(br).stiffening(_sg(pp))
+    lu, _ = _sg(br).loose().rising(_sg(pp))
+    lb, _ = _sg(br).loose().stiffening(_sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), lb, axial_stretch(t, lb), pp)
 
 
 def _sliding_residual(pp, args):
     br, ls = args
-    lu, _ = _sg(br).rising(_sg(pp))
-    l2s, _ = _sg(br).shell_axial(_sg(ls), _sg(pp))
+    lu, _ = _sg(br).loose().rising(_sg(pp))
+    l2s, _ = _sg(br).loose().shell_axial(_sg(ls), _sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), ls, l2s, pp)
 
 
 def _wall_residual(pp, args):
     br, ls = args
-    lu, _ = _sg(br).rising(_sg(pp))
+    lu, _ = _sg(br).loose().rising(_sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), ls, axial_stretch(t, ls), pp)
 
