@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import optimistix as optx
 
@@ -77,3 +78,42 @@ def bracketed_root(fn, args, lower, upper, *, rtol, atol, max_steps=80):
     width = jnp.abs(sol.state.upper - sol.state.lower)
     ok = bracketed & jnp.isfinite(root) & (width <= 2.0 * (atol + rtol * jnp.abs(root)))
     return root, ok
+
+
+def hybrid_root(fn, args, lower, upper, *, bisect_steps=14, newton_steps=5):
+    """Fixed-cost safeguarded Newton for a bracketed scalar root; **not differentiable**.
+
+    ``bisect_steps`` halvings of ``[lower, upper]`` followed by ``newton_steps`` Newton steps
+    that keep a bracket and fall back to its midpoint whenever a step would leave it (the
+    classic ``rtsafe``). Both loops are ``lax.fori_loop``s of fixed length, so under ``vmap``
+    every lane does the same small amount of work. Used where the root enters a stationary
+    quantity through ``lax.stop_gradient`` (the phases inside the Maxwell residuals): no adjoint
+    is needed there, and optimistix offers no safeguarded Newton; this costs about a third of
+    the evaluations of a full bisection.
+    """
+    dtype = jnp.result_type(lower, upper)
+    lower = jnp.asarray(lower, dtype)
+    upper = jnp.asarray(upper, dtype)
+    sign = jnp.where(fn(upper, args) >= fn(lower, args), 1.0, -1.0).astype(dtype)
+
+    def g(y):
+        return sign * fn(y, args)
+
+    def halve(_, bracket):
+        lo, hi = bracket
+        mid = 0.5 * (lo + hi)
+        below = g(mid) < 0
+        return jnp.where(below, mid, lo), jnp.where(below, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, bisect_steps, halve, (lower, upper))
+
+    def newton(_, carry):
+        y, lo, hi = carry
+        f, df = jax.jvp(g, (y,), (jnp.ones_like(y),))
+        lo, hi = jnp.where(f < 0, y, lo), jnp.where(f < 0, hi, y)
+        step = y - f / df
+        inside = jnp.isfinite(step) & (step >= lo) & (step <= hi)  # a converged step sits on an end
+        return jnp.where(inside, step, 0.5 * (lo + hi)), lo, hi
+
+    y, _, _ = jax.lax.fori_loop(0, newton_steps, newton, (0.5 * (lo + hi), lo, hi))
+    return y

@@ -53,7 +53,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxdeploy import _validate
-from jaxdeploy._roots import bracketed_root, default_tolerances, shrink
+from jaxdeploy._roots import bracketed_root, default_tolerances, hybrid_root, shrink
 from jaxdeploy.tube import Tube, axial_stretch, energy, extrema, pressure, pressure_scale
 
 SHELL_MODELS = ("sliding", "wall")
@@ -126,26 +126,29 @@ class _Branches(eqx.Module):
     l1_top: jax.Array
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
+    hybrid: bool = eqx.field(static=True, default=False)
 
-    def loose(self):
-        """The same brackets at tolerance ``max(tol, 0.01 sqrt(tol))``, for stationary phases.
+    def _root(self, fn, args, lower, upper):
+        if self.hybrid:
+            return hybrid_root(fn, args, lower, upper), jnp.array(True)
+        return bracketed_root(fn, args, lower, upper, rtol=self.rtol, atol=self.atol)
 
-        Inside the Maxwell residuals both phases are stationary points of ``g``, so an error
-        ``d`` in their stretches changes ``g`` by ``O(d^2)``: ``0.01 sqrt(tol)`` keeps the residual
-        at ``tol`` with about a third fewer halvings. Reported stretches use the full tolerance.
+    def fast(self):
+        """The same branches solved by :func:`~jaxdeploy._roots.hybrid_root` (no adjoint).
+
+        Inside the Maxwell residuals both phases are stationary points of ``g`` and enter
+        through ``lax.stop_gradient``, so they need neither an adjoint nor more than the
+        accuracy that a fixed-cost safeguarded Newton delivers (machine precision away from
+        double roots; an error ``d`` changes ``g`` by only ``O(d^2)``). Reported stretches are
+        re-solved with the differentiable bisection at full tolerance.
         """
-        r, a = max(self.rtol, 0.01 * self.rtol**0.5), max(self.atol, 0.01 * self.atol**0.5)
-        return _Branches(self.tube, self.l1_peak, self.l1_valley, self.l1_top, r, a)
+        return _Branches(self.tube, self.l1_peak, self.l1_valley, self.l1_top, self.rtol, self.atol, True)
 
     def rising(self, pp):
-        return bracketed_root(
-            _pressure_residual, (self.tube, pp), 1.0, self.l1_peak, rtol=self.rtol, atol=self.atol
-        )
+        return self._root(_pressure_residual, (self.tube, pp), 1.0, self.l1_peak)
 
     def stiffening(self, pp):
-        return bracketed_root(
-            _pressure_residual, (self.tube, pp), self.l1_valley, self.l1_top, rtol=self.rtol, atol=self.atol
-        )
+        return self._root(_pressure_residual, (self.tube, pp), self.l1_valley, self.l1_top)
 
     def shell_axial(self, ls, pp):
         """Axial stretch of the shell-constrained phase (``l1 = ls``) at pressure ``pp``."""
@@ -160,9 +163,7 @@ class _Branches(eqx.Module):
             c = limit - ls**2
             x = 0.5 * (c + jnp.sqrt(jnp.maximum(c**2 - 4.0 / ls**2, 0.0)))
             hi = jnp.sqrt(x) * shrink(ls.dtype, 1e-12)
-        return bracketed_root(
-            _axial_balance_residual, (self.tube, ls, pp), lo, hi, rtol=self.rtol, atol=self.atol
-        )
+        return self._root(_axial_balance_residual, (self.tube, ls, pp), lo, hi)
 
 
 # In each residual the phases' stretches enter through ``lax.stop_gradient``: both phases are
@@ -187,23 +188,23 @@ def _scaled_difference(tube, lu, l2u, lb, l2b, pp):
 
 
 def _free_residual(pp, br: _Branches):
-    lu, _ = _sg(br).loose().rising(_sg(pp))
-    lb, _ = _sg(br).loose().stiffening(_sg(pp))
+    lu, _ = _sg(br).fast().rising(_sg(pp))
+    lb, _ = _sg(br).fast().stiffening(_sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), lb, axial_stretch(t, lb), pp)
 
 
 def _sliding_residual(pp, args):
     br, ls = args
-    lu, _ = _sg(br).loose().rising(_sg(pp))
-    l2s, _ = _sg(br).loose().shell_axial(_sg(ls), _sg(pp))
+    lu, _ = _sg(br).fast().rising(_sg(pp))
+    l2s, _ = _sg(br).fast().shell_axial(_sg(ls), _sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), ls, l2s, pp)
 
 
 def _wall_residual(pp, args):
     br, ls = args
-    lu, _ = _sg(br).loose().rising(_sg(pp))
+    lu, _ = _sg(br).fast().rising(_sg(pp))
     t = br.tube
     return _scaled_difference(t, lu, axial_stretch(t, lu), ls, axial_stretch(t, ls), pp)
 

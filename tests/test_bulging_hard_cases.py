@@ -89,3 +89,15 @@ def test_extrema_of_a_tube_without_instability_are_reported_missing():
     e = extrema(Tube(material=Gent(1.0, 5.0)))
     assert not bool(e.has_peak) and not bool(e.has_valley)
     assert np.isfinite(float(e.lambda_peak))
+
+
+def test_hybrid_root_converges_and_stays_in_its_bracket():
+    from jaxdeploy._roots import hybrid_root
+
+    # steep and flat scalar functions; a converged Newton step must not be thrown away
+    f = lambda y, a: jnp.tanh(a * (y - 1.234567890123))
+    for a in (1e-3, 1.0, 1e3):
+        y = hybrid_root(f, a, 0.0, 10.0)
+        assert float(y) == pytest.approx(1.234567890123, abs=1e-12)
+    y = hybrid_root(lambda y, a: y**3 - a, 8.0, 0.0, 3.0, bisect_steps=20)
+    assert float(y) == pytest.approx(2.0, abs=1e-14)
