@@ -73,9 +73,11 @@ def test_sharded_sweep_across_four_host_devices():
         VALUES = {"length/a": 0.2, "x/B": 1e-3, "x/F": 0.01}
         grid = {"length/a": np.linspace(0.1, 0.3, 10)}
         a = W.sharded_sweep(beam, VALUES, grid)["tip"]
+        c = W.sharded_sweep(beam, VALUES, grid, mode="spmd")["tip"]
         b = W.sweep(beam, VALUES, grid)["tip"]
-        print(json.dumps({"err": float(np.max(np.abs(a - b))), "n": int(a.shape[0]),
-                          "shards": W.output_shards(beam, VALUES, grid)}))
+        print(json.dumps({"err": float(max(np.max(np.abs(a - b)), np.max(np.abs(c - b)))), "n": int(a.shape[0]),
+                          "shards": W.output_shards(beam, VALUES, grid),
+                          "shards_spmd": W.output_shards(beam, VALUES, grid, mode="spmd")}))
     """)
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu")
     here = os.path.dirname(os.path.abspath(__file__))
@@ -86,4 +88,4 @@ def test_sharded_sweep_across_four_host_devices():
 
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out["n"] == 10 and out["err"] == 0.0
-    assert out["shards"] == [0, 1, 2, 3]
+    assert out["shards"] == [0, 1, 2, 3] and out["shards_spmd"] == [0, 1, 2, 3]

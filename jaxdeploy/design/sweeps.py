@@ -7,7 +7,12 @@ swept keys take the grid's columns and every other key keeps its value in ``valu
 * :func:`sharded_sweep` places the grid on a 1-D ``jax.sharding.Mesh`` (axis ``"sweep"``)
   with ``NamedSharding(mesh, PartitionSpec("sweep"))``, pads it to a multiple of the device
   count (repeating the last row; padded rows are dropped from the result), and runs the
-  same vmapped function under ``jit``: each device evaluates its block of the grid. The
+  same vmapped function on each device's block (``mode="local"``: per-device dispatch of one
+  compiled function, no communication; ``mode="spmd"``: one XLA-partitioned program). The
+  per-device results are assembled into global arrays
+  (``jax.make_array_from_single_device_arrays``). ``jax.shard_map`` would be the natural
+  tool but lineax's structure check rejects its manual-axis avals inside the solver (jax
+  0.10.2, lineax 0.1.1). The
   global array is built by ``jax.make_array_from_callback``, which asks each process only
   for the rows of its addressable devices, so the same code runs on JAX's multi-host runtime
   (after ``jax.distributed.initialize()``, ``jax.devices()`` spans all hosts); results are
@@ -69,8 +74,27 @@ def _sweep_impl(fn, keys, base, arr):
 
 @eqx.filter_jit
 def _sharded_impl(fn, keys, base, arr, sharding):
+    """SPMD variant (``mode="spmd"``): one jitted program partitioned by XLA along the grid."""
     out = _rows(fn, keys, base, jax.lax.with_sharding_constraint(arr, sharding))
     return jax.tree_util.tree_map(lambda a: jax.lax.with_sharding_constraint(a, sharding), out)
+
+
+def _per_device(fn, keys, base, x, sharding):
+    """``mode="local"``: each addressable shard of ``x`` is evaluated on its own device by the
+    vmapped function (asynchronous dispatch, so the devices run concurrently, and no
+    communication inside the solves' loops); the per-device results are assembled into
+    global arrays with the grid's sharding."""
+    shards = sorted(x.addressable_shards, key=lambda s: s.index[0].start or 0)
+    outs = [_sweep_impl(fn, keys, base, s.data) for s in shards]
+    leaves0, treedef = jax.tree_util.tree_flatten(outs[0])
+    per_leaf = [jax.tree_util.tree_leaves(o) for o in outs]
+    glob = []
+    for i, leaf in enumerate(leaves0):
+        shape = (x.shape[0],) + tuple(leaf.shape[1:])
+        spec = PartitionSpec("sweep", *([None] * (leaf.ndim - 1)))
+        sh = NamedSharding(sharding.mesh, spec)
+        glob.append(jax.make_array_from_single_device_arrays(shape, sh, [p[i] for p in per_leaf]))
+    return jax.tree_util.tree_unflatten(treedef, glob)
 
 
 def sweep(fn, values: dict, grid: dict) -> dict:
@@ -82,11 +106,18 @@ def sweep(fn, values: dict, grid: dict) -> dict:
     return jax.device_get(_sweep_impl(fn, keys, _base(values, keys), jnp.asarray(arr)))
 
 
-def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
+def sharded_sweep(fn, values: dict, grid: dict, devices=None, mode: str = "local") -> dict:
     """``fn`` over the grid, sharded along the grid axis over ``devices`` (default all).
 
-    Same result as :func:`sweep` (to round-off); see the module docstring for multi-host use.
+    ``mode="local"`` (default): each device evaluates its block with the vmapped function,
+    no communication (right for solves: their while loops stay per device);
+    ``mode="spmd"``: one ``jit`` program partitioned by XLA (``with_sharding_constraint``),
+    fine for closed-form functions but slow for solves (loop conditions are synchronised
+    across devices every iteration). Same result as :func:`sweep` (to round-off); see the
+    module docstring for multi-host use.
     """
+    if mode not in ("local", "spmd"):
+        raise ValueError(f"mode must be 'local' or 'spmd', got {mode!r}")
     keys, arr = grid_of(grid)
     base = _base(values, keys)
     devices = list(jax.devices() if devices is None else devices)
@@ -100,7 +131,7 @@ def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
     mesh = Mesh(np.asarray(devices), ("sweep",))
     sharding = NamedSharding(mesh, PartitionSpec("sweep"))
     x = jax.make_array_from_callback(arr.shape, sharding, lambda idx: arr[idx])
-    out = _sharded_impl(fn, keys, base, x, sharding)
+    out = _per_device(fn, keys, base, x, sharding) if mode == "local" else _sharded_impl(fn, keys, base, x, sharding)
     if jax.process_count() > 1:  # pragma: no cover - multi-host only
         from jax.experimental import multihost_utils
 
@@ -108,7 +139,7 @@ def sharded_sweep(fn, values: dict, grid: dict, devices=None) -> dict:
     return jax.tree_util.tree_map(lambda a: np.asarray(a)[:G], jax.device_get(out))
 
 
-def output_shards(fn, values: dict, grid: dict, devices=None) -> list:
+def output_shards(fn, values: dict, grid: dict, devices=None, mode: str = "local") -> list:
     """Device ids holding the shards of the first output of :func:`sharded_sweep` (a check
     that the work was spread: one entry per device)."""
     keys, arr = grid_of(grid)
@@ -118,6 +149,7 @@ def output_shards(fn, values: dict, grid: dict, devices=None) -> list:
         arr = np.concatenate([arr, np.repeat(arr[-1:], pad, axis=0)], axis=0)
     sharding = NamedSharding(Mesh(np.asarray(devices), ("sweep",)), PartitionSpec("sweep"))
     x = jax.make_array_from_callback(arr.shape, sharding, lambda idx: arr[idx])
-    out = _sharded_impl(fn, keys, _base(values, keys), x, sharding)
+    base = _base(values, keys)
+    out = _per_device(fn, keys, base, x, sharding) if mode == "local" else _sharded_impl(fn, keys, base, x, sharding)
     first = jax.tree_util.tree_leaves(out)[0]
     return sorted(int(s.device.id) for s in first.addressable_shards)
