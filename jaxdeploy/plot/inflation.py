@@ -4,21 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-import pathlib
-
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def _save(fig, path) -> pathlib.Path:
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+from jaxdeploy.plot._style import plt
+from jaxdeploy.plot._style import save as _save
 
 _SHELL_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown")
 
