@@ -179,9 +179,9 @@ def _scaled_difference(tube, lu, l2u, lb, l2b, pp):
     """``(g_u - g_b) / (1 + w_b)``: the same root, with rounding noise at machine epsilon.
 
     The bulged phase's wall energy ``w_b`` reaches ``O(Jm)`` and ``g_b = w_b - pp v_b / 2`` is a
-    difference of two such terms; unscaled, its rounding noise would exceed the Newton
-    polish's absolute tolerance. A positive constant factor (stop-gradient'ed) leaves the
-    root and the implicit derivative ``-H_theta / H_pp`` unchanged.
+    difference of two such terms; unscaled, its rounding noise would exceed the absolute
+    residual tolerance of the bisection's termination test. A positive factor
+    (stop-gradient'ed) leaves the root and the implicit derivative ``-H_theta / H_pp`` unchanged.
     """
     w_b = energy(tube, lb, l2b)
     return (_g(tube, lu, l2u, pp) - _g(tube, lb, l2b, pp)) / _sg(1.0 + jnp.abs(w_b))
