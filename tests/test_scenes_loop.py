@@ -51,3 +51,13 @@ def test_loop_bad_input():
     with pytest.raises(ValueError, match="stiffness_ratio"):
         loop_scene(stiffness_ratio=0.0)
     assert main(["loop", "--li-over-lo", "-1", "--json"]) == 2
+
+
+def test_sparse_request_follows_the_branch_like_a_dense_sweep():
+    """Four decades in one step: intermediate ratios are inserted, so every point converges and
+    the requested points equal those of a dense sweep."""
+    sparse = loop_sweep(0.55, [1e-2, 1e2], n_segments=N)
+    dense = loop_sweep(0.55, [1e2, 10 ** 1.5, 10.0, 10 ** 0.5, 1.0, 10 ** -0.5, 0.1, 10 ** -1.5, 1e-2], n_segments=N)
+    assert all(r["converged"] for r in sparse)
+    assert sparse[0]["amplitude_over_lo"] == pytest.approx(dense[-1]["amplitude_over_lo"], rel=1e-9)
+    assert sparse[1]["amplitude_over_lo"] == pytest.approx(dense[0]["amplitude_over_lo"], rel=1e-9)

@@ -109,22 +109,34 @@ def loop_metrics(eqs):
     return amp / l_o, chord / l_o
 
 
-def loop_sweep(li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False):
+def loop_sweep(
+    li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False, max_step_decades=0.5
+):
     """Follow the buckled branch over ``stiffness_ratios`` (any order; swept from the largest
     down). Returns a list of dicts: ``stiffness_ratio``, ``amplitude_over_lo``,
     ``chord_over_lo``, ``converged``, ``stable`` (in the order given); with
-    ``return_nodes``, also the node positions (m), shape (n_ratios, 2, n_segments + 1, 2)."""
+    ``return_nodes``, also the node positions (m), shape (n_ratios, 2, n_segments + 1, 2).
+
+    Continuation steps are at most ``max_step_decades`` apart: intermediate ratios are
+    inserted (and solved, not reported) where the requested ones are sparser, so that a
+    request such as ``[0.01, 1, 100]`` follows the branch as a dense sweep would.
+    """
     ratios = np.asarray(stiffness_ratios, float).reshape(-1)
     V.positive("stiffness_ratios", ratios)
-    order = np.argsort(-ratios)
-    models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in ratios[order]]
+    V.positive("max_step_decades", max_step_decades)
+    hi, lo = float(ratios.max()), float(ratios.min())
+    n_fill = int(np.ceil(np.log10(hi / lo) / max_step_decades)) + 1 if hi > lo else 1
+    path = np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
+    models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
     stacked = stack_models(models)
     eqs = continuation(stacked, loop_guess(models[0]))
     amp, chord = loop_metrics(eqs)
-    out = [None] * len(ratios)
-    for k, i in enumerate(order):
-        out[i] = {"stiffness_ratio": float(ratios[i]), "amplitude_over_lo": float(amp[k]),
-                  "chord_over_lo": float(chord[k]), "converged": bool(eqs.converged[k]), "stable": bool(eqs.stable[k])}
+    where = [int(np.flatnonzero(path == r)[0]) for r in ratios]
+    out = [
+        {"stiffness_ratio": float(r), "amplitude_over_lo": float(amp[k]), "chord_over_lo": float(chord[k]),
+         "converged": bool(eqs.converged[k]), "stable": bool(eqs.stable[k])}
+        for r, k in zip(ratios, where)
+    ]
     if return_nodes:
-        return out, np.asarray(eqs.nodes)[np.argsort(order)]
+        return out, np.asarray(eqs.nodes)[where]
     return out
