@@ -27,7 +27,6 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import equinox as eqx  # noqa: E402
-import numpy as np  # noqa: E402
 
 from jaxdeploy.design import Optimizer, optimize  # noqa: E402
 import importlib  # noqa: E402

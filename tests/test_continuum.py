@@ -5,7 +5,6 @@ All solves share one tight configuration so that each scene compiles once for th
 
 import math
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np

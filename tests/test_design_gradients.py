@@ -3,7 +3,6 @@ implicit against unrolled gradients, and a Taylor-remainder test (float64)."""
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 

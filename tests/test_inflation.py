@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _inflation_cases import SHELL_LENGTH, STEPS, gent_closed_end, injection, model, rising_volume, run
+from _inflation_cases import SHELL_LENGTH, STEPS, gent_closed_end, model, rising_volume, run
 from jaxdeploy.inflation import (
     Element,
     Network,

@@ -244,11 +244,8 @@ def run_shell(out_dir=None, *, steps=40, progress=None):
 def run_sensitivity(out_dir=None, *, sweep_points=9):
     """Wing sensitivity: ranked Jacobian of the tip position, plus a vmap sweep of the tip over
     the most influential length; writes ``sensitivity.png`` and ``sensitivity.json``."""
-    import json
 
-    import jax.numpy as jnp
 
-    from .sweeps import sweep
     from .wing import TRUE_DESIGN, wing_sensitivity
 
     sens, ranking = wing_sensitivity()

@@ -36,7 +36,6 @@ import functools
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .params import apply_to_scene, check_scene_keys
 from .problem import AbstractEvaluator, _diag

@@ -17,7 +17,6 @@ vector output, e.g. a tip position).
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import equinox as eqx
 import jax

@@ -24,13 +24,12 @@ every pressure to 100 kPa.
 
 from __future__ import annotations
 
-import math
 import time
 
 import equinox as eqx
 import numpy as np
 
-from .objectives import Objective, OutlineTerm, rms_outline_distance
+from .objectives import Objective, OutlineTerm
 from .optimize import optimize
 from .params import DesignSpace, Param
 from .problem import Problem
@@ -93,7 +92,6 @@ def _evaluator(scene, n_segments=N_SEGMENTS, **kw):
 
 def generate_target(design=None, n_segments=N_SEGMENTS):
     """Outline (M, 2) of the wing at ``design`` (default :data:`TRUE_DESIGN`) by this model."""
-    import jax.numpy as jnp
 
     from jaxdeploy.rods import assemble, initial_guess
     from jaxdeploy.solve import solve
@@ -158,13 +156,11 @@ def wing_sensitivity(design=None, n_segments=N_SEGMENTS):
 
     Returns ``(sensitivity, ranking)`` with ranking by ``|d tip / d ln x|`` (m per 100 %
     change of each parameter, first order): which lengths move the tip most."""
-    import jax
     import jax.numpy as jnp
 
     from jaxdeploy.rods import initial_guess
     from jaxdeploy.solve import solve
 
-    from .params import apply_to_scene
     from .sensitivity import jacobian, rank
 
     d = dict(TRUE_DESIGN if design is None else design)
