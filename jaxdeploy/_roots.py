@@ -7,6 +7,9 @@ the Maxwell pressure itself) has a known sign-changing bracket, so bisection is 
 allows. Gradients come from ``optimistix.ImplicitAdjoint``: ``dy/dθ = -f_θ / f_y`` at the
 root, a scalar division. A Newton polish was tried and dropped: it trebled compile time for
 the nested constructions and failed near the thresholds, where the Maxwell residual is flat.
+
+:func:`hybrid_root` is the non-differentiable, fixed-cost companion used for the stationary
+phases inside the Maxwell residuals (where ``lax.stop_gradient`` makes an adjoint unnecessary).
 """
 
 from __future__ import annotations
@@ -26,7 +29,6 @@ def default_tolerances(dtype, rtol=None, atol=None):
     rtol = 1e-13 if rtol is None else rtol
     atol = 1e-13 if atol is None else atol
     return max(rtol, floor), max(atol, floor)
-
 
 
 def shrink(dtype, rel):
