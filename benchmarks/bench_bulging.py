@@ -32,9 +32,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from scipy_reference import GentClosedTube  # noqa: E402
 
-from jaxdeploy.bulging import maxwell  # noqa: E402
-from jaxdeploy.materials import Gent  # noqa: E402
-from jaxdeploy.tube import Tube  # noqa: E402
+from jaxdeploy.physics.bulging import maxwell  # noqa: E402
+from jaxdeploy.physics.materials import Gent  # noqa: E402
+from jaxdeploy.physics.tube import Tube  # noqa: E402
 
 JM = 97.2
 

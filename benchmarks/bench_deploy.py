@@ -21,14 +21,14 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from jaxdeploy.inflation import (  # noqa: E402
+from jaxdeploy.physics.inflation import (  # noqa: E402
     Imperfections,
     assemble,
     full_deployment_volume,
     linear_injection,
     simulate,
 )
-from jaxdeploy.inflation.paper import FLUCTUATION, RADIUS, SHELL_RADIUS, paper_network  # noqa: E402
+from jaxdeploy.physics.inflation.paper import FLUCTUATION, RADIUS, SHELL_RADIUS, paper_network  # noqa: E402
 
 RATIO = SHELL_RADIUS / RADIUS
 OUT = pathlib.Path(__file__).with_name("RESULTS_deploy.md")
@@ -104,8 +104,8 @@ def main(argv=None):
               "falls with the step like the share of such steps.", ""]
     # 4. The rising-branch table: two shelled tubes with H = 0.9 and 1.0 mm (the thin one nucleates
     # while the thick one sits on its rising branch, read from the table).
-    from jaxdeploy.inflation import Element, Network
-    from jaxdeploy.inflation.paper import SHELL_LENGTH, paper_tube
+    from jaxdeploy.physics.inflation import Element, Network
+    from jaxdeploy.physics.inflation.paper import SHELL_LENGTH, paper_tube
 
     net = Network(tuple(Element(paper_tube(thickness=h), SHELL_RADIUS, SHELL_LENGTH) for h in (0.9e-3, 1.0e-3)))
     big = assemble(net, n_table=2049)

@@ -32,7 +32,7 @@ from jaxdeploy.design import Optimizer, optimize  # noqa: E402
 import importlib  # noqa: E402
 
 O = importlib.import_module("jaxdeploy.design.optimize")  # the module (the package re-exports the function)
-from jaxdeploy.design.wing import wing_problem  # noqa: E402
+from jaxdeploy.apps.examples.wing import wing_problem  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

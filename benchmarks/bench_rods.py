@@ -83,17 +83,17 @@ def first_call(fn):
 
 def discrete_available():
     try:
-        from jaxdeploy.scenes import pinned_elastica, solve_pinned_elastica  # noqa: F401
-        from jaxdeploy.solve import solve  # noqa: F401
+        from jaxdeploy.rods.scenes import pinned_elastica, solve_pinned_elastica  # noqa: F401
+        from jaxdeploy.rods.solve import solve  # noqa: F401
     except Exception as err:  # the benchmark still runs the other solvers
         return f"{type(err).__name__}: {err}"
     return None
 
 
 def bench_discrete(n, repeats, rtol=None, atol=None):
-    from jaxdeploy.scenes import pinned_elastica
-    from jaxdeploy.scenes.elastica import chord_amplitude
-    from jaxdeploy.solve import solve
+    from jaxdeploy.rods.scenes import pinned_elastica
+    from jaxdeploy.rods.scenes.elastica import chord_amplitude
+    from jaxdeploy.rods.solve import solve
 
     model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
 
@@ -109,8 +109,8 @@ def bench_discrete(n, repeats, rtol=None, atol=None):
 
 def bench_discrete_gradient(model, guess, repeats):
     """Jitted value vs jitted value-and-gradient of the amplitude w.r.t. the end force."""
-    from jaxdeploy.scenes.elastica import chord_amplitude
-    from jaxdeploy.solve import solve
+    from jaxdeploy.rods.scenes.elastica import chord_amplitude
+    from jaxdeploy.rods.solve import solve
 
     def amp_of(F):
         scene = eqx.tree_at(lambda s: s.loads[0].force, model.scene, jnp.stack([-F, jnp.zeros_like(F)]))

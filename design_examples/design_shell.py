@@ -1,4 +1,4 @@
-"""Design example: see :func:`jaxdeploy.design.examples.run_shell` (also ``jaxdeploy design shell``).
+"""Design example: see :func:`jaxdeploy.apps.examples.design.run_shell` (also ``jaxdeploy design shell``).
 
 Usage: ``python design_examples/design_shell.py [OUT_DIR]`` (default ``out/design``).
 """
@@ -9,8 +9,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdeploy.cli._common import dump_json  # noqa: E402
-from jaxdeploy.design.examples import run_shell  # noqa: E402
+from jaxdeploy.jsonio import dump_json  # noqa: E402
+from jaxdeploy.apps.examples.design import run_shell  # noqa: E402
 
 if __name__ == "__main__":
     report, paths = run_shell(sys.argv[1] if len(sys.argv) > 1 else "out/design")

@@ -1,4 +1,4 @@
-"""Design example: see :func:`jaxdeploy.design.examples.run_wing` (also ``jaxdeploy design wing``).
+"""Design example: see :func:`jaxdeploy.apps.examples.design.run_wing` (also ``jaxdeploy design wing``).
 
 Usage: ``python design_examples/design_wing.py [OUT_DIR]`` (default ``out/design``).
 """
@@ -9,8 +9,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdeploy.cli._common import dump_json  # noqa: E402
-from jaxdeploy.design.examples import run_wing  # noqa: E402
+from jaxdeploy.jsonio import dump_json  # noqa: E402
+from jaxdeploy.apps.examples.design import run_wing  # noqa: E402
 
 if __name__ == "__main__":
     report, paths = run_wing(sys.argv[1] if len(sys.argv) > 1 else "out/design")

@@ -15,8 +15,8 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from jaxdeploy.plot.rods import plot_loop, plot_shapes  # noqa: E402
-from jaxdeploy.scenes.loop import loop_sweep  # noqa: E402
+from jaxdeploy.apps.plot.rods import plot_loop, plot_shapes  # noqa: E402
+from jaxdeploy.rods.scenes.loop import loop_sweep  # noqa: E402
 
 
 def main(argv=None):

@@ -23,15 +23,15 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-from jaxdeploy.cli._common import dump_json  # noqa: E402
-from jaxdeploy.inflation import (  # noqa: E402
+from jaxdeploy.jsonio import dump_json  # noqa: E402
+from jaxdeploy.physics.inflation import (  # noqa: E402
     assemble,
     full_deployment_volume,
     linear_injection,
     simulate,
     summary,
 )
-from jaxdeploy.inflation.paper import FLUCTUATION, RADIUS, SHELL_RADIUS, paper_network  # noqa: E402
+from jaxdeploy.physics.inflation.paper import FLUCTUATION, RADIUS, SHELL_RADIUS, paper_network  # noqa: E402
 
 RATIO = SHELL_RADIUS / RADIUS
 
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
         free_drop=drops["free"],
         runs=sums,
     )
-    from jaxdeploy.plot.inflation import deployment_figure
+    from jaxdeploy.apps.plot.inflation import deployment_figure
 
     path, _ = deployment_figure(seqs, args.out, title="Fig. 2d analogue: 4 tubes R = 3.7 mm, L = 10 cm")
     info["figure"] = str(path)

@@ -12,8 +12,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdeploy.cli.rods import run_three_point  # noqa: E402
-from jaxdeploy.plot.rods import plot_three_point  # noqa: E402
+from jaxdeploy.apps.cli.rods import run_three_point  # noqa: E402
+from jaxdeploy.apps.plot.rods import plot_three_point  # noqa: E402
 
 
 def main(argv=None):

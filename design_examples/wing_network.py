@@ -13,8 +13,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdeploy.plot.rods import plot_shapes  # noqa: E402
-from jaxdeploy.scenes.wing import wing_shapes  # noqa: E402
+from jaxdeploy.apps.plot.rods import plot_shapes  # noqa: E402
+from jaxdeploy.rods.scenes.wing import wing_shapes  # noqa: E402
 
 
 def main(argv=None):

@@ -9,10 +9,12 @@ turn on float64 yourself (``jax.config.update("jax_enable_x64", True)``) for the
 quoted in the docstrings.
 """
 
-from jaxdeploy import continuum, design, inflation
-from jaxdeploy.bulging import REGIMES, BulgeResult, bulge, master_curve, maxwell
-from jaxdeploy.materials import Gent, Material, MooneyRivlin, NeoHookean, Ogden, latex
-from jaxdeploy.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
-from jaxdeploy.tube import Tube, axial_stretch, extrema, pressure, pressure_scale, volume, volume_scale
+from jaxdeploy import design
+from jaxdeploy.physics import inflation
+from jaxdeploy.rods import continuum
+from jaxdeploy.physics.bulging import REGIMES, BulgeResult, bulge, master_curve, maxwell
+from jaxdeploy.physics.materials import Gent, Material, MooneyRivlin, NeoHookean, Ogden, latex
+from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
+from jaxdeploy.physics.tube import Tube, axial_stretch, extrema, pressure, pressure_scale, volume, volume_scale
 
 __version__ = "0.1.0"

@@ -6,8 +6,8 @@ import functools
 
 import numpy as np
 
-from jaxdeploy.inflation import assemble, full_deployment_volume, linear_injection, simulate
-from jaxdeploy.inflation.paper import FLUCTUATION, RADIUS, SHELL_LENGTH, SHELL_RADIUS, paper_network
+from jaxdeploy.physics.inflation import assemble, full_deployment_volume, linear_injection, simulate
+from jaxdeploy.physics.inflation.paper import FLUCTUATION, RADIUS, SHELL_LENGTH, SHELL_RADIUS, paper_network
 
 RATIO = SHELL_RADIUS / RADIUS
 STEPS = 1500

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from jaxdeploy.bulging import (
+from jaxdeploy.physics.bulging import (
     BULGING,
     NO_PROPAGATION,
     SHELL_ACTIVE,
@@ -17,8 +17,8 @@ from jaxdeploy.bulging import (
     master_curve,
     maxwell,
 )
-from jaxdeploy.materials import Gent, NeoHookean, latex, stress_derivatives
-from jaxdeploy.tube import Tube, axial_stretch, energy, pressure, volume
+from jaxdeploy.physics.materials import Gent, NeoHookean, latex, stress_derivatives
+from jaxdeploy.physics.tube import Tube, axial_stretch, energy, pressure, volume
 from scipy_reference import GentClosedTube
 
 LATEX = Tube(material=latex())

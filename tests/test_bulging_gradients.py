@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.bulging import bulge
-from jaxdeploy.materials import Gent
-from jaxdeploy.tube import Tube, pressure_scale
+from jaxdeploy.physics.bulging import bulge
+from jaxdeploy.physics.materials import Gent
+from jaxdeploy.physics.tube import Tube, pressure_scale
 
 #: theta = (R_s/R, Jm, mu [Pa], H/R); R = 1 m so that H = H/R.
 THETA = np.array([2.46, 97.2, 5e5, 0.05])

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.bulging import (
+from jaxdeploy.physics.bulging import (
     BULGING,
     NO_PEAK,
     SHELL_ACTIVE,
@@ -14,8 +14,8 @@ from jaxdeploy.bulging import (
     bulge,
     maxwell,
 )
-from jaxdeploy.materials import Gent, latex
-from jaxdeploy.tube import Tube, extrema, pressure, stretch_limit
+from jaxdeploy.physics.materials import Gent, latex
+from jaxdeploy.physics.tube import Tube, extrema, pressure, stretch_limit
 
 FIELDS = ["lambda_peak", "p_peak", "p_prop", "drop", "lambda_unbulged_hoop", "lambda_bulge_hoop", "lambda_bulge_axial"]
 

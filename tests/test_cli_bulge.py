@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from jaxdeploy.cli import main
+from jaxdeploy.apps.cli import main
 
 
 def test_bulge_json_schema_and_values(capsys):

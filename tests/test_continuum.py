@@ -10,8 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy import continuum as c
-from jaxdeploy.continuum import _shooting
+from jaxdeploy.rods import continuum as c
+from jaxdeploy.rods.continuum import _shooting
 
 B, L = 2.0, 1.5  # N m^2, m
 F_EULER = math.pi**2 * B / L**2

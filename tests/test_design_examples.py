@@ -8,10 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.cli import main
-from jaxdeploy.design import examples as X
+from jaxdeploy.apps.cli import main
+from jaxdeploy.apps.examples import design as X
 from jaxdeploy.design import sensitivity as S
-from jaxdeploy.design import wing as W
+from jaxdeploy.apps.examples import wing as W
 
 
 @pytest.fixture(scope="module")

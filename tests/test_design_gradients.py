@@ -6,7 +6,7 @@ import jax
 import numpy as np
 import pytest
 
-from jaxdeploy.design import examples as X
+from jaxdeploy.apps.examples import design as X
 
 TERMS = ("outline", "chamfer", "tip", "amp", "range", "smooth")
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxdeploy import design as D
-from jaxdeploy.design import examples as X
+from jaxdeploy.apps.examples import design as X
 
 
 def rosenbrock(v):
@@ -151,8 +151,8 @@ def test_shell_design_meets_margin():
     assert rep["meets_margin"] and abs(rep["synchrony_margin"] - X.SHELL_MARGIN) < 1e-4
     assert res.iterations <= 40 and rep["drop"] > 0
     # consistent with the inflation layer's own definition of the margin
-    from jaxdeploy.inflation.analysis import synchrony_margin
-    from jaxdeploy.inflation.paper import paper_tube
+    from jaxdeploy.physics.inflation.analysis import synchrony_margin
+    from jaxdeploy.physics.inflation.paper import paper_tube
 
     m = float(synchrony_margin(paper_tube(), rep["shell_ratio"], rep["fluctuation"]))
     assert m == pytest.approx(rep["synchrony_margin"], abs=1e-9)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from jaxdeploy import design as D
-from jaxdeploy.design import examples as X
+from jaxdeploy.apps.examples import design as X
 from jaxdeploy.design.scene_eval import SceneEvaluator
-from jaxdeploy.rods import assemble
+from jaxdeploy.rods.discrete import assemble
 
 
 # -- transforms ------------------------------------------------------------------------------

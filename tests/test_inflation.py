@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from _inflation_cases import SHELL_LENGTH, STEPS, gent_closed_end, model, rising_volume, run
-from jaxdeploy.inflation import (
+from jaxdeploy.physics.inflation import (
     Element,
     Network,
     assemble,

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from jaxdeploy.cli import main
+from jaxdeploy.apps.cli import main
 
 
 def test_deploy_json_bare_tubes_has_nulls(capsys):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from _inflation_cases import RATIO, SHELL_LENGTH, STEPS, injection, model, run
-from jaxdeploy.inflation import (
+from jaxdeploy.physics.inflation import (
     Element,
     Gas,
     Imperfections,
@@ -19,8 +19,8 @@ from jaxdeploy.inflation import (
     paper_tube,
     simulate,
 )
-from jaxdeploy.inflation import imperfections as imp_mod
-from jaxdeploy.inflation import sequence as seq_mod
+from jaxdeploy.physics.inflation import imperfections as imp_mod
+from jaxdeploy.physics.inflation import sequence as seq_mod
 
 
 def _primitives(jaxpr, acc=None):
@@ -163,7 +163,7 @@ def test_new_parameters_reuse_the_compiled_sequence():
 
 @pytest.mark.slow
 def test_synchrony_margin_is_differentiable_in_the_shell_ratio():
-    from jaxdeploy.inflation import synchrony_margin
+    from jaxdeploy.physics.inflation import synchrony_margin
 
     tube = paper_tube()
     g = jax.grad(lambda r: synchrony_margin(tube, r, 0.15))(RATIO)

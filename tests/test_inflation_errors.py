@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from _inflation_cases import SHELL_LENGTH, injection, model
-from jaxdeploy.inflation import Element, Fluctuations, Gas, Network, Supply, paper_network, paper_tube, simulate
+from jaxdeploy.physics.inflation import Element, Fluctuations, Gas, Network, Supply, paper_network, paper_tube, simulate
 
 
 def test_no_tubes():
@@ -58,7 +58,7 @@ def test_effect_parameters_are_checked():
 
 
 def test_shell_below_the_peak_stretch_has_no_sequence():
-    from jaxdeploy.inflation import assemble
+    from jaxdeploy.physics.inflation import assemble
 
     net = Network((Element(paper_tube(), shell_radius=1.5 * 3.7e-3, shell_length=SHELL_LENGTH),))
     with pytest.raises(ValueError, match=r"shell_radius / R = 1\.5 must be > the peak hoop stretch l1_m = 1\.597"):

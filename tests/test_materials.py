@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.materials import Gent, MooneyRivlin, NeoHookean, Ogden, invariants, latex, stress_derivatives
+from jaxdeploy.physics.materials import Gent, MooneyRivlin, NeoHookean, Ogden, invariants, latex, stress_derivatives
 
 STRETCHES = [(1.0, 1.0), (1.7, 1.2), (3.0, 2.1), (0.8, 1.4)]
 

@@ -4,9 +4,9 @@
 import numpy as np
 import pytest
 
-from jaxdeploy.rods import assemble
-from jaxdeploy.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
-from jaxdeploy.stiffness import ConstantStiffness, LinearStiffness
+from jaxdeploy.rods.discrete import assemble
+from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
+from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness
 
 
 def law():
@@ -136,8 +136,8 @@ def test_rigid_interior_joint_is_a_constraint():
 def test_rod_scene_cli(tmp_path, capsys):
     import json as _json
 
-    from jaxdeploy.cli import main
-    from jaxdeploy.scenes import cantilever_scene
+    from jaxdeploy.apps.cli import main
+    from jaxdeploy.rods.scenes import cantilever_scene
 
     p = tmp_path / "cantilever.json"
     cantilever_scene((0.0, -1e-6), 0.5, 2e-3).save(p)

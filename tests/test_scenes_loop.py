@@ -6,8 +6,8 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
-from jaxdeploy.cli import main
-from jaxdeploy.scenes.loop import loop_scene, loop_sweep
+from jaxdeploy.apps.cli import main
+from jaxdeploy.rods.scenes.loop import loop_scene, loop_sweep
 
 N = 16
 

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from jaxdeploy.cli import main
-from jaxdeploy.rods import assemble
-from jaxdeploy.scenes.wing import DEFAULT_WING_LENGTHS, WING_ELEMENTS, wing_scene, wing_shapes
+from jaxdeploy.apps.cli import main
+from jaxdeploy.rods.discrete import assemble
+from jaxdeploy.rods.scenes.wing import DEFAULT_WING_LENGTHS, WING_ELEMENTS, wing_scene, wing_shapes
 
 
 def test_wing_topology():

@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.materials import Gent, MooneyRivlin, NeoHookean, stress_derivatives
-from jaxdeploy.tube import (
+from jaxdeploy.physics.materials import Gent, MooneyRivlin, NeoHookean, stress_derivatives
+from jaxdeploy.physics.tube import (
     Tube,
     axial_stretch,
     extrema,
@@ -96,7 +96,7 @@ def test_stretch_limit_is_gent_locking():
 
 
 def test_uniform_path_branches_follow_the_slope():
-    from jaxdeploy.tube import FALLING, RISING, STIFFENING, uniform_path
+    from jaxdeploy.physics.tube import FALLING, RISING, STIFFENING, uniform_path
 
     tube = Tube(material=Gent(1.0, 97.2))
     path = uniform_path(tube, 7.0, n=200)

@@ -5,9 +5,9 @@ import warnings
 
 import pytest
 
-from jaxdeploy.bulging import bulge, maxwell
-from jaxdeploy.materials import Gent, MooneyRivlin, NeoHookean, Ogden
-from jaxdeploy.tube import Tube
+from jaxdeploy.physics.bulging import bulge, maxwell
+from jaxdeploy.physics.materials import Gent, MooneyRivlin, NeoHookean, Ogden
+from jaxdeploy.physics.tube import Tube
 
 
 @pytest.mark.parametrize(

@@ -8,10 +8,10 @@
 * :mod:`~jaxdeploy.design.sensitivity`, :mod:`~jaxdeploy.design.sweeps`: Jacobians and sweeps.
 """
 
-from .objectives import (Margin, Objective, OutlineTerm, PointTargets, RangePenalty, Smoothness, TargetValue, Term,
+from jaxdeploy.design.objectives import (Margin, Objective, OutlineTerm, PointTargets, RangePenalty, Smoothness, TargetValue, Term,
                          chamfer, check_target, curve_distance, outline_span, resample_polyline,
                          rms_outline_distance)
-from .optimize import Optimizer, load_checkpoint, optimize, trace_count
-from .params import DesignSpace, Param, apply_to_scene, length_params, pressure_params
-from .problem import AbstractEvaluator, BulgeEvaluator, FunctionEvaluator, Problem
-from .result import DesignResult
+from jaxdeploy.design.optimize import Optimizer, load_checkpoint, optimize, trace_count
+from jaxdeploy.design.params import DesignSpace, Param, apply_to_scene, length_params, pressure_params
+from jaxdeploy.design.problem import AbstractEvaluator, BulgeEvaluator, FunctionEvaluator, Problem
+from jaxdeploy.design.result import DesignResult

@@ -42,9 +42,9 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .params import as_numpy
-from .problem import Problem
-from .result import DesignResult
+from jaxdeploy.design.params import as_numpy
+from jaxdeploy.design.problem import Problem
+from jaxdeploy.design.result import DesignResult
 
 __all__ = ["optimize", "Optimizer", "load_checkpoint", "trace_count", "METHODS"]
 

@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .objectives import Objective
-from .params import DesignSpace
+from jaxdeploy.design.objectives import Objective
+from jaxdeploy.design.params import DesignSpace
 
 __all__ = ["AbstractEvaluator", "FunctionEvaluator", "BulgeEvaluator", "Problem"]
 
@@ -85,7 +85,7 @@ class BulgeEvaluator(AbstractEvaluator):
     shell_model: str = eqx.field(static=True, default="sliding")
 
     def __call__(self, values, carry):
-        from jaxdeploy.bulging import bulge
+        from jaxdeploy.physics.bulging import bulge
 
         ratios = jnp.stack([values[k] for k in self.keys])
         res = bulge(self.tube, ratios, shell_model=self.shell_model)

@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 
-from .params import DesignSpace
+from jaxdeploy.design.params import DesignSpace
 
 __all__ = ["DesignResult"]
 
@@ -25,7 +25,7 @@ FORMAT = "jaxdeploy.design.result/1"
 
 
 def _jsonable(obj):
-    from jaxdeploy.cli._common import to_jsonable
+    from jaxdeploy.jsonio import to_jsonable
 
     return to_jsonable(obj)
 

@@ -37,8 +37,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .params import apply_to_scene, check_scene_keys
-from .problem import AbstractEvaluator, _diag
+from jaxdeploy.design.params import apply_to_scene, check_scene_keys
+from jaxdeploy.design.problem import AbstractEvaluator, _diag
 
 __all__ = ["SceneEvaluator", "chord_amplitude", "unrolled_newton"]
 
@@ -55,7 +55,7 @@ def chord_amplitude(nodes):
 
 def unrolled_newton(model, y0, steps: int):
     """``steps`` plain Newton steps on the KKT residual from ``y0`` (differentiable through every step)."""
-    from jaxdeploy.solve import kkt_residual
+    from jaxdeploy.rods.solve import kkt_residual
 
     def body(y, _):
         r = kkt_residual(y, model)
@@ -79,7 +79,7 @@ def _attach_fwd(static, dyn, y):
 def _attach_bwd(static, res, ybar):
     import lineax as lx
 
-    from jaxdeploy.solve import kkt_residual
+    from jaxdeploy.rods.solve import kkt_residual
 
     dyn, y = res
     model = eqx.combine(dyn, static)
@@ -94,8 +94,8 @@ _attach.defvjp(_attach_fwd, _attach_bwd)
 
 
 def _solve_one(ev, model, y0):
-    from jaxdeploy.solve import kkt_residual, solve
-    from jaxdeploy.rods import node_positions, split_state
+    from jaxdeploy.rods.solve import kkt_residual, solve
+    from jaxdeploy.rods.discrete import node_positions, split_state
 
     if ev.adjoint == "unrolled":
         y = unrolled_newton(model, y0, ev.unroll_steps)
@@ -139,7 +139,7 @@ class SceneEvaluator(AbstractEvaluator):
 
     def __init__(self, model, *, points=(), outline=(), amplitudes=(), states=None, guess=None, rtol=None,
                  atol=None, max_steps=60, adjoint="implicit", unroll_steps=30):
-        from jaxdeploy.rods import Model
+        from jaxdeploy.rods.discrete import Model
 
         if not isinstance(model, Model):
             raise ValueError(f"model must be a jaxdeploy.rods.Model (see rods.assemble), got {type(model).__name__}")
@@ -179,7 +179,7 @@ class SceneEvaluator(AbstractEvaluator):
         return self.model.with_scene(apply_to_scene(self.model.scene, values, self.state_values[i]))
 
     def init_carry(self, values):
-        from jaxdeploy.rods import initial_guess
+        from jaxdeploy.rods.discrete import initial_guess
 
         out = []
         for i in range(len(self.state_names)):
@@ -188,7 +188,7 @@ class SceneEvaluator(AbstractEvaluator):
         return tuple(out)
 
     def _outputs(self, model, y, nodes):
-        from jaxdeploy.rods import point_positions, split_state
+        from jaxdeploy.rods.discrete import point_positions, split_state
 
         out = {"nodes": nodes}
         idx = {n: i for i, n in enumerate(model.scene.element_names)}

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .params import DesignSpace
+from jaxdeploy.design.params import DesignSpace
 
 __all__ = ["Sensitivity", "jacobian", "rank", "evaluate"]
 

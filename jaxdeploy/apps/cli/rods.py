@@ -1,0 +1,174 @@
+"""Subcommands of the rod layer: ``three-point``, ``loop``, ``wing`` and ``rod-scene`` (JSON and figures)."""
+
+from __future__ import annotations
+
+import os
+
+from jaxdeploy.jsonio import dump_json
+
+
+def run_three_point(pressures, span=0.14, max_deflection_ratio=0.12, n_forces=24, n_segments=32):
+    """Force-deflection curves at each pressure and the B_eq(P) fit (small-deflection range)."""
+    import numpy as np
+
+    from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW, three_point_curve
+    from jaxdeploy.rods.stiffness import fit_three_point_bending
+
+    curves = []
+    for P in pressures:
+        B = float(DEFAULT_LAW(P))
+        F = 48 * B * max_deflection_ratio / span**2 * np.linspace(0.0, 1.0, n_forces + 1) ** 2
+        d, ok = three_point_curve(P, F, span, n_segments=n_segments)
+        curves.append((float(P), F, np.asarray(d), np.asarray(ok)))
+    fit = fit_three_point_bending(span, [c[0] for c in curves], [c[2][c[3]] for c in curves],
+                                  [c[1][c[3]] for c in curves], max_deflection_ratio=0.02)
+    return curves, fit
+
+
+def run_wing(pressures, n_segments=16, membrane=False):
+    from jaxdeploy.rods.scenes.wing import wing_shapes
+
+    return wing_shapes(pressures, n_segments=n_segments, membrane=membrane)
+
+
+def _three_point(args) -> int:
+    curves, fit = run_three_point(args.pressure, args.span, args.max_deflection, args.n_forces, args.n_segments)
+    out = {
+        "span_m": args.span,
+        "fit": {"offset_Nm2": float(fit.law.offset), "offset_std": fit.offset_std,
+                "slope_Nm2_per_Pa": float(fit.law.slope), "slope_std": fit.slope_std},
+        "curves": [{"pressure_pa": P, "force_n": F, "deflection_m": d, "converged": ok, "B_fit_Nm2": float(B)}
+                   for (P, F, d, ok), B in zip(curves, fit.stiffness)],
+    }
+    if not args.no_plot:
+        from jaxdeploy.apps.plot.rods import plot_three_point
+
+        out["figure"] = str(plot_three_point(curves, fit, args.span, os.path.join(args.out, "three_point_bending.png")))
+    if args.json:
+        print(dump_json(out))
+    else:
+        print(f"B_eq(P) = {float(fit.law.offset):.4g} (+-{fit.offset_std:.2g}) + "
+              f"{float(fit.law.slope):.4g} (+-{fit.slope_std:.2g}) P   [N m^2, Pa]")
+        if "figure" in out:
+            print(f"figure: {out['figure']}")
+    return 0 if all(c[3].all() for c in curves) else 1
+
+
+def _loop(args) -> int:
+    import numpy as np
+
+    from jaxdeploy.rods.scenes.loop import loop_sweep
+
+    ratios = args.stiffness_ratio or list(np.logspace(-2, 2, 9))
+    rows = loop_sweep(args.li_over_lo, ratios, l_o=args.l_o, n_segments=args.n_segments)
+    if args.plot:
+        from jaxdeploy.apps.plot.rods import plot_loop
+
+        path = plot_loop({args.li_over_lo: rows}, os.path.join(args.out, f"loop_li{args.li_over_lo:g}.png"))
+        if not args.json:
+            print(f"figure: {path}")
+    if args.json:
+        print(dump_json(rows))
+    else:
+        for r in rows:
+            print(f"B_o/B_i = {r['stiffness_ratio']:10.4g}  a/l_o = {r['amplitude_over_lo']:.5f}  "
+                  f"chord/l_o = {r['chord_over_lo']:.5f}  converged={r['converged']}  stable={r['stable']}")
+    return 0 if all(r["converged"] for r in rows) else 1
+
+
+def _wing(args) -> int:
+    nodes, ok, stable = run_wing(args.pressure, args.n_segments, args.membrane)
+    out = [{"pressure_pa": float(P), "converged": bool(c), "stable": bool(s),
+            "spar_tip_m": n[2, -1], "trailing_tip_m": n[7, -1]} for P, n, c, s in zip(args.pressure, nodes, ok, stable)]
+    if not args.no_plot:
+        from jaxdeploy.apps.plot.rods import plot_shapes
+
+        path = plot_shapes(list(nodes), [f"P = {P / 1e3:g} kPa" for P in args.pressure],
+                           os.path.join(args.out, "wing_network.png"), "wing network deployed at increasing pressure")
+    if args.json:
+        print(dump_json(out))
+    else:
+        for r in out:
+            print(f"P = {r['pressure_pa']:9.4g} Pa  spar tip = ({r['spar_tip_m'][0]:.4f}, {r['spar_tip_m'][1]:.4f}) m  "
+                  f"converged={r['converged']}  stable={r['stable']}")
+        if not args.no_plot:
+            print(f"figure: {path}")
+    return 0 if ok.all() else 1
+
+
+def _scene(args) -> int:
+    import numpy as np
+
+    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.scene import Scene
+    from jaxdeploy.rods.solve import solve
+
+    scene = Scene.load(args.file)
+    model = assemble(scene, args.n_segments)
+    eq = solve(model, load_steps=args.load_steps)
+    nodes = np.asarray(eq.nodes)
+    out = {"converged": bool(eq.converged), "stable": bool(eq.stable), "iterations": int(eq.iterations),
+           "residual_norm": float(eq.residual_norm), "min_eigenvalue": float(eq.min_eigenvalue),
+           "effects": list(model.effects),
+           "elements": [{"name": n, "nodes_m": nodes[i]} for i, n in enumerate(scene.element_names)]}
+    if not args.no_plot:
+        from jaxdeploy.apps.plot.rods import plot_shapes
+
+        out["figure"] = str(plot_shapes([nodes], [args.file], os.path.join(args.out, "scene.png"), args.file))
+    if args.json:
+        print(dump_json(out))
+    else:
+        print(f"converged={out['converged']} stable={out['stable']} iterations={out['iterations']} "
+              f"residual={out['residual_norm']:.3g} effects={out['effects']}")
+        for el in out["elements"]:
+            print(f"  {el['name']}: end at ({el['nodes_m'][-1][0]:.6g}, {el['nodes_m'][-1][1]:.6g}) m")
+    return 0 if out["converged"] else 1
+
+
+def _positive_float(text):
+    value = float(text)
+    if not value > 0:
+        raise ValueError(f"value must be > 0, got {value}")
+    return value
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("three-point", help="three-point bending of one element: F(delta) and B_eq(P) fit")
+    p.add_argument("--pressure", type=float, nargs="+", default=[2e4, 5e4, 1e5, 1.5e5], help="pressures, Pa")
+    p.add_argument("--span", type=float, default=0.14, help="distance between the supports, m (beam 0.175 m)")
+    p.add_argument("--max-deflection", type=float, default=0.12, help="largest delta/L (linear-law estimate)")
+    p.add_argument("--n-forces", type=int, default=24, help="force steps per curve")
+    p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
+    p.add_argument("--out", default="out", help="figure folder (default ./out/)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_three_point)
+
+    p = subparsers.add_parser("loop", help="two-element loop reconfiguration: inner amplitude vs B_o/B_i")
+    p.add_argument("--li-over-lo", type=float, required=True, help="inner/outer length ratio in (0, 1)")
+    p.add_argument("--stiffness-ratio", type=_positive_float, nargs="+", default=None,
+                   help="B_o/B_i values (default: 9 values over 1e-2..1e2)")
+    p.add_argument("--l-o", type=float, default=0.175, help="outer length, m")
+    p.add_argument("--n-segments", type=int, default=32, help="segments per element (even)")
+    p.add_argument("--plot", action="store_true", help="also write a figure to --out")
+    p.add_argument("--out", default="out", help="figure folder (default ./out/)")
+    p.add_argument("--json", action="store_true", help="print a JSON list of objects")
+    p.set_defaults(func=_loop)
+
+    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.scene.Scene.save)")
+    p.add_argument("file", help="scene JSON file")
+    p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
+    p.add_argument("--load-steps", type=int, default=1, help="ramp the loads in this many steps (large deflection)")
+    p.add_argument("--out", default="out", help="figure folder (default ./out/)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_scene)
+
+    p = subparsers.add_parser("wing", help="winglike vein network deployed at increasing pressure")
+    p.add_argument("--pressure", type=float, nargs="+", default=[1e4, 2e4, 5e4, 1e5], help="pressures, Pa")
+    p.add_argument("--n-segments", type=int, default=16, help="segments per element")
+    p.add_argument("--membrane", action="store_true", help="add the tension-only membrane ties")
+    p.add_argument("--out", default="out", help="figure folder (default ./out/)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_wing)

@@ -1,0 +1,416 @@
+"""Discrete planar Kirchhoff rods in reduced coordinates, assembled from a :class:`Scene`.
+
+Discretisation (why reduced coordinates): each element of length ``L`` is ``N`` straight
+segments of length ``h = L/N`` with one tangent angle ``theta_k`` per segment (sampled at the
+segment midpoints ``s = (k + 1/2) h``); its nodes are cumulative sums from the element's
+first node ``x_0``: ``x_j = x_0 + h sum_{k<j} (cos theta_k, sin theta_k)``. Inextensibility
+and unshearability therefore hold exactly (to round-off) by construction, with no penalty
+and no constraint. The bending energy is the midpoint-rule discretisation of
+``int B/2 (theta' - kappa0)^2 ds``:
+
+    E_b = sum_e sum_{k=0}^{N-2} B_e / (2 h_e) (theta_{k+1} - theta_k - h_e kappa0_e)^2,
+
+second-order convergent to the elastica (ghost-node argument at torque-free ends; measured
+order ~2 in the tests). An angle imposed at an element *end* (rigid joint, clamp) acts
+through the half cell between the end and the first segment midpoint,
+``B/h (theta_end -/+ kappa0 h/2 - phi - alpha)^2`` (exact for a linear ``theta`` over the half
+cell), which keeps the order 2; a rigid joint then has its own unknown joint angle
+``phi``, and an angle imposed at an *interior* point (the host of a T-joint) is a holonomic
+constraint on the angle linearly interpolated between segment midpoints.
+
+Positions at a fraction ``f`` of an element are exact points of the discrete polyline,
+``x(f) = x_0 + h sum_k clip(f N - k, 0, 1) t_k``. A *slider* support (frictionless contact
+through a fixed point, e.g. a three-point-bending support the beam slides over) adds the
+contact fraction as an unknown: stationarity in it makes the reaction normal to the rod. Joints and supports are holonomic
+constraints (Lagrange multipliers); ties are tension-only (``|x_a - x_b| <= l``,
+complementarity handled by a smoothed Fischer-Burmeister function in the solver).
+
+Everything inside is dimensionless: lengths over ``L_ref = mean(L_e)``, stiffness over
+``B_ref = mean(B_e)``, energies over ``B_ref / L_ref``, forces over ``B_ref / L_ref^2``.
+
+Effects: only the declared ones are traced. ``Model.effects`` records them; an undeclared
+effect has no parameters (e.g. no weights, no gravity function call) in the compiled graph.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdeploy import _validate as V
+from jaxdeploy.rods.scene import Scene
+
+__all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "node_positions", "point_positions",
+           "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales"]
+
+_END_TOL = 1e-12
+
+
+class Model(eqx.Module):
+    """A scene assembled for ``n_segments`` segments per element.
+
+    ``scene`` holds every differentiable parameter (PyTree leaves); all other fields are
+    static topology (hashable), so a jitted solve compiled for one model is reused for any
+    other model of the same topology with different values.
+    """
+
+    scene: Scene
+    n: int = eqx.field(static=True)
+    effects: tuple = eqx.field(static=True)
+    supply_index: tuple = eqx.field(static=True)
+    pos_pairs: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...): x_a - x_b = 0
+    sup_rows: tuple = eqx.field(static=True)  # ((kind, e, f, support index), ...)
+    springs: tuple = eqx.field(static=True)  # ((e, seg, sign, target, alpha_ref), ...)
+    hard: tuple = eqx.field(static=True)  # ((e, f, target, alpha_ref), ...)
+    n_phi: int = eqx.field(static=True)  # joint-angle unknowns (one per rigid joint)
+    sliders: tuple = eqx.field(static=True)  # ((e, f0, support index), ...): contact fraction unknowns
+    phi_ref: tuple = eqx.field(static=True)  # (e, f) of each rigid joint's first member
+    loads: tuple = eqx.field(static=True)  # ((e, f), ...)
+    torques: tuple = eqx.field(static=True)
+    ties: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...)
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.scene.elements)
+
+    @property
+    def n_q(self) -> int:
+        """Number of primal unknowns: angles, element origins, joint angles."""
+        return self.n_elements * (self.n + 2) + self.n_phi + len(self.sliders)
+
+    @property
+    def n_eq(self) -> int:
+        """Number of equality constraints (multipliers)."""
+        nsup = sum(1 if r[0] == "roller" else 2 for r in self.sup_rows)
+        return 2 * len(self.pos_pairs) + nsup + len(self.hard) + 2 * len(self.sliders)
+
+    @property
+    def n_y(self) -> int:
+        return self.n_q + self.n_eq + len(self.ties)
+
+    def with_scene(self, scene: Scene) -> "Model":
+        """Same topology, new parameter values (no re-assembly, no recompilation)."""
+        return eqx.tree_at(lambda m: m.scene, self, scene)
+
+
+def assemble(scene: Scene, n_segments: int = 32) -> Model:
+    """Assemble ``scene`` into a :class:`Model` with ``n_segments`` segments per element.
+
+    Cost: unknowns ``n_elements (n_segments + 2) + n_rigid_joints`` plus one multiplier per
+    constraint row; dense linear algebra, so a Newton step is ``O(n^3)`` in that count.
+    Accuracy: errors ``O(n_segments^-2)``.
+    """
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    if not isinstance(n_segments, (int, np.integer)) or isinstance(n_segments, bool) or n_segments < 2:
+        raise ValueError(f"n_segments must be an integer >= 2, got {n_segments!r}")
+    n = int(n_segments)
+    idx = {e.name: i for i, e in enumerate(scene.elements)}
+    sup_idx = {s.name: i for i, s in enumerate(scene.supplies)}
+    supply_index = tuple(sup_idx[e.supply] for e in scene.elements)
+
+    def end_seg(f):
+        if f <= _END_TOL:
+            return 0, -1
+        if f >= 1 - _END_TOL:
+            return n - 1, +1
+        return None
+
+    pos_pairs, springs, hard, phi_ref = [], [], [], []
+    effects = ["bending"]
+    n_phi = 0
+    for ji, j in enumerate(scene.joints):
+        m0 = j.members[0]
+        for e, f in j.members[1:]:
+            pos_pairs.append((idx[m0[0]], m0[1], idx[e], f))
+        if j.kind == "rigid":
+            target = ("joint", n_phi)
+            phi_ref.append((idx[m0[0]], m0[1]))
+            for k, (e, f) in enumerate(j.members):
+                es = end_seg(f)
+                ref = ("joint", ji, k)
+                if es is None:
+                    hard.append((idx[e], f, target, ref))
+                else:
+                    springs.append((idx[e], es[0], es[1], target, ref))
+            n_phi += 1
+    sup_rows, sliders = [], []
+    for si, s in enumerate(scene.supports):
+        e = idx[s.element]
+        if s.kind == "slider":
+            sliders.append((e, s.fraction, si))
+            continue
+        sup_rows.append((s.kind, e, s.fraction, si))
+        if s.kind == "clamped":
+            es = end_seg(s.fraction)
+            target = ("support", si)
+            if es is None:
+                hard.append((e, s.fraction, target, None))
+            else:
+                springs.append((e, es[0], es[1], target, None))
+    if any(el.curvature is not None for el in scene.elements):
+        effects.append("natural_curvature")
+    if any(el.weight is not None for el in scene.elements):
+        effects.append("gravity")
+    if springs:
+        effects.append("angle_springs")
+    if scene.loads:
+        effects.append("point_loads")
+    if scene.torques:
+        effects.append("torques")
+    if pos_pairs:
+        effects.append("joints")
+    if sup_rows:
+        effects.append("supports")
+    if sliders:
+        effects.append("sliders")
+    if hard:
+        effects.append("angle_constraints")
+    if scene.ties:
+        effects.append("ties")
+    return Model(
+        scene=scene, n=n, effects=tuple(effects), supply_index=supply_index, pos_pairs=tuple(pos_pairs),
+        sup_rows=tuple(sup_rows), springs=tuple(springs), hard=tuple(hard), n_phi=n_phi, phi_ref=tuple(phi_ref),
+        sliders=tuple(sliders),
+        loads=tuple((idx[l.element], l.fraction) for l in scene.loads),
+        torques=tuple((idx[t.element], t.fraction) for t in scene.torques),
+        ties=tuple((idx[t.a[0]], t.a[1], idx[t.b[0]], t.b[1]) for t in scene.ties),
+    )
+
+
+# -- parameters, scales and geometry (all traceable) ---------------------------------------
+class _Ctx:
+    """Per-trace bundle of dimensionless arrays (plain Python object, never a PyTree leaf)."""
+
+    def __init__(self, model: Model, q):
+        sc = model.scene
+        E, n = model.n_elements, model.n
+        self.model = model
+        L = jnp.stack([e.length for e in sc.elements])
+        P = [s.pressure for s in sc.supplies]
+        B = jnp.stack([jnp.asarray(e.law(P[i]), L.dtype) for e, i in zip(sc.elements, model.supply_index)])
+        self.L_ref = jnp.mean(L)
+        self.B_ref = jnp.mean(B)
+        self.L = L / self.L_ref
+        self.B = B / self.B_ref
+        self.h = self.L / n
+        self.theta = q[: E * n].reshape(E, n)
+        self.start = q[E * n: E * n + 2 * E].reshape(E, 2)
+        self.phi = q[E * n + 2 * E: E * n + 2 * E + model.n_phi]
+        self.sigma = q[E * n + 2 * E + model.n_phi:]  # slider contact fractions
+        self.t = jnp.stack([jnp.cos(self.theta), jnp.sin(self.theta)], axis=-1)
+        self.kappa = None
+        if "natural_curvature" in model.effects:
+            self.kappa = jnp.stack([jnp.asarray(0.0 if e.curvature is None else e.curvature, L.dtype)
+                                    for e in sc.elements]) * self.L_ref
+
+    def points(self, ef):
+        """Positions (dimensionless) of points ``((e, f), ...)``, shape (M, 2)."""
+        n = self.model.n
+        e = np.asarray([p[0] for p in ef], int)
+        f = np.asarray([p[1] for p in ef], float)
+        W = np.clip(f[:, None] * n - np.arange(n)[None, :], 0.0, 1.0)
+        return self.start[e] + self.h[e][:, None] * jnp.einsum("mk,mkd->md", W, self.t[e])
+
+    def points_at(self, e, f):
+        """Positions at traced fractions ``f`` (M,) of static elements ``e`` (M,)."""
+        n = self.model.n
+        e = np.asarray(e, int)
+        W = jnp.clip(f[:, None] * n - jnp.arange(n)[None, :], 0.0, 1.0)
+        return self.start[e] + self.h[e][:, None] * jnp.einsum("mk,mkd->md", W, self.t[e])
+
+    def angles(self, ef):
+        """Tangent angles at points ``((e, f), ...)``, interpolated between segment midpoints."""
+        n = self.model.n
+        e = np.asarray([p[0] for p in ef], int)
+        u = np.clip(np.asarray([p[1] for p in ef], float) * n - 0.5, 0.0, n - 1)
+        W = np.maximum(0.0, 1.0 - np.abs(u[:, None] - np.arange(n)[None, :]))
+        return jnp.sum(W * self.theta[e], axis=1)
+
+    def targets(self, links):
+        """Target angles ``phi_target + alpha`` of angle links (springs or hard)."""
+        sc = self.model.scene
+        out = []
+        for link in links:
+            target, ref = link[-2], link[-1]
+            if target[0] == "joint":
+                alpha = sc.joints[ref[1]].offsets[ref[2]]
+                out.append(self.phi[target[1]] + alpha)
+            else:
+                out.append(jnp.asarray(sc.supports[target[1]].angle, self.theta.dtype))
+        return jnp.stack(out)
+
+
+def split_state(model: Model, y):
+    """Split a flat solver vector into ``(q, lam, mu)`` (primal, equality, tie multipliers)."""
+    nq, ne = model.n_q, model.n_eq
+    return y[:nq], y[nq: nq + ne], y[nq + ne:]
+
+
+# -- energy terms: one function per effect, looked up by name at trace time ------------------
+def _energy_bending(c: _Ctx):
+    d = jnp.diff(c.theta, axis=1)
+    if c.kappa is not None:
+        d = d - (c.h * c.kappa)[:, None]
+    return jnp.sum(c.B / (2 * c.h) * jnp.sum(d**2, axis=1))
+
+
+def _energy_angle_springs(c: _Ctx):
+    sp = c.model.springs
+    e = np.asarray([s[0] for s in sp], int)
+    seg = np.asarray([s[1] for s in sp], int)
+    sign = np.asarray([s[2] for s in sp], float)
+    ang = c.theta[e, seg]
+    if c.kappa is not None:
+        ang = ang + sign * c.kappa[e] * c.h[e] / 2
+    return jnp.sum(c.B[e] / c.h[e] * (ang - c.targets(sp)) ** 2)
+
+
+def _energy_gravity(c: _Ctx):
+    sc = c.model.scene
+    w = jnp.stack([jnp.asarray(0.0 if e.weight is None else e.weight, c.theta.dtype) for e in sc.elements])
+    w = w * c.L_ref**3 / c.B_ref
+    y0 = c.start[:, 1:2]
+    ys = c.h[:, None] * jnp.cumsum(c.t[..., 1], axis=1)
+    ymid = y0 + ys - c.h[:, None] * c.t[..., 1] / 2  # midpoint rule: second order
+    return jnp.sum(w * c.h * jnp.sum(ymid, axis=1))
+
+
+def _energy_point_loads(c: _Ctx):
+    F = jnp.stack([l.force for l in c.model.scene.loads]) * c.L_ref**2 / c.B_ref
+    return -jnp.sum(F * c.points(c.model.loads))
+
+
+def _energy_torques(c: _Ctx):
+    T = jnp.stack([t.torque for t in c.model.scene.torques]) * c.L_ref / c.B_ref
+    return -jnp.sum(T * c.angles(c.model.torques))
+
+
+_ENERGY_EFFECTS = ("bending", "angle_springs", "gravity", "point_loads", "torques")
+
+
+def _energy(c: _Ctx):
+    mod = globals()
+    return sum(mod[f"_energy_{name}"](c) for name in c.model.effects if name in _ENERGY_EFFECTS)
+
+
+def energy(model: Model, q):
+    """Dimensionless total potential energy (units ``B_ref / L_ref``) at primal ``q``."""
+    return _energy(_Ctx(model, q))
+
+
+def _constraints(c: _Ctx):
+    m = c.model
+    rows = []
+    if m.pos_pairs:
+        a = c.points([(p[0], p[1]) for p in m.pos_pairs])
+        b = c.points([(p[2], p[3]) for p in m.pos_pairs])
+        rows.append((a - b).reshape(-1))
+    if m.sup_rows:
+        x = c.points([(r[1], r[2]) for r in m.sup_rows])
+        sups = m.scene.supports
+        for i, r in enumerate(m.sup_rows):
+            s = sups[r[3]]
+            d = x[i] - s.position / c.L_ref
+            if r[0] == "roller":
+                rows.append(jnp.stack([-jnp.sin(s.angle) * d[0] + jnp.cos(s.angle) * d[1]]))
+            else:
+                rows.append(d)
+    if m.hard:
+        rows.append(c.angles([(h[0], h[1]) for h in m.hard]) - c.targets(m.hard))
+    if m.sliders:  # frictionless sliding contact: the rod passes through the support point
+        x = c.points_at([s[0] for s in m.sliders], c.sigma)
+        p = jnp.stack([m.scene.supports[s[2]].position for s in m.sliders]) / c.L_ref
+        rows.append((x - p).reshape(-1))
+    if not rows:
+        return jnp.zeros((0,), c.theta.dtype)
+    return jnp.concatenate(rows)
+
+
+def constraints(model: Model, q):
+    """Equality constraints ``c(q) = 0`` (dimensionless lengths and angles)."""
+    return _constraints(_Ctx(model, q))
+
+
+def _tie_gaps(c: _Ctx):
+    m = c.model
+    if not m.ties:
+        return jnp.zeros((0,), c.theta.dtype)
+    a = c.points([(t[0], t[1]) for t in m.ties])
+    b = c.points([(t[2], t[3]) for t in m.ties])
+    ell = jnp.stack([t.length for t in m.scene.ties]) / c.L_ref
+    d2 = jnp.sum((a - b) ** 2, axis=1)
+    return (d2 - ell**2) / (2 * ell)  # <= 0 when slack; smooth at d = 0 (no norm)
+
+
+def tie_gaps(model: Model, q):
+    """Tie gaps ``g = (|x_a - x_b|^2 - l^2) / (2 l) <= 0`` (dimensionless)."""
+    return _tie_gaps(_Ctx(model, q))
+
+
+def lagrangian(q, lam, mu, model: Model):
+    """``E(q) + lam . c(q) + mu . g(q)`` (dimensionless)."""
+    c = _Ctx(model, q)
+    out = _energy(c)
+    if model.n_eq:
+        out = out + jnp.dot(lam, _constraints(c))
+    if model.ties:
+        out = out + jnp.dot(mu, _tie_gaps(c))
+    return out
+
+
+# -- geometry helpers in SI ----------------------------------------------------------------
+def scales(model: Model):
+    """``(L_ref, B_ref)``: mean element length (m) and mean stiffness (N m^2)."""
+    c = _Ctx(model, jnp.zeros((model.n_q,)))
+    return c.L_ref, c.B_ref
+
+
+def node_positions(model: Model, q):
+    """Node positions (m), shape (n_elements, n_segments + 1, 2)."""
+    c = _Ctx(model, q)
+    steps = c.h[:, None, None] * jnp.cumsum(c.t, axis=1)
+    nodes = jnp.concatenate([jnp.zeros_like(steps[:, :1]), steps], axis=1) + c.start[:, None, :]
+    return nodes * c.L_ref
+
+
+def point_positions(model: Model, q, points):
+    """Positions (m) of ``points = ((element name, fraction), ...)``, shape (M, 2)."""
+    idx = {e.name: i for i, e in enumerate(model.scene.elements)}
+    for name, f in points:
+        if name not in idx:
+            raise ValueError(f"point names element {name!r}, which does not exist; elements are {list(idx)}")
+        V.in_range("point fraction", f, 0.0, 1.0)
+    c = _Ctx(model, q)
+    return c.points([(idx[n], float(f)) for n, f in points]) * c.L_ref
+
+
+def initial_guess(model: Model):
+    """Flat solver vector from the scene layout (straight or naturally curved elements)."""
+    sc = model.scene
+    c = _Ctx(model, jnp.zeros((model.n_q,)))
+    n = model.n
+    ang = jnp.stack([jnp.asarray(e.angle, c.L.dtype) for e in sc.elements])
+    s_mid = (jnp.arange(n) + 0.5)[None, :] * c.h[:, None]
+    theta = ang[:, None] + (0.0 * s_mid if c.kappa is None else c.kappa[:, None] * s_mid)
+    start = jnp.stack([e.start for e in sc.elements]) / c.L_ref
+    phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
+    phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
+    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
+    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
+
+
+def state_from_shape(model: Model, theta, start, phi=None):
+    """Flat solver vector from segment angles ``theta`` (rad, (E, N)) and element origins
+    ``start`` (m, (E, 2)); joint angles default to the first members' tangents; zero multipliers."""
+    c = _Ctx(model, jnp.zeros((model.n_q,)))
+    theta = jnp.asarray(theta, c.L.dtype).reshape(model.n_elements, model.n)
+    start = jnp.asarray(start, c.L.dtype).reshape(model.n_elements, 2) / c.L_ref
+    if phi is None:
+        c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_q - theta.size - start.size,))]))
+        phi = c2.angles(model.phi_ref) if model.phi_ref else jnp.zeros((0,), c.L.dtype)
+    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
+    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), sigma, lam])

@@ -1,0 +1,142 @@
+"""Reconfiguration of a two-element loop by pressure (Fig. 3c-d analogue).
+
+Reference scene (issue #3): an outer element of length ``l_o`` whose two ends are pinned
+together at joint A, and an inner element of length ``l_i`` from A to the outer element's
+midpoint M, pinned at both ends; each element on its own supply. Without the inner element
+the outer closes into the torque-free "drop" elastica of zero chord
+(``2 E(k) = K(k)``, ``k ~ 0.909``), whose |AM| is ``k l_o / K(k) ~ 0.39 l_o``; the outer can open
+|AM| to at most ``l_o / 2``. An inner element longer than |AM| is therefore held in
+compression: stiff (high ``B_i``) it pushes the loop open, soft it buckles, and the loop
+reconfigures as ``B_o / B_i`` varies.
+
+Gauge: A is pinned at the origin and M rides a roller on the x axis. These supports are
+statically determinate, so their reactions vanish at equilibrium (the loop is self-equilibrated).
+
+Branch choice: the inner element bulges towards +y, selected by the initial guess (first
+mode) and by an imperfection, a natural curvature ``imperfection / l_i`` (default 1e-3) of
+the inner element that unfolds the pitchfork where the inner element straightens; the
+sweep runs from the buckled end (large ``B_o/B_i``) down, each step warm-started.
+Contact between the two elements is not modelled.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdeploy import _validate as V
+from jaxdeploy.rods.discrete import Model, assemble, state_from_shape
+from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support
+from jaxdeploy.rods.solve import continuation, stack_models
+from jaxdeploy.rods.stiffness import LinearStiffness
+from jaxdeploy.rods.scenes.elastica import chord_amplitude
+
+__all__ = ["loop_scene", "loop_guess", "loop_sweep", "loop_metrics"]
+
+_SLOPE = 1e-8  # N m^2 / Pa: B = slope * P for both elements
+
+
+def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imperfection=1e-3) -> Scene:
+    """Loop scene; ``stiffness_ratio = B_o / B_i`` is set by the two supply pressures
+    ``P_o = pressure sqrt(ratio)``, ``P_i = pressure / sqrt(ratio)`` with ``B = 1e-8 P``."""
+    V.positive("l_o", l_o)
+    V.in_range("li_over_lo", li_over_lo, 0.0, 1.0, lower_open=True, upper_open=True)
+    V.positive("stiffness_ratio", stiffness_ratio)
+    V.positive("pressure", pressure)
+    V.finite("imperfection", imperfection)
+    l_i = l_o * li_over_lo
+    law = LinearStiffness(0.0, _SLOPE)
+    r = jnp.sqrt(jnp.asarray(stiffness_ratio, float))
+    c0 = 0.42 * l_o
+    return Scene(
+        elements=[Element("outer", l_o, "P_o", law, angle=np.pi / 2),
+                  Element("inner", l_i, "P_i", law, angle=0.5, curvature=-imperfection / l_i)],
+        supplies=[Supply("P_o", pressure * r), Supply("P_i", pressure / r)],
+        joints=[Joint("A", "pinned", [("outer", 0.0), ("outer", 1.0), ("inner", 0.0)]),
+                Joint("M", "pinned", [("outer", 0.5), ("inner", 1.0)])],
+        supports=[Support("pin_A", "pinned", "outer", 0.0, (0.0, 0.0)),
+                  Support("axis_M", "roller", "outer", 0.5, (c0, 0.0), 0.0)],
+    )
+
+
+def _solve_scalar(f, lo, hi):
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if f(lo) * f(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def loop_guess(model: Model):
+    """Drop-shaped outer element and a first-mode inner arch bulging to +y (flat vector)."""
+    sc = model.scene
+    n = model.n
+    l_o, l_i = float(sc.elements[0].length), float(sc.elements[1].length)
+    u = (np.arange(n // 2) + 0.5) / (n // 2)
+    quad = np.linspace(0, 1, 2001)
+
+    def top(a, uu):  # zero curvature at A, vertical tangent at M
+        return a - (a + np.pi / 2) * uu**2
+
+    a = _solve_scalar(lambda a: np.trapezoid(np.sin(top(a, quad)), quad), 0.0, np.pi)
+    chord = 0.5 * l_o * np.trapezoid(np.cos(top(a, quad)), quad)
+    th_top = top(a, u)
+    th_bot = -np.pi - top(a, 1 - u)
+    th_o = np.concatenate([th_top, th_bot]) if n % 2 == 0 else None
+    if th_o is None:
+        raise ValueError(f"loop scenes need an even n_segments, got {n}")
+    s = (np.arange(n) + 0.5) / n
+    if chord >= l_i:
+        beta = 1e-2
+    else:
+        beta = _solve_scalar(lambda b: np.trapezoid(np.cos(b * np.cos(np.pi * quad)), quad) - chord / l_i, 1e-6, 2.4)
+    th_i = beta * np.cos(np.pi * s)
+    return state_from_shape(model, np.stack([th_o, th_i]), np.zeros((2, 2)))
+
+
+@eqx.filter_jit
+def loop_metrics(eqs):
+    """``(amplitude_over_lo, chord_over_lo)`` of the inner element (batched over leading axes)."""
+    nodes = eqs.nodes
+    inner = nodes[..., 1, :, :]
+    outer = nodes[..., 0, :, :]
+    l_o = jnp.sum(jnp.sqrt(jnp.sum(jnp.diff(outer, axis=-2) ** 2, axis=-1) + 1e-300), axis=-1)
+    amp = jnp.vectorize(chord_amplitude, signature="(n,d)->()")(inner)
+    chord = jnp.sqrt(jnp.sum((inner[..., -1, :] - inner[..., 0, :]) ** 2, axis=-1) + 1e-300)
+    return amp / l_o, chord / l_o
+
+
+def loop_sweep(
+    li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False, max_step_decades=0.5
+):
+    """Follow the buckled branch over ``stiffness_ratios`` (any order; swept from the largest
+    down). Returns a list of dicts: ``stiffness_ratio``, ``amplitude_over_lo``,
+    ``chord_over_lo``, ``converged``, ``stable`` (in the order given); with
+    ``return_nodes``, also the node positions (m), shape (n_ratios, 2, n_segments + 1, 2).
+
+    Continuation steps are at most ``max_step_decades`` apart: intermediate ratios are
+    inserted (and solved, not reported) where the requested ones are sparser, so that a
+    request such as ``[0.01, 1, 100]`` follows the branch as a dense sweep would.
+    """
+    ratios = np.asarray(stiffness_ratios, float).reshape(-1)
+    V.positive("stiffness_ratios", ratios)
+    V.positive("max_step_decades", max_step_decades)
+    hi, lo = float(ratios.max()), float(ratios.min())
+    n_fill = int(np.ceil(np.log10(hi / lo) / max_step_decades)) + 1 if hi > lo else 1
+    path = np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
+    models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
+    stacked = stack_models(models)
+    eqs = continuation(stacked, loop_guess(models[0]))
+    amp, chord = loop_metrics(eqs)
+    where = [int(np.flatnonzero(path == r)[0]) for r in ratios]
+    out = [
+        {"stiffness_ratio": float(r), "amplitude_over_lo": float(amp[k]), "chord_over_lo": float(chord[k]),
+         "converged": bool(eqs.converged[k]), "stable": bool(eqs.stable[k])}
+        for r, k in zip(ratios, where)
+    ]
+    if return_nodes:
+        return out, np.asarray(eqs.nodes)[where]
+    return out

@@ -1,0 +1,388 @@
+"""Static equilibria of assembled rod models: Newton, continuation, stability, implicit gradients.
+
+Equilibrium is the KKT system of the dimensionless potential energy ``E(q)`` under the
+holonomic constraints ``c(q) = 0`` and the tension-only ties ``g(q) <= 0``:
+
+    grad_q E + A^T lam + G^T mu = 0,   c(q) = 0,   FB(mu, -g) = 0,
+
+with ``FB(a, b) = a + b - sqrt(a^2 + b^2 + eps^2)`` the (smoothed) Fischer-Burmeister
+function, zero iff ``a >= 0, b >= 0, a b = 0`` (up to ``eps^2``).
+
+Solve: one ``optimistix.root_find`` inside one ``jit``, with :class:`DampedNewton` (Newton
+steps on the KKT residual, globalised by a backtracking Armijo line search on
+``||r||^2 / 2``; a full step whenever it is accepted, so quadratic convergence near the
+solution) and ``optimistix.ImplicitAdjoint``: gradients of anything computed from the
+equilibrium cost one extra (transposed) LU solve with the KKT Jacobian. Continuation
+(:func:`continuation`) is the second globalisation, for loads far beyond a cold start's reach.
+
+Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on the null
+space of the active constraint Jacobian (equalities and taut ties), in units of
+``B_ref / L_ref`` per (dimensionless coordinate)^2. ``stable`` is ``min_eigenvalue > -stability_tol``.
+
+Precision: float64 is the reference (tolerances 1e-10 on the dimensionless residual and
+step, ``converged`` requires ``max|r| <= 1e-8``). In float32 the defaults become 1e-5
+(``converged``: ``max|r| <= 1e-3``) and positions are good to ~1e-5 relative (tested on
+the pinned elastica: amplitude within 1e-5 of float64 at 16 segments).
+
+Branch choice at bifurcations (documented behaviour): Newton follows the branch it starts
+on. To pick a buckled branch, either declare an imperfection in the scene (a small natural
+curvature or transverse load), or start from an initial mode: :func:`perturb` adds the
+critical eigenmode of an (unstable or critical) equilibrium to its state, with the sign of
+``amplitude`` choosing the side. :func:`continuation` then follows the branch, each step
+warm-started from the previous converged state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import lineax as lx
+import numpy as np
+import optimistix as optx
+
+from jaxdeploy.rods import discrete as R
+
+__all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual", "stability"]
+
+_FB_EPS = 1e-7
+
+
+class _DampedNewtonState(eqx.Module):
+    f: jnp.ndarray  # residual at the current iterate
+    diffsize: jnp.ndarray  # scaled size of the last step
+    result: optx.RESULTS
+    k: jnp.ndarray  # steps taken in the current mode
+    damped: jnp.ndarray  # False: plain Newton phase; True: line-searched phase
+    y0: jnp.ndarray  # the guess (restart point of the damped phase)
+    f0: jnp.ndarray
+
+
+class DampedNewton(optx.AbstractRootFinder):
+    """Newton's method globalised by a restart with a backtracking Armijo line search.
+
+    Phase 1: plain (full-step) Newton from the guess for at most ``newton_steps`` steps; fast
+    and, from a good guess, the most robust. If it has not converged by then, or meets a
+    non-finite residual, phase 2 restarts from the guess with a backtracking Armijo line
+    search on ``||r||^2 / 2``: the full step is tried first, then halved up to
+    ``max_halvings`` times until ``||r(y + t p)||^2 <= (1 - 2e-4 t) ||r(y)||^2`` (finite).
+
+    Why our own: ``optimistix.Newton`` has no globalisation, and running a line-searched
+    Gauss-Newton through ``optimistix.root_find`` makes its implicit adjoint differentiate the
+    normal equations (third derivatives of the energy). As an ``AbstractRootFinder`` this
+    keeps optimistix's loop, ``max_steps``, result codes and ``ImplicitAdjoint`` on the KKT
+    residual itself. One Jacobian (forward mode) and one dense LU (lineax) per step.
+    Terminates when ``max|r| <= atol`` and the last step is below ``atol + rtol |y|``.
+    """
+
+    rtol: float
+    atol: float
+    norm: Callable = eqx.field(static=True, default=optx.max_norm)
+    newton_steps: int = eqx.field(static=True, default=15)
+    max_halvings: int = eqx.field(static=True, default=20)
+
+    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
+        f, _ = fn(y, args)
+        return _DampedNewtonState(f=f, diffsize=jnp.asarray(jnp.inf, f.dtype), result=optx.RESULTS.successful,
+                                  k=jnp.zeros((), jnp.int32), damped=jnp.asarray(False), y0=y, f0=f)
+
+    def step(self, fn, y, args, options, state, tags):
+        res = lambda z: fn(z, args)[0]  # noqa: E731
+        J = jax.jacfwd(res)(y)
+        sol = lx.linear_solve(lx.MatrixLinearOperator(J), -state.f, lx.LU(), throw=False)
+        p = jnp.where(jnp.isfinite(sol.value), sol.value, 0.0)
+        phi0 = jnp.sum(state.f**2)
+
+        def bad(t, f_new):
+            phi = jnp.sum(f_new**2)
+            return ~jnp.isfinite(phi) | (state.damped & (phi > (1 - 2e-4 * t) * phi0))
+
+        def cond(c):
+            t, k, f_new = c
+            return bad(t, f_new) & (k < self.max_halvings) & state.damped
+
+        def body(c):
+            t, k, _ = c
+            t = t / 2
+            return t, k + 1, res(y + t * p)
+
+        t0 = jnp.ones((), y.dtype)
+        t, _, f_new = jax.lax.while_loop(cond, body, (t0, jnp.zeros((), jnp.int32), res(y + p)))
+        new_y = y + t * p
+        finite = jnp.all(jnp.isfinite(f_new)) & jnp.all(jnp.isfinite(new_y))
+        diffsize = self.norm(t * p / (self.atol + self.rtol * jnp.abs(new_y)))
+        converged = (self.norm(f_new) <= self.atol) & (diffsize <= 1)
+        restart = ~state.damped & ~converged & (~finite | (state.k + 1 >= self.newton_steps))
+        new_y = jnp.where(restart, state.y0, jnp.where(finite, new_y, y))
+        f_new = jnp.where(restart, state.f0, jnp.where(finite, f_new, state.f))
+        diffsize = jnp.where(restart, jnp.inf, diffsize)
+        _, aux = fn(new_y, args)
+        result = optx.RESULTS.where(sol.result == lx.RESULTS.successful, optx.RESULTS.successful,
+                                    optx.RESULTS.singular)
+        result = optx.RESULTS.where(state.damped | restart, result, optx.RESULTS.successful)
+        new_state = _DampedNewtonState(f=f_new, diffsize=diffsize, result=result,
+                                       k=jnp.where(restart, 0, state.k + 1), damped=state.damped | restart,
+                                       y0=state.y0, f0=state.f0)
+        return new_y, new_state, aux
+
+    def terminate(self, fn, y, args, options, state, tags):
+        small = (self.norm(state.f) <= self.atol) & (state.diffsize <= 1)
+        exact = self.norm(state.f) <= self.atol * 1e-3
+        return small | exact, optx.RESULTS.successful
+
+    def postprocess(self, fn, y, aux, args, options, state, tags, result):
+        return y, aux, {}
+
+
+def kkt_residual(y, model: R.Model):
+    """KKT residual (dimensionless) of the flat solver vector ``y``; a module-level function
+    so that optimistix and jit see the same object on every call."""
+    q, lam, mu = R.split_state(model, y)
+    gq = jax.grad(R.lagrangian)(q, lam, mu, model)
+    parts = [gq]
+    if model.n_eq:
+        parts.append(R.constraints(model, q))
+    if model.ties:
+        g = R.tie_gaps(model, q)
+        parts.append(mu - g - jnp.sqrt(mu**2 + g**2 + _FB_EPS**2))
+    return jnp.concatenate(parts)
+
+
+class Equilibrium(eqx.Module):
+    """An equilibrium (or the last iterate of a failed solve: check ``converged``).
+
+    ``y``: flat dimensionless solver vector (warm start for the next solve); ``nodes``: node
+    positions (m), shape (n_elements, n_segments + 1, 2); ``converged``; ``result``: the
+    optimistix result of the final Newton phase; ``iterations``: Newton steps of both
+    phases; ``residual_norm``: max-norm of the dimensionless KKT residual; ``stable``;
+    ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
+    coordinates (zero if stability was not computed).
+    """
+
+    y: jnp.ndarray
+    nodes: jnp.ndarray
+    converged: jnp.ndarray
+    result: optx.RESULTS
+    iterations: jnp.ndarray
+    residual_norm: jnp.ndarray
+    stable: jnp.ndarray
+    min_eigenvalue: jnp.ndarray
+    mode: jnp.ndarray
+
+
+def _host_reduced_min_eig(H, A):
+    """NumPy (LAPACK) reduced-Hessian eigenpair: null space of ``A`` by SVD, then ``eigh``."""
+    H = np.asarray(H)
+    A = np.asarray(A)
+    n = H.shape[0]
+    if A.shape[0]:
+        _, s, vt = np.linalg.svd(A, full_matrices=True)
+        tol = np.finfo(H.dtype).eps ** 0.5 * max(float(s.max(initial=0.0)), 1.0)
+        rank = int(np.sum(s > tol))
+        Z = vt[rank:].T
+    else:
+        Z = np.eye(n, dtype=H.dtype)
+    if Z.shape[1] == 0:
+        return np.asarray(np.inf, H.dtype), np.zeros(n, H.dtype)
+    M = Z.T @ H @ Z
+    M = (M + M.T) / 2
+    if not np.all(np.isfinite(M)):
+        return np.asarray(-np.inf, H.dtype), np.zeros(n, H.dtype)
+    w, v = np.linalg.eigh(M)
+    return np.asarray(w[0], H.dtype), (Z @ v[:, 0]).astype(H.dtype)
+
+
+def stability(model: R.Model, y):
+    """``(min_eigenvalue, mode)`` of the reduced Hessian at ``y`` (no gradient flows).
+
+    The Hessian of the Lagrangian and the active constraint Jacobian are built in JAX; the
+    projection and the symmetric eigenproblem run in NumPy/LAPACK through
+    ``jax.pure_callback`` (a pure function, vmap-safe). Why: with jax 0.10.2 on CPU,
+    ``jnp.linalg.eigh``/``svd`` of a 103 x 103 matrix take 25-65 ms here against ~1.6 ms in
+    LAPACK, and the verdict is never differentiated.
+    """
+    y = jax.lax.stop_gradient(y)
+    model = jax.lax.stop_gradient(model)
+    q, lam, mu = R.split_state(model, y)
+    H = jax.hessian(R.lagrangian)(q, lam, mu, model)
+    n = H.shape[0]
+    rows = [jnp.zeros((0, n), H.dtype)]
+    if model.n_eq:
+        rows.append(jax.jacfwd(R.constraints, argnums=1)(model, q))
+    if model.ties:
+        g = R.tie_gaps(model, q)
+        active = (g > -1e-8) | (mu > 1e-8)
+        rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q) * active[:, None])
+    A = jnp.concatenate(rows)
+    out = (jax.ShapeDtypeStruct((), H.dtype), jax.ShapeDtypeStruct((n,), H.dtype))
+    return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
+
+
+def _tolerances(dtype, rtol, atol):
+    f64 = jnp.dtype(dtype) == jnp.float64
+    rtol = (1e-10 if f64 else 1e-5) if rtol is None else rtol
+    atol = (1e-10 if f64 else 1e-5) if atol is None else atol
+    return rtol, atol, (1e-8 if f64 else 1e-3)
+
+
+#: Number of times the solve has been traced (compiled); read by tests, never by the solver.
+TRACE_COUNT = {"solve": 0}
+
+
+def scale_loads(model: R.Model, factor) -> R.Model:
+    """The model with every declared load (point forces, torques, weights) times ``factor``."""
+    sc = model.scene
+    nl, nt = len(sc.loads), len(sc.torques)
+    heavy = [i for i, e in enumerate(sc.elements) if e.weight is not None]
+    if not (nl or nt or heavy):
+        return model
+    nodes = lambda sc: ([sc.loads[i].force for i in range(nl)] + [sc.torques[i].torque for i in range(nt)]  # noqa: E731
+                        + [sc.elements[i].weight for i in heavy])
+    return model.with_scene(eqx.tree_at(nodes, sc, replace_fn=lambda x: factor * x))
+
+
+def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1):
+    TRACE_COUNT["solve"] += 1  # trace-time only: counts compilations, not calls
+    dtype = y0.dtype
+    rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
+    y0 = jax.lax.stop_gradient(y0)
+    if load_steps > 1:  # load continuation from the guess (no gradient flows through it)
+        frozen = jax.lax.stop_gradient(model)
+
+        def ramp(y, s):
+            sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y, args=scale_loads(frozen, s),
+                                 max_steps=max_steps, throw=False)
+            ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
+            return jnp.where(ok, sol.value, y), None
+
+        factors = (jnp.arange(1, load_steps, dtype=dtype) / load_steps)
+        y0, _ = jax.lax.scan(ramp, y0, factors)
+    sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y0, args=model, max_steps=max_steps,
+                         throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
+    y = sol.value
+    r = jax.lax.stop_gradient(kkt_residual(y, model))
+    rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
+    L_ref, B_ref = R.scales(model)
+    ok_B = jnp.all(model.scene.stiffness() > 0)
+    converged = (sol.result == optx.RESULTS.successful) & (rnorm <= conv_tol) & jnp.all(jnp.isfinite(y)) & ok_B
+    q = R.split_state(model, y)[0]
+    nodes = R.node_positions(model, q)
+    if with_stability:
+        lmin, mode = stability(model, y)
+        mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
+    else:
+        lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
+    stable = converged & (lmin > -stability_tol) if with_stability else jnp.asarray(False)
+    iters = sol.stats["num_steps"]
+    return Equilibrium(y, nodes, converged, sol.result, iters, rnorm, stable, lmin, mode)
+
+
+_solve_jit = eqx.filter_jit(_solve_impl)
+
+
+def _strong(tree):
+    """Drop weak types from float leaves (``jnp.asarray(3.0)`` is weakly typed and would
+    otherwise key a new compilation when swapped into a model with ``eqx.tree_at``)."""
+    return jax.tree_util.tree_map(lambda x: x.astype(x.dtype) if eqx.is_inexact_array(x) else x, tree)
+
+
+def _prepare_guess(model, guess):
+    if guess is None:
+        return R.initial_guess(model)
+    if isinstance(guess, Equilibrium):
+        guess = guess.y
+    g = jnp.asarray(guess)
+    if g.shape != (model.n_y,):
+        raise ValueError(f"guess must be an Equilibrium or a flat vector of shape ({model.n_y},), got shape {g.shape}")
+    return g
+
+
+def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
+          stability: bool = True, stability_tol: float = 1e-9, throw: bool = False,
+          load_steps: int = 1) -> Equilibrium:
+    """Static equilibrium of ``model`` (jitted; compiled once per topology and options).
+
+    ``guess``: ``None`` (the scene layout), a previous :class:`Equilibrium` (warm start), or
+    a flat vector. ``rtol``/``atol``: Newton tolerances on the dimensionless state and
+    residual (default 1e-10 in float64, 1e-5 in float32). ``max_steps``: globalised Newton
+    steps. ``stability``: compute the reduced-Hessian verdict (an extra ``O(n^3)`` SVD and
+    eigendecomposition; switch off for speed inside optimisation loops). ``throw``: raise
+    (``eqx.error_if``) instead of returning ``converged = False``. ``load_steps``: if > 1,
+    first ramp all loads (forces, torques, weights) from the guess in that many equal
+    steps (a ``lax.scan`` of solves, one more compiled solve): the robust cold start for
+    large deflections; each step costs about one warm solve.
+
+    Differentiable (implicit function theorem) in every leaf of ``model.scene``.
+    """
+    if not isinstance(model, R.Model):
+        raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
+    if not isinstance(max_steps, int) or max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    if not isinstance(load_steps, int) or load_steps < 1:
+        raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
+    model = _strong(model)
+    y0 = _strong(_prepare_guess(model, guess))
+    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps)
+    if throw:
+        eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
+    return eq
+
+
+def stack_models(models) -> R.Model:
+    """Stack models of one topology along a new leading axis (for :func:`continuation`)."""
+    models = list(models)
+    if not models:
+        raise ValueError("models must hold at least one model, got 0")
+    dyn0, st0 = eqx.partition(models[0], eqx.is_array)
+    dyns = []
+    for i, m in enumerate(models):
+        d, s = eqx.partition(m, eqx.is_array)
+        if jax.tree_util.tree_structure(d) != jax.tree_util.tree_structure(dyn0) or not eqx.tree_equal(s, st0):
+            raise ValueError(f"models[{i}] has a different topology from models[0]")
+        dyns.append(d)
+    return eqx.combine(jax.tree_util.tree_map(lambda *x: jnp.stack(x), *dyns), st0)
+
+
+def _continuation_impl(models, y0, rtol, atol, max_steps, with_stability, stability_tol):
+    dyn, static = eqx.partition(models, eqx.is_array)
+
+    def step(y, d):
+        m = eqx.combine(d, static)
+        eq = _solve_impl(m, y, rtol, atol, max_steps, with_stability, stability_tol)
+        return jnp.where(eq.converged, eq.y, y), eq
+
+    _, eqs = jax.lax.scan(step, y0, dyn)
+    return eqs
+
+
+_continuation_jit = eqx.filter_jit(_continuation_impl)
+
+
+def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
+                 stability: bool = True, stability_tol: float = 1e-9) -> Equilibrium:
+    """Follow a branch through stacked models (leading axis = steps), as one ``lax.scan``.
+
+    Each step is warm-started from the previous converged state (a failed step keeps the
+    last good one as the next guess). ``guess`` seeds the first step (default: the layout of
+    the first model). Returns an :class:`Equilibrium` whose leaves have the leading axis.
+    Build ``models`` with :func:`stack_models` (e.g. scenes at increasing load or pressure).
+    """
+    dyn, static = eqx.partition(models, eqx.is_array)
+    first = eqx.combine(jax.tree_util.tree_map(lambda x: x[0], dyn), static)
+    y0 = _strong(_prepare_guess(first, guess))
+    return _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
+
+
+def perturb(model: R.Model, eq: Equilibrium, amplitude: float):
+    """Initial guess ``eq.y`` plus ``amplitude`` times its critical mode (angles scaled so that
+    the largest angle change is ``|amplitude|`` rad); the sign picks the branch."""
+    mode = eq.mode
+    th = mode[: model.n_elements * model.n]
+    scale = jnp.max(jnp.abs(th))
+    # deterministic sign: the first angle entry above half the largest one is positive
+    first = th[jnp.argmax(jnp.abs(th) > 0.5 * scale)]
+    mode = mode * jnp.where(first < 0, -1.0, 1.0) / jnp.where(scale > 0, scale, 1.0)
+    pad = jnp.zeros((model.n_y - model.n_q,), mode.dtype)
+    return eq.y + amplitude * jnp.concatenate([mode, pad])
