@@ -7,9 +7,9 @@ Scene: the post-buckled planar elastica, length ``L = 1 m``, stiffness ``B = 1 N
 guess, ``theta(s) = theta_g cos(pi s / L)`` with ``theta_g`` from ``F/F_c = 1 + k^2/2``.
 
 Solvers:
-- jaxdeploy discrete (``jaxdeploy.scenes.pinned_elastica`` + ``solve_pinned_elastica``): reduced
+- jaxdeploy discrete (``jaxdeploy.rods.scenes.pinned_elastica`` + ``solve_pinned_elastica``): reduced
   coordinates, KKT Newton, ``n`` segments; warm (compiled) solve timed, compile time apart.
-- jaxdeploy continuum (``jaxdeploy.continuum.solve_elastica_force``): Dopri8 shooting + Newton.
+- jaxdeploy continuum (``jaxdeploy.rods.continuum.solve_elastica_force``): Dopri8 shooting + Newton.
 - PyElastica 1.0.0: ``CosseratRod`` with 100 elements, stretch/shear stiffness ``E A = 4 B / r^2``
   with ``r = 0.01 m`` (axial strain ~3e-4: close to inextensible), position Verlet with
   ``AnalyticalLinearDamper`` (uniform damping tuned near critical for the slowest mode), stepped

@@ -3,7 +3,7 @@ L_s = 17.5 cm against the same tubes without shells, on one volume-controlled su
 
 Three runs, injected to 1.02 times the volume at which the shelled network is fully deployed:
 
-* core-shell with the inferred plateau fluctuations (F = 0.15 P_p, see jaxdeploy.inflation.paper):
+* core-shell with the inferred plateau fluctuations (F = 0.15 P_p, see jaxdeploy.physics.inflation.paper):
   all four tubes nucleate before the first one is full (near-simultaneous deployment);
 * core-shell without fluctuations: a strict sequence, each next tube when the previous reached L_s;
 * bare tubes (balloons): only one tube deploys.

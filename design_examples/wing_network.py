@@ -2,7 +2,7 @@
 
 Eight elements from a clamped root, rigid joints along the spar, pinned joints on the
 trailing edge, two closed loops, self-weight; optional membrane ties. Lengths and pressures
-are arguments of :func:`jaxdeploy.scenes.wing.wing_scene`.
+are arguments of :func:`jaxdeploy.rods.scenes.wing.wing_scene`.
 Run: ``python design_examples/wing_network.py --out out``.
 """
 

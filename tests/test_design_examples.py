@@ -60,7 +60,7 @@ def test_loop_cli_reaches_target_amplitude(tmp_path):
 
 def test_wing_sensitivity_matches_finite_differences_and_ranks_spar_lengths_first():
     sens, ranking = W.wing_sensitivity()
-    fn = W.wing_sensitivity.last_fn
+    fn = W.wing_outputs()
     keys = list(W.TRUE_DESIGN)
     base = {k: jnp.asarray(v) for k, v in W.TRUE_DESIGN.items()}
     for j, k in enumerate(keys):

@@ -9,7 +9,7 @@ Evaluators (``equinox.Module`` s; arrays are traced, configuration is static, so
 step serves every iterate):
 
 * :class:`FunctionEvaluator` wraps a module-level function ``fn(values) -> outputs``;
-* :class:`BulgeEvaluator` runs the bulging layer (:func:`jaxdeploy.bulging.bulge`) for the
+* :class:`BulgeEvaluator` runs the bulging layer (:func:`jaxdeploy.physics.bulging.bulge`) for the
   ``shell_ratio/*`` parameters: outputs ``drop``, ``p_peak``, ``p_prop`` (dimensionless);
 * :class:`jaxdeploy.design.scene_eval.SceneEvaluator` solves rod-network equilibria.
 
@@ -72,12 +72,12 @@ class FunctionEvaluator(AbstractEvaluator):
 class BulgeEvaluator(AbstractEvaluator):
     """Bulging layer for shelled tubes: ``outputs["drop"]`` etc., one entry per shell parameter.
 
-    ``tube``: the core (:class:`jaxdeploy.tube.Tube`); the ``shell_ratio/<name>`` parameters
+    ``tube``: the core (:class:`jaxdeploy.physics.tube.Tube`); the ``shell_ratio/<name>`` parameters
     give ``R_s / R`` for each named tube (all of the same core). Outputs (arrays over the shell
     keys, in order): ``drop = (p_peak - p_prop) / p_peak``, ``p_peak``, ``p_prop`` (units of
     ``mu H / R``), ``shell_ratio``, and ``required_fluctuation = P_m / P_p - 1 = drop / (1 - drop)``:
     the plateau overshoot (fraction of ``P_p``) a fluctuating supply needs to nucleate a further
-    bulge, the same quantity as :func:`jaxdeploy.inflation.analysis.required_fluctuation`.
+    bulge, the same quantity as :func:`jaxdeploy.physics.inflation.analysis.required_fluctuation`.
     """
 
     tube: eqx.Module

@@ -3,8 +3,8 @@
 For each *load state* (default one; e.g. the loop's two pressure states) the scene gets the
 design's ``length/*`` and ``pressure/*`` values (plus the state's fixed overrides) through
 :func:`~jaxdeploy.design.params.apply_to_scene`, the assembled model takes the new scene
-(:meth:`jaxdeploy.rods.Model.with_scene`: same topology, no recompilation), and
-:func:`jaxdeploy.solve.solve` finds the equilibrium from the carry (the previous iterate's
+(:meth:`jaxdeploy.rods.discrete.Model.with_scene`: same topology, no recompilation), and
+:func:`jaxdeploy.rods.solve.solve` finds the equilibrium from the carry (the previous iterate's
 equilibrium, warm start under ``lax.stop_gradient``), with implicit gradients.
 
 Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
@@ -16,7 +16,7 @@ Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
 * ``amplitude/<element>``: largest distance of the element's nodes from its chord (m);
 * ``tip/<label>`` is not separate: a named point is read from ``points``.
 
-Gradients (``adjoint``): ``"implicit"`` (default) solves with :func:`jaxdeploy.solve.solve` on
+Gradients (``adjoint``): ``"implicit"`` (default) solves with :func:`jaxdeploy.rods.solve.solve` on
 gradient-stopped parameters and attaches the implicit-function-theorem derivative by a
 custom VJP: with the KKT residual ``r(y, p) = 0`` at the solution, ``A = dr/dy`` (one
 forward-mode Jacobian), ``A^T lam = ybar`` (one LU solve, lineax) and
@@ -38,19 +38,10 @@ import jax
 import jax.numpy as jnp
 
 from jaxdeploy.design.params import apply_to_scene, check_scene_keys
+from jaxdeploy.rods.scenes.elastica import chord_amplitude
 from jaxdeploy.design.problem import AbstractEvaluator, _diag
 
 __all__ = ["SceneEvaluator", "chord_amplitude", "unrolled_newton"]
-
-
-def chord_amplitude(nodes):
-    """Largest distance (m) of ``nodes`` (N+1, 2) from the chord through the end nodes (NaN free)."""
-    d = nodes[-1] - nodes[0]
-    n2 = jnp.sum(d**2)
-    u = d / jnp.sqrt(jnp.where(n2 > 0, n2, 1.0))
-    rel = nodes - nodes[0]
-    perp = rel[:, 0] * u[1] - rel[:, 1] * u[0]
-    return jnp.max(jnp.abs(perp))
 
 
 def unrolled_newton(model, y0, steps: int):
@@ -115,13 +106,13 @@ def _solve_one(ev, model, y0):
 
 
 class SceneEvaluator(AbstractEvaluator):
-    """Equilibria of ``model`` (a :class:`jaxdeploy.rods.Model`) for each load state.
+    """Equilibria of ``model`` (a :class:`jaxdeploy.rods.discrete.Model`) for each load state.
 
     ``points``: ``((label, element, fraction), ...)``; ``outline``: element names (``"-name"``
     reversed); ``amplitudes``: element names; ``states``: ``((name, {key: value}), ...)``
     overrides per state (default one state without overrides); ``guess``: a function
     ``model -> flat vector`` for the first solve (default: the scene layout); ``rtol``,
-    ``atol``, ``max_steps``: Newton options (see :func:`jaxdeploy.solve.solve`).
+    ``atol``, ``max_steps``: Newton options (see :func:`jaxdeploy.rods.solve.solve`).
     """
 
     model: eqx.Module
@@ -142,7 +133,7 @@ class SceneEvaluator(AbstractEvaluator):
         from jaxdeploy.rods.discrete import Model
 
         if not isinstance(model, Model):
-            raise ValueError(f"model must be a jaxdeploy.rods.Model (see rods.assemble), got {type(model).__name__}")
+            raise ValueError(f"model must be a jaxdeploy.rods.discrete.Model (see rods.assemble), got {type(model).__name__}")
         names = set(model.scene.element_names)
         for label, el, f in points:
             if el not in names:

@@ -5,7 +5,7 @@ state ``u`` and a bulged state ``b`` coexist at one pressure with equal grand po
 ``g = w - p v / 2`` (PHYSICS.md section 2; Chater & Hutchinson, J. Appl. Mech. 51, 269, 1984).
 Equal ``g`` is equivalent to the equal-area rule ``P_p (v_b - v_u) = int_{v_u}^{v_b} P dv``
 (seed Eq. 1) because ``dw = p dv / 2`` along the path. Everything is dimensionless
-(``p = P R / (mu H)``, ``v = l1^2 l2``; see :mod:`jaxdeploy.tube`).
+(``p = P R / (mu H)``, ``v = l1^2 l2``; see :mod:`jaxdeploy.physics.tube`).
 
 The construction is solved as one scalar root in the pressure ``pp``: for each trial ``pp``
 the unbulged hoop stretch is the root of ``p(l1) = pp`` on the rising branch ``(1, l1_m]``
@@ -314,7 +314,7 @@ def _construct(tube, shell_ratios, shell_model, n_grid, rtol, atol):
 
 def _check(tube, shell_model, n_grid):
     if not isinstance(tube, Tube):
-        raise ValueError(f"tube must be a jaxdeploy.tube.Tube, got {type(tube).__name__}")
+        raise ValueError(f"tube must be a jaxdeploy.physics.tube.Tube, got {type(tube).__name__}")
     _validate.one_of("shell_model", shell_model, SHELL_MODELS)
     if tube.end_condition == "zero_axial_force":
         raise ValueError(

@@ -164,6 +164,6 @@ LATEX_JM = 97.2
 def latex(mu=1.0) -> Gent:
     """Gent core calibrated to natural latex tubing; ``mu`` in Pa (default 1: dimensionless).
 
-    See the module ``jaxdeploy.bulging`` docstring and README for the calibration of ``Jm``.
+    See the module ``jaxdeploy.physics.bulging`` docstring and README for the calibration of ``Jm``.
     """
     return Gent(shear_modulus=mu, jm=LATEX_JM)

@@ -46,7 +46,7 @@ THIN_WALL_MAX = 0.5
 class Tube(eqx.Module):
     """A thin-walled tube: ``R`` (mid-surface radius, m), ``H`` (wall thickness, m), ``L`` (m).
 
-    ``material`` is any :class:`~jaxdeploy.materials.Material` (default: the latex Gent core).
+    ``material`` is any :class:`~jaxdeploy.physics.materials.Material` (default: the latex Gent core).
     ``end_condition`` is static: one of :data:`END_CONDITIONS`.
     """
 

@@ -155,7 +155,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON list of objects")
     p.set_defaults(func=_loop)
 
-    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.scene.Scene.save)")
+    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.rods.scene.Scene.save)")
     p.add_argument("file", help="scene JSON file")
     p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
     p.add_argument("--load-steps", type=int, default=1, help="ramp the loads in this many steps (large deflection)")

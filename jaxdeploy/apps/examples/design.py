@@ -3,9 +3,9 @@
 * :func:`demo_problem`: a two-element clamped beam with a tip load (lengths and pressures,
   every objective term): small and fast, the test bed of the gradient checks.
 * :func:`loop_design`: pressure of the inner supply of the two-element loop
-  (:func:`jaxdeploy.scenes.loop.loop_scene`) for a target inner amplitude.
+  (:func:`jaxdeploy.rods.scenes.loop.loop_scene`) for a target inner amplitude.
 * :func:`shell_design`: one shell ratio ``R_s / R`` for the four-tube network of the paper
-  (:func:`jaxdeploy.inflation.paper.paper_tube`) such that the plateau fluctuation ``F``
+  (:func:`jaxdeploy.physics.inflation.paper.paper_tube`) such that the plateau fluctuation ``F``
   nucleates every tube with a margin: ``F - drop / (1 - drop) = margin``.
 * :mod:`jaxdeploy.apps.examples.wing`: the wing outline match and the wing sensitivity study.
 
@@ -286,8 +286,8 @@ def _tip_sweep(key, grid):
     import jax.numpy as jnp
 
     from jaxdeploy.design.sweeps import sweep
-    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, wing_sensitivity
+    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, wing_outputs
 
-    fn = wing_sensitivity.last_fn
+    fn = wing_outputs()
     out = sweep(fn, {k: jnp.asarray(v) for k, v in TRUE_DESIGN.items()}, {key: grid})
     return out["tip"]

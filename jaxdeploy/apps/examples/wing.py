@@ -1,6 +1,6 @@
 """The wing network: outline matching (the README's main job) and its sensitivity study.
 
-Scene: :func:`jaxdeploy.scenes.wing.wing_scene` (eight elements from a clamped root: spar
+Scene: :func:`jaxdeploy.rods.scenes.wing.wing_scene` (eight elements from a clamped root: spar
 ``s1, s2, s3``, veins ``v1, v2, v3``, trailing edge ``t1, t2``, two closed loops, rigid and
 pinned joints, one supply ``P_<element>`` per element, ``B_eq = 1e-4 + 1e-8 P`` N m^2),
 deployed in a vertical plane under its own weight :data:`WEIGHT` (N/m, along -y): the shape
@@ -34,10 +34,11 @@ from jaxdeploy.design.optimize import optimize
 from jaxdeploy.design.params import DesignSpace, Param
 from jaxdeploy.design.problem import Problem
 
-__all__ = ["wing_scene", "wing_problem", "wing_design", "wing_sensitivity", "TRUE_DESIGN", "WRONG_START",
-           "WING_TARGET", "N_SEGMENTS", "OUTLINE", "ELEMENTS", "generate_target", "WingOutputs"]
+__all__ = ["design_scene", "wing_problem", "wing_design", "wing_sensitivity", "TRUE_DESIGN", "WRONG_START",
+           "WING_TARGET", "N_SEGMENTS", "OUTLINE", "generate_target", "WingOutputs", "wing_outputs"]
 
-ELEMENTS = ("s1", "s2", "s3", "v1", "v2", "v3", "t1", "t2")
+from jaxdeploy.rods.scenes.wing import WING_ELEMENTS  # noqa: E402
+
 OUTLINE = ("s1", "s2", "s3", "v3", "-t2", "-t1", "-v1")
 N_SEGMENTS = 8
 WEIGHT = 0.01  # N/m
@@ -48,20 +49,20 @@ PRESSURE_BOUNDS = (1e4, 1e6)
 def _true_design():
     from jaxdeploy.rods.scenes.wing import DEFAULT_WING_LENGTHS
 
-    d = {f"length/{e}": float(L) for e, L in zip(ELEMENTS, DEFAULT_WING_LENGTHS)}
+    d = {f"length/{e}": float(L) for e, L in zip(WING_ELEMENTS, DEFAULT_WING_LENGTHS)}
     p = {"s": 1.5e5, "v": 1.0e5, "t": 0.5e5}
-    d.update({f"pressure/P_{e}": p[e[0]] for e in ELEMENTS})
+    d.update({f"pressure/P_{e}": p[e[0]] for e in WING_ELEMENTS})
     return d
 
 
 TRUE_DESIGN = _true_design()
 _SCALE = {"s1": 1.15, "s2": 0.85, "s3": 1.2, "v1": 0.85, "v2": 1.15, "v3": 0.85, "t1": 1.1, "t2": 0.9}
-WRONG_START = {**{f"length/{e}": TRUE_DESIGN[f"length/{e}"] * _SCALE[e] for e in ELEMENTS},
-               **{f"pressure/P_{e}": 1.0e5 for e in ELEMENTS}}
+WRONG_START = {**{f"length/{e}": TRUE_DESIGN[f"length/{e}"] * _SCALE[e] for e in WING_ELEMENTS},
+               **{f"pressure/P_{e}": 1.0e5 for e in WING_ELEMENTS}}
 
 
-def wing_scene(design: dict | None = None):
-    """:func:`jaxdeploy.scenes.wing.wing_scene` at ``design`` (keys as :data:`TRUE_DESIGN`;
+def design_scene(design: dict | None = None):
+    """:func:`jaxdeploy.rods.scenes.wing.wing_scene` at ``design`` (keys as :data:`TRUE_DESIGN`;
     default the true design) with weight :data:`WEIGHT`."""
     from jaxdeploy.rods.scenes.wing import wing_scene as build
 
@@ -71,7 +72,7 @@ def wing_scene(design: dict | None = None):
         if unknown:
             raise ValueError(f"wing design has unknown keys {unknown}; keys are {sorted(TRUE_DESIGN)}")
         d.update({k: float(v) for k, v in design.items()})
-    return build([d[f"length/{e}"] for e in ELEMENTS], [d[f"pressure/P_{e}"] for e in ELEMENTS], weight=WEIGHT)
+    return build([d[f"length/{e}"] for e in WING_ELEMENTS], [d[f"pressure/P_{e}"] for e in WING_ELEMENTS], weight=WEIGHT)
 
 
 def _space(start):
@@ -96,7 +97,7 @@ def generate_target(design=None, n_segments=N_SEGMENTS):
     from jaxdeploy.rods.discrete import assemble, initial_guess
     from jaxdeploy.rods.solve import solve
 
-    sc = wing_scene(design)
+    sc = design_scene(design)
     model = assemble(sc, n_segments)
     eq = solve(model, initial_guess(model), stability=False)
     if not bool(eq.converged):
@@ -110,7 +111,7 @@ def wing_problem(target=None, start=None, smoothing=1e-3):
     (default :data:`WRONG_START`) to match ``target`` (default :data:`WING_TARGET`)."""
     start = dict(WRONG_START if start is None else start)
     target = WING_TARGET if target is None else target
-    sc = wing_scene(start)
+    sc = design_scene(start)
     obj = Objective({"outline": OutlineTerm(target, smoothing=smoothing)})
     return Problem(_space(start), _evaluator(sc), obj)
 
@@ -158,21 +159,24 @@ def wing_sensitivity(design=None, n_segments=N_SEGMENTS):
     change of each parameter, first order): which lengths move the tip most."""
     import jax.numpy as jnp
 
-    from jaxdeploy.rods.discrete import initial_guess
-    from jaxdeploy.rods.solve import solve
-
     from jaxdeploy.design.sensitivity import jacobian, rank
 
     d = dict(TRUE_DESIGN if design is None else design)
-    sc = wing_scene(d)
-    ev = _evaluator(sc, n_segments)
-    y0 = initial_guess(ev.model)
-    y0 = solve(ev.model, y0, stability=False).y
-
-    fn = WingOutputs(ev, y0)
+    fn = wing_outputs(d, n_segments)
     sens = jacobian(fn, {k: jnp.asarray(v) for k, v in d.items()})
-    wing_sensitivity.last_fn = fn
     return sens, rank(sens, "tip")
+
+
+def wing_outputs(design=None, n_segments=N_SEGMENTS):
+    """The stable callable ``values -> {tip, T1, T2, T3, converged}`` (:class:`WingOutputs`)
+    at ``design`` (default :data:`TRUE_DESIGN`), warm-started from its equilibrium: the same
+    object for the sensitivity Jacobian and for sweeps, so compiled code is shared."""
+    from jaxdeploy.rods.discrete import initial_guess
+    from jaxdeploy.rods.solve import solve
+
+    ev = _evaluator(design_scene(dict(TRUE_DESIGN if design is None else design)), n_segments)
+    y0 = solve(ev.model, initial_guess(ev.model), stability=False).y
+    return WingOutputs(ev, y0)
 
 
 class WingOutputs(eqx.Module):

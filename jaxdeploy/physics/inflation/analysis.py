@@ -1,4 +1,4 @@
-"""Summaries of a :class:`~jaxdeploy.inflation.sequence.Sequence`: events, order, synchrony.
+"""Summaries of a :class:`~jaxdeploy.physics.inflation.sequence.Sequence`: events, order, synchrony.
 
 **Synchrony** (our definition). With ``V_end`` the final injected volume of each tube's supply
 and ``u_i = V_nuc,i / V_end`` the normalised nucleation volume (``u_i = 1`` for a tube that never

@@ -1,6 +1,6 @@
-"""Assembly: a :class:`~jaxdeploy.inflation.network.Network` -> a compiled-ready :class:`DeploymentModel`.
+"""Assembly: a :class:`~jaxdeploy.physics.inflation.network.Network` -> a compiled-ready :class:`DeploymentModel`.
 
-Per tube ``i`` (all from :mod:`jaxdeploy.bulging` and :mod:`jaxdeploy.tube`, dimensionless
+Per tube ``i`` (all from :mod:`jaxdeploy.physics.bulging` and :mod:`jaxdeploy.physics.tube`, dimensionless
 with pressure scale ``mu H / R`` and volume scale ``S_i = pi R^2 L``):
 
 * ``pm`` peak pressure ``P_m``; ``pp`` propagation pressure ``P_p`` with the tube's shell
@@ -47,7 +47,7 @@ class DeploymentModel(eqx.Module):
     SI: ``volume_scale`` ``S_i`` (m^3), ``pressure_scale`` ``mu H / R`` (Pa), ``length`` ``L``
     (m), ``cap_length`` (``L_s``, or ``L l2b`` without a shell, m). Dimensionless: ``pm, pp,
     vu, vb, v_peak, l2u, l2b, s_cap``, tables ``tab_p, tab_v, tab_l2``. ``stiff``: the capped
-    tubes' extra compliance ``kappa`` (see :mod:`jaxdeploy.inflation.sequence`).
+    tubes' extra compliance ``kappa`` (see :mod:`jaxdeploy.physics.inflation.sequence`).
     ``noise``/``gas`` are ``None`` unless the effect is declared: a model without them carries
     no key, no amplitude and no gas parameter, and compiles none of their terms.
     """
@@ -143,7 +143,7 @@ def assemble(
     bulging sequence), or an unconverged construction.
     """
     if not isinstance(network, Network):
-        raise ValueError(f"network must be a jaxdeploy.inflation.Network, got {type(network).__name__}")
+        raise ValueError(f"network must be a jaxdeploy.physics.inflation.Network, got {type(network).__name__}")
     if not (isinstance(n_table, int) and n_table >= 8):
         raise ValueError(f"n_table must be an integer >= 8, got {n_table!r}")
     if not (np.isfinite(stiff_compliance) and stiff_compliance > 0):

@@ -3,9 +3,9 @@
 A :class:`Network` is a plain description in SI units, validated eagerly (``ValueError``
 naming the field, its value and the allowed range). Effects are declared, never implied:
 ``imperfections`` and ``fluctuations`` are ``None`` unless given, gas compressibility lives on
-a :class:`Supply` only when that supply carries a :class:`~jaxdeploy.inflation.gas.Gas`, and
+a :class:`Supply` only when that supply carries a :class:`~jaxdeploy.physics.inflation.gas.Gas`, and
 several supplies are an effect of their own (``"supplies"``). :attr:`Network.effects` lists
-the declared effect names; :func:`jaxdeploy.inflation.assemble` records them, statically, on
+the declared effect names; :func:`jaxdeploy.physics.inflation.assemble` records them, statically, on
 the assembled model, and the compiled sequence contains exactly those terms.
 """
 
@@ -30,7 +30,7 @@ class Supply(eqx.Module):
     """A pressure supply (a syringe pump and its line). ``name`` identifies it.
 
     ``gas``: ``None`` (incompressible fluid, the default control: injected volume) or a
-    :class:`~jaxdeploy.inflation.gas.Gas` (a compressible gas pocket in the line).
+    :class:`~jaxdeploy.physics.inflation.gas.Gas` (a compressible gas pocket in the line).
     """
 
     name: str = eqx.field(default="main", static=True)
@@ -44,7 +44,7 @@ class Supply(eqx.Module):
 
 
 class Element(eqx.Module):
-    """One core-shell inflatable: a core :class:`~jaxdeploy.tube.Tube` and an optional shell.
+    """One core-shell inflatable: a core :class:`~jaxdeploy.physics.tube.Tube` and an optional shell.
 
     ``shell_radius`` ``R_s`` (m, > ``R``) and ``shell_length`` ``L_s`` (m, > ``L``) come
     together or not at all; ``supply`` names the :class:`Supply` the tube is joined to.

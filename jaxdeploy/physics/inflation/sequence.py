@@ -15,7 +15,7 @@ dimensionless pressure ``p_i = P / c_i`` where ``P`` is its supply's pressure):
   (or the whole tube has bulged); the pressure must rise:
   ``V_i = S_i [(1 - s_cap) v_r(p_i) + s_cap v_b + kappa (p_i - P_p)_+]`` (the unbulged
   remainder inflates along its own rising branch; ``kappa`` is a documented steep stiffness,
-  :data:`~jaxdeploy.inflation.model.STIFF_COMPLIANCE`).
+  :data:`~jaxdeploy.physics.inflation.model.STIFF_COMPLIANCE`).
 
 Each step, per supply, with ``f(P) = sum_i dV_i(P) + dV_supply(P) - V_inj`` (monotone in ``P``):
 ``P_f`` is the lowest front pressure of the uncapped nucleated tubes, ``P_n`` the lowest peak

@@ -273,7 +273,7 @@ def solve_network(
     """Static equilibrium of a tree-like network of planar Kirchhoff rods by multiple shooting.
 
     Arguments:
-    - ``elements``: the network (see :mod:`jaxdeploy.continuum._network` for the supported topology).
+    - ``elements``: the network (see :mod:`jaxdeploy.rods.continuum._network` for the supported topology).
     - ``guess``: ``(E, 6)`` initial guess of each element's start state ``(x, y, theta, n_x, n_y, m)``
       in SI units, or None for :func:`straight_guess` (straight elements, forces and moments from
       statics), or a hashable callable ``guess(elements) -> (E, 6)`` evaluated inside the compiled
