@@ -1,0 +1,85 @@
+site_name: jaxdeploy
+site_description: Differentiable inverse design of soft deployable structures made of core-shell inflatables (JAX).
+repo_name: jaxdeploy
+# Relative links to .html files, so that site/index.html can be opened straight from disk.
+use_directory_urls: false
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - toc.follow
+    - content.code.copy
+  palette:
+    - scheme: default
+      primary: teal
+      toggle:
+        icon: material/weather-night
+        name: Dark mode
+    - scheme: slate
+      primary: teal
+      toggle:
+        icon: material/weather-sunny
+        name: Light mode
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - footnotes
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.details
+  - pymdownx.highlight
+  - pymdownx.inlinehilite
+  - pymdownx.superfences
+
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            # The docstrings are plain text with ``code`` spans (no Google/NumPy sections):
+            # render them as Markdown, without section parsing.
+            docstring_style: null
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            show_symbol_type_heading: true
+            show_signature_annotations: false
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+            show_bases: false
+            show_if_no_docstring: false
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Theory:
+      - Materials and tubes: theory/materials-and-tubes.md
+      - Bulging and shells: theory/bulging.md
+      - Deployment sequence: theory/inflation.md
+      - Deployed elements as rods: theory/rods.md
+      - Inverse design: theory/design.md
+  - API reference:
+      - Overview: api/index.md
+      - Physics: api/physics.md
+      - Inflation: api/inflation.md
+      - Rods: api/rods.md
+      - Continuum reference solver: api/continuum.md
+      - Paper scenes: api/scenes.md
+      - Design: api/design.md
+      - Command line and JSON: api/apps.md
