@@ -4,6 +4,12 @@ repo_name: jaxdeploy
 # Relative links to .html files, so that site/index.html can be opened straight from disk.
 use_directory_urls: false
 strict: true
+# Broken links and anchors are warnings, hence errors under --strict.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 
 theme:
   name: material
