@@ -1,6 +1,5 @@
 site_name: jaxdeploy
 site_description: Differentiable inverse design of soft deployable structures made of core-shell inflatables (JAX).
-repo_name: jaxdeploy
 # Relative links to .html files, so that site/index.html can be opened straight from disk.
 use_directory_urls: false
 strict: true
