@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 from jaxdeploy.physics.inflation import (  # noqa: E402
     Imperfections,
-    assemble,
+    deployment_model,
     full_deployment_volume,
     linear_injection,
     simulate,
@@ -55,8 +55,8 @@ def main(argv=None):
                  f"jax {jax.__version__}, float64. Times: best of 5 warm calls (compilation excluded).")
     lines.append("")
 
-    quiet = assemble(paper_network(4, RATIO, 0.0))
-    noisy = assemble(paper_network(4, RATIO, FLUCTUATION, 1))
+    quiet = deployment_model(paper_network(4, RATIO, 0.0))
+    noisy = deployment_model(paper_network(4, RATIO, FLUCTUATION, 1))
     v_end = 1.02 * float(full_deployment_volume(quiet)[0])
     inj = linear_injection(v_end, 10_000)
     lines += ["## 1. Four tubes, 10^4 volume steps (target <= 1 s warm)", "",
@@ -74,7 +74,7 @@ def main(argv=None):
               "| N | warm time (s) | time / (N x steps) (us) | max volume error |", "|---|---|---|---|"]
     times = []
     for n in sizes:
-        m = assemble(paper_network(n, RATIO, 0.0, imperfections=Imperfections(0.02, "thickness", seed=0)))
+        m = deployment_model(paper_network(n, RATIO, 0.0, imperfections=Imperfections(0.02, "thickness", seed=0)))
         inj_n = linear_injection(1.02 * float(full_deployment_volume(m)[0]), steps_n)
         t, seq = _timed(m, inj_n, repeats=3, record=False)
         times.append(t)
@@ -104,11 +104,11 @@ def main(argv=None):
               "falls with the step like the share of such steps.", ""]
     # 4. The rising-branch table: two shelled tubes with H = 0.9 and 1.0 mm (the thin one nucleates
     # while the thick one sits on its rising branch, read from the table).
-    from jaxdeploy.physics.inflation import Element, Network
+    from jaxdeploy.physics.inflation import Inflatable, Network
     from jaxdeploy.physics.inflation.paper import SHELL_LENGTH, paper_tube
 
-    net = Network(tuple(Element(paper_tube(thickness=h), SHELL_RADIUS, SHELL_LENGTH) for h in (0.9e-3, 1.0e-3)))
-    big = assemble(net, n_table=2049)
+    net = Network(tuple(Inflatable(paper_tube(thickness=h), SHELL_RADIUS, SHELL_LENGTH) for h in (0.9e-3, 1.0e-3)))
+    big = deployment_model(net, n_table=2049)
     inj2 = linear_injection(1.02 * float(full_deployment_volume(big)[0]), 10_000)
     ref2 = simulate(big, inj2, record=False)
     lines += ["## 4. Accuracy against cost over the rising-branch table (2 tubes, H = 0.9 / 1.0 mm, 10^4 steps; "
@@ -118,7 +118,7 @@ def main(argv=None):
     p2 = np.asarray(ref2.pressure)[:, 0]
     rising = np.asarray(ref2.injected)[:, 0] < 0.95 * float(ref2.nucleation_volume[0])
     for n_table in (17, 33, 65, 129, 257):
-        t, seq = _timed(assemble(net, n_table=n_table), inj2, repeats=3, record=False)
+        t, seq = _timed(deployment_model(net, n_table=n_table), inj2, repeats=3, record=False)
         e = np.max(np.abs(np.asarray(seq.nucleation_volume) - np.asarray(ref2.nucleation_volume))
                    / np.asarray(ref2.nucleation_volume))
         dp = np.max(np.abs(np.asarray(seq.pressure)[:, 0] - p2)[rising]) * 1e-3

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from jaxdeploy.jsonio import dump_json  # noqa: E402
 from jaxdeploy.physics.inflation import (  # noqa: E402
-    assemble,
+    deployment_model,
     full_deployment_volume,
     linear_injection,
     simulate,
@@ -38,9 +38,9 @@ RATIO = SHELL_RADIUS / RADIUS
 
 def run(seed: int = 1, steps: int = 4000, fluctuation: float = FLUCTUATION):
     """The three sequences and their summaries: ``({label: Sequence}, {label: summary})``."""
-    shelled = assemble(paper_network(4, RATIO, fluctuation, seed))
-    quiet = assemble(paper_network(4, RATIO, 0.0))
-    free = assemble(paper_network(4, None, 0.0))
+    shelled = deployment_model(paper_network(4, RATIO, fluctuation, seed))
+    quiet = deployment_model(paper_network(4, RATIO, 0.0))
+    free = deployment_model(paper_network(4, None, 0.0))
     inj = linear_injection(1.02 * float(full_deployment_volume(quiet)[0]), steps)
     seqs = {
         f"core-shell, F = {fluctuation:g}": simulate(shelled, inj),

@@ -1,20 +1,50 @@
 """jaxdeploy: differentiable inverse design of soft deployable core-shell inflatables (JAX).
 
-The public API is re-exported here; each layer lives in its own module or subpackage:
-``materials`` -> ``tube`` -> ``bulging`` -> ``inflation`` (deployment sequences);
-``stiffness`` -> ``scene`` -> ``rods`` -> ``solve`` (rod networks), ``continuum`` (shooting
-reference), ``scenes`` (the paper's beam scenes), ``design`` (inverse design, sensitivity,
-sweeps), ``plot`` and ``cli``. Importing jaxdeploy never changes JAX's global configuration:
-turn on float64 yourself (``jax.config.update("jax_enable_x64", True)``) for the accuracies
-quoted in the docstrings.
+Layers, each importing only the ones before it (``tests/test_layers.py`` checks it):
+
+* base modules: ``jaxdeploy.results`` (the ``RESULTS`` outcome codes), ``jaxdeploy.jsonio``
+  (strict JSON), ``jaxdeploy._roots`` and ``jaxdeploy._validate`` (private);
+* ``jaxdeploy.physics``: ``materials`` -> ``tube`` -> ``bulging`` -> ``inflation``;
+* ``jaxdeploy.rods``: ``stiffness`` -> ``scene`` -> ``discrete`` -> ``solve``, with the
+  ``continuum`` reference solver and the paper's ``scenes``;
+* ``jaxdeploy.design``: parameters, objectives, problems, optimisers, sensitivity, sweeps;
+* ``jaxdeploy.apps``: worked examples, plotting and the command line.
+
+The names below are re-exported lazily (PEP 562): ``import jaxdeploy`` costs nothing until a
+name is used, so the command line imports only what a subcommand needs. Importing jaxdeploy
+never changes JAX's global configuration: turn on float64 yourself
+(``jax.config.update("jax_enable_x64", True)``) for the accuracies quoted in the docstrings.
+Documentation: ``docs/`` in the project (``docs/index.md``).
 """
 
-from jaxdeploy import design
-from jaxdeploy.physics import inflation
-from jaxdeploy.rods import continuum
-from jaxdeploy.physics.bulging import REGIMES, BulgeResult, bulge, master_curve, maxwell
-from jaxdeploy.physics.materials import Gent, Material, MooneyRivlin, NeoHookean, Ogden, latex
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
-from jaxdeploy.physics.tube import Tube, axial_stretch, extrema, pressure, pressure_scale, volume, volume_scale
+import importlib
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "jaxdeploy.results": ("RESULTS",),
+    "jaxdeploy.physics.bulging": ("REGIMES", "BulgeResult", "bulge", "master_curve", "maxwell"),
+    "jaxdeploy.physics.materials": ("Gent", "Material", "MooneyRivlin", "NeoHookean", "Ogden", "latex"),
+    "jaxdeploy.physics.tube": ("Tube", "axial_stretch", "extrema", "pressure", "pressure_scale", "volume",
+                               "volume_scale"),
+    "jaxdeploy.rods.scene": ("Element", "Joint", "PointLoad", "Scene", "Supply", "Support", "Tie", "Torque"),
+}
+_SUBPACKAGES = {"physics", "rods", "design", "apps", "results", "jsonio"}
+_WHERE = {name: mod for mod, names in _EXPORTS.items() for name in names}
+
+__all__ = sorted(_WHERE) + sorted(_SUBPACKAGES)
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name]), name)
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f"jaxdeploy.{name}")
+    else:
+        raise AttributeError(f"module 'jaxdeploy' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

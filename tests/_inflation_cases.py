@@ -6,7 +6,7 @@ import functools
 
 import numpy as np
 
-from jaxdeploy.physics.inflation import assemble, full_deployment_volume, linear_injection, simulate
+from jaxdeploy.physics.inflation import deployment_model, full_deployment_volume, linear_injection, simulate
 from jaxdeploy.physics.inflation.paper import FLUCTUATION, RADIUS, SHELL_LENGTH, SHELL_RADIUS, paper_network
 
 RATIO = SHELL_RADIUS / RADIUS
@@ -16,13 +16,13 @@ STEPS = 1500
 @functools.lru_cache(maxsize=None)
 def model(kind: str, seed: int = 1):
     if kind == "shelled":
-        return assemble(paper_network(4, RATIO, 0.0))
+        return deployment_model(paper_network(4, RATIO, 0.0))
     if kind == "noisy":
-        return assemble(paper_network(4, RATIO, FLUCTUATION, seed))
+        return deployment_model(paper_network(4, RATIO, FLUCTUATION, seed))
     if kind == "free":
-        return assemble(paper_network(4, None, 0.0))
+        return deployment_model(paper_network(4, None, 0.0))
     if kind == "free_noisy":
-        return assemble(paper_network(4, None, FLUCTUATION, seed))
+        return deployment_model(paper_network(4, None, FLUCTUATION, seed))
     raise KeyError(kind)
 
 

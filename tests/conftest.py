@@ -1,6 +1,13 @@
-"""Test configuration: every test runs in float64 (the library itself never flips x64)."""
+"""Test configuration: every test runs in float64 (the library itself never flips x64), with
+matplotlib's Agg backend and without the CLI's persistent compilation cache (compile counts
+must see real compilations)."""
 
-import jax
+import os
+
+os.environ["JAXDEPLOY_CACHE_DIR"] = "off"
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -32,3 +39,7 @@ def _count():
 def count_compiles():
     """Context manager factory: ``with count_compiles() as c: ...; c["n"]`` = XLA compilations."""
     return _count
+
+# Strict dtype promotion, as optimistix's tests run: an implicit float32/float64 or int/float
+# promotion inside the library is an error here, not a silent upcast.
+jax.config.update("jax_numpy_dtype_promotion", "strict")

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxdeploy as jd
 from jaxdeploy.rods import continuum as c
 from jaxdeploy.rods.continuum import _shooting
 
@@ -32,7 +33,7 @@ def _fd(f, x, h):
 @pytest.mark.parametrize("ratio", [0.95, 0.6, 0.2, -0.3, -0.6])
 def test_pinned_chord_matches_elliptic_closed_form(ratio):
     res = _chord(B, L, ratio * L)
-    cf = c.pinned_elastica(B, L, chord=ratio * L)
+    cf = c.elastica_closed_form(B, L, chord=ratio * L)
     assert bool(res.converged) and float(res.residual) < 1e-10
     # L sqrt(F/B) = 2K(k): compressive force F = -n_x
     assert abs(-float(res.start_state[0, 3]) / cf.force - 1.0) < 1e-8
@@ -50,7 +51,7 @@ def test_pinned_chord_matches_elliptic_closed_form(ratio):
 def test_guess_selects_mode_and_side(mode, direction):
     # mode n: n half-waves, each a first-mode elastica of length L/n and chord d/n (force n^2 times)
     res = c.solve_elastica_chord(B, L, 0.6 * L, mode=mode, direction=direction, config=CFG)
-    cf = c.pinned_elastica(B, L / mode, chord=0.6 * L / mode)
+    cf = c.elastica_closed_form(B, L / mode, chord=0.6 * L / mode)
     assert abs(-float(res.start_state[0, 3]) / cf.force - 1.0) < 1e-8
     assert abs(float(jnp.max(jnp.abs(res.y))) - cf.amplitude) / L < 1e-8
     assert np.sign(float(res.start_state[0, 2])) == direction
@@ -60,7 +61,7 @@ def test_guess_selects_mode_and_side(mode, direction):
 def test_pinned_force_matches_elliptic_closed_form(load_ratio):
     F = load_ratio * F_EULER
     res = c.solve_elastica_force(B, L, F, config=CFG)
-    cf = c.pinned_elastica(B, L, force=F)
+    cf = c.elastica_closed_form(B, L, force=F)
     assert bool(res.converged)
     assert abs(float(res.end_state[0, 0]) - cf.chord) / L < 1e-8  # d = L (2E/K - 1)
     assert abs(float(c.midspan_amplitude(res)) - cf.amplitude) / L < 1e-8
@@ -68,8 +69,8 @@ def test_pinned_force_matches_elliptic_closed_form(load_ratio):
 
 
 def test_closed_form_helper_is_consistent():
-    cf = c.pinned_elastica(B, L, chord=0.4 * L)
-    back = c.pinned_elastica(B, L, force=cf.force)
+    cf = c.elastica_closed_form(B, L, chord=0.4 * L)
+    back = c.elastica_closed_form(B, L, force=cf.force)
     assert back.chord == pytest.approx(0.4 * L, rel=1e-12)
     assert cf.amplitude == pytest.approx(2.0 * cf.k * math.sqrt(B / cf.force), rel=1e-12)  # a = 2 k sqrt(B/F)
 
@@ -144,7 +145,7 @@ def test_grad_chord_scene_wrt_stiffness_length_and_chord():
     assert float(J[1, 0]) == pytest.approx(F / B, rel=1e-10)
     assert abs(float(J[0, 0])) < 1e-12
     # and against the closed form differentiated by central differences (scipy, exact to 1e-15)
-    cf = lambda d: c.pinned_elastica(B, L, chord=d).amplitude  # noqa: E731
+    cf = lambda d: c.elastica_closed_form(B, L, chord=d).amplitude  # noqa: E731
     assert float(J[0, 2]) == pytest.approx(_fd(cf, 0.7 * L, 1e-5), rel=1e-6)
 
 
@@ -168,7 +169,7 @@ def test_jacrev_matches_jacfwd_cantilever():
 
 
 def _clamp_root(L_, end):
-    return c.Element(B=B, L=L_, start=c.clamped((0.0, 0.0), 0.0), end=end)
+    return c.ShootingElement(B=B, L=L_, start=c.clamped((0.0, 0.0), 0.0), end=end)
 
 
 
@@ -177,7 +178,7 @@ def test_two_element_chain_equals_single_cantilever():
     F = (0.5, -1.5 * B / L**2)
     single = c.solve_cantilever(B, L, F, config=CFG)
     a, b = 0.4 * L, 0.6 * L
-    els = [_clamp_root(a, c.free()), c.Element(B=B, L=b, end=c.free(F), parent=0)]
+    els = [_clamp_root(a, c.free()), c.ShootingElement(B=B, L=b, end=c.free(F), parent=0)]
     res = c.solve_network(els, config=CFG)
     assert bool(res.converged)
     np.testing.assert_allclose(res.end_state[1, :3], single.end_state[0, :3], atol=1e-10)
@@ -188,9 +189,9 @@ def test_tree_global_equilibrium_and_pinned_child():
     th = math.atan2(F2[1], F2[0])
     els = [
         _clamp_root(0.5 * L, c.free()),
-        c.Element(B=B, L=0.7 * L, end=c.free(F1), parent=0, joint_angle=0.6),
+        c.ShootingElement(B=B, L=0.7 * L, end=c.free(F1), parent=0, joint_angle=0.6),
         # a pinned joint's joint_angle only seeds the guess: near the force direction, the tension branch
-        c.Element(B=0.5 * B, L=0.4 * L, end=c.free(F2), parent=0, joint="pinned", joint_angle=th + 0.3),
+        c.ShootingElement(B=0.5 * B, L=0.4 * L, end=c.free(F2), parent=0, joint="pinned", joint_angle=th + 0.3),
     ]
     guess = c.straight_guess(els)
     np.testing.assert_allclose(guess[0, 3:5], np.add(F1, F2))  # statics of the straight guess
@@ -211,7 +212,7 @@ def test_tree_global_equilibrium_and_pinned_child():
 @pytest.mark.slow
 def test_grad_through_network():
     def tip_x(Bc):
-        els = [_clamp_root(0.5 * L, c.free()), c.Element(B=Bc, L=0.5 * L, end=c.free((0.0, -1.0)), parent=0)]
+        els = [_clamp_root(0.5 * L, c.free()), c.ShootingElement(B=Bc, L=0.5 * L, end=c.free((0.0, -1.0)), parent=0)]
         return c.solve_network(els, config=CFG).end_state[1, 0]
 
     g = jax.grad(tip_x)(B)
@@ -231,10 +232,11 @@ def test_new_values_do_not_recompile():
 
 def test_unconverged_is_reported_never_silent():
     # a deep loop (chord -0.95 L) is out of the default guess's reach: Newton fails, and says so
-    res = c.solve_elastica_chord(B, L, -0.95 * L, config=CFG, throw=False)
+    res = c.solve_elastica_chord(B, L, -0.95 * L, config=CFG)  # throw=False is the default
     assert not bool(res.converged)
+    assert not bool(res.result == jd.RESULTS.successful)
     with pytest.raises(Exception, match="did not converge"):
-        jax.block_until_ready(c.solve_elastica_chord(B, L, -0.95 * L, config=CFG))
+        jax.block_until_ready(c.solve_elastica_chord(B, L, -0.95 * L, config=CFG, throw=True))
 
 
 @pytest.mark.slow
@@ -275,17 +277,17 @@ def test_network_and_config_reject_bad_input():
     with pytest.raises(ValueError, match="fractions must be non-decreasing"):
         c.solve_network([root], jnp.zeros((1, 6)), fractions=[0.5, 0.2])
     with pytest.raises(ValueError, match="parent must be an index"):
-        c.topology([root, c.Element(B=B, L=L, end=c.free(), parent=3)])
+        c.topology([root, c.ShootingElement(B=B, L=L, end=c.free(), parent=3)])
     with pytest.raises(ValueError, match="must impose x"):
-        c.topology([c.Element(B=B, L=L, start=c.free(), end=c.roller())])
+        c.topology([c.ShootingElement(B=B, L=L, start=c.free(), end=c.roller())])
     with pytest.raises(ValueError, match="start must be an EndCondition"):
-        c.Element(B=B, L=L, end=c.free())
+        c.ShootingElement(B=B, L=L, end=c.free())
     with pytest.raises(ValueError, match="start must be None"):
-        c.Element(B=B, L=L, start=c.pinned(), end=c.free(), parent=0)
+        c.ShootingElement(B=B, L=L, start=c.pinned(), end=c.free(), parent=0)
     with pytest.raises(ValueError, match="joint must be one of"):
-        c.Element(B=B, L=L, end=c.free(), parent=0, joint="welded")
+        c.ShootingElement(B=B, L=L, end=c.free(), parent=0, joint="welded")
     with pytest.raises(ValueError, match="load must have shape"):
-        c.Element(B=B, L=L, start=c.pinned(), end=c.free(), load=(1.0, 2.0, 3.0))
+        c.ShootingElement(B=B, L=L, start=c.pinned(), end=c.free(), load=(1.0, 2.0, 3.0))
     with pytest.raises(ValueError, match="solver must be one of"):
         c.ShootingConfig(solver="euler")
     with pytest.raises(ValueError, match="rtol must lie in"):
@@ -295,7 +297,7 @@ def test_network_and_config_reject_bad_input():
     with pytest.raises(ValueError, match="position must have shape"):
         c.pinned((0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="force must be > pi"):
-        c.pinned_elastica(B, L, force=0.5 * F_EULER)
+        c.elastica_closed_form(B, L, force=0.5 * F_EULER)
 
 
 @pytest.mark.slow
@@ -307,7 +309,7 @@ def test_float32_defaults_converge():
     code = (
         "import jax; from jaxdeploy import continuum as c\n"
         "r = c.solve_elastica_chord(2.0, 1.5, 0.75)\n"
-        "cf = c.pinned_elastica(2.0, 1.5, chord=0.75)\n"
+        "cf = c.elastica_closed_form(2.0, 1.5, chord=0.75)\n"
         "assert r.y.dtype == 'float32' and bool(r.converged)\n"
         "assert abs(float(c.midspan_amplitude(r)) - cf.amplitude) < 1e-5, float(c.midspan_amplitude(r)) - cf.amplitude\n"
     )

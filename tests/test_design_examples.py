@@ -83,12 +83,26 @@ def test_bad_cli_input_is_a_clean_error(capsys):
 
 @pytest.mark.parametrize("name,runner", [("design_wing", "run_wing"), ("design_loop", "run_loop"),
                                          ("design_shell", "run_shell"), ("wing_sensitivity", "run_sensitivity")])
-def test_example_scripts_compile_and_use_the_runners(name, runner):
+def test_example_scripts_run_their_runner(name, runner, monkeypatch, tmp_path, capsys):
+    """Each script, run as ``python design_examples/NAME.py OUT``, calls its runner with OUT and
+    prints the report as strict JSON (the runner is replaced by a recorder: no design is run)."""
+    import runpy
+    import sys
+
     path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "design_examples", f"{name}.py")
-    with open(path) as fh:
-        src = fh.read()
-    compile(src, path, "exec")
-    assert f"import {runner}" in src and hasattr(X, runner)
+    calls = []
+
+    def recorder(out, *args, **kwargs):
+        calls.append(out)
+        return {"example": name, "value": float("nan"), "jacobian": [[1.0]]}, [str(tmp_path / "fig.png")]
+
+    monkeypatch.setattr(X, runner, recorder)
+    monkeypatch.setattr(sys, "argv", [path, str(tmp_path)])
+    runpy.run_path(path, run_name="__main__")
+    assert calls == [str(tmp_path)]
+    printed = capsys.readouterr().out
+    report = json.loads(printed[: printed.rindex("}") + 1])
+    assert report["example"] == name and report["value"] is None and "jacobian" not in report
 
 
 @pytest.mark.slow

@@ -76,9 +76,33 @@ def test_no_recompilation_across_iterations_and_starts():
     assert cc.n == 0
 
 
-def test_progress_bar_on_request(capsys):
-    D.optimize(_rosen_problem(), method="adam", steps=3, progress=True)
-    assert "design" in capsys.readouterr().err
+def test_progress_bar_on_request(monkeypatch):
+    """``progress=True`` opens one bar of ``steps`` iterations, advances it once per iteration
+    with the loss shown, and closes it; ``progress=False`` opens none."""
+    import tqdm.auto
+
+    bars = []
+
+    class Recorder:
+        def __init__(self, total, initial, **kwargs):
+            self.total, self.n, self.postfix, self.closed = total, initial, {}, False
+            bars.append(self)
+
+        def update(self, k):
+            self.n += k
+
+        def set_postfix(self, **kwargs):
+            self.postfix = kwargs
+
+        def close(self):
+            self.closed = True
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Recorder)
+    D.optimize(_rosen_problem(), method="adam", steps=3, progress=False)
+    assert bars == []
+    res = D.optimize(_rosen_problem(), method="adam", steps=3, progress=True)
+    assert len(bars) == 1 and bars[0].total == 3 and bars[0].n == res.iterations == 3
+    assert "loss" in bars[0].postfix and bars[0].closed
 
 
 def test_result_json_round_trip(tmp_path):

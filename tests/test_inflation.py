@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import jaxdeploy as jd
+
 from _inflation_cases import SHELL_LENGTH, STEPS, gent_closed_end, model, rising_volume, run
 from jaxdeploy.physics.inflation import (
-    Element,
+    Inflatable,
     Network,
-    assemble,
+    deployment_model,
     nucleation_order,
     paper_tube,
     simulate,
@@ -86,7 +88,7 @@ def test_volume_conserved_at_every_step(kind):
     total = np.asarray(seq.volumes).sum(axis=1)
     rel = np.abs(total - v) / np.maximum(v, 1e-15)
     assert rel[1:].max() < 1e-10
-    assert bool(seq.bracket_ok)
+    assert bool(seq.ok) and seq.result == jd.RESULTS.successful
 
 
 def test_lengths_never_exceed_shell_length():
@@ -117,9 +119,9 @@ def test_one_pressure_per_supply_is_consistent_with_every_uniform_tube():
 
 def _two_tubes(h0, h1):
     els = tuple(
-        Element(paper_tube(thickness=h), shell_radius=9.1e-3, shell_length=SHELL_LENGTH) for h in (h0, h1)
+        Inflatable(paper_tube(thickness=h), shell_radius=9.1e-3, shell_length=SHELL_LENGTH) for h in (h0, h1)
     )
-    return assemble(Network(els))
+    return deployment_model(Network(els))
 
 
 @pytest.mark.parametrize("thick", [0, 1])

@@ -8,12 +8,12 @@ import pytest
 
 from _inflation_cases import RATIO, SHELL_LENGTH, STEPS, injection, model, run
 from jaxdeploy.physics.inflation import (
-    Element,
+    Inflatable,
     Gas,
     Imperfections,
     Network,
-    Supply,
-    assemble,
+    SupplyLine,
+    deployment_model,
     nucleation_order,
     paper_network,
     paper_tube,
@@ -44,8 +44,8 @@ def _program(m):
 
 def _gas_model(dead_volume, control="stroke"):
     tube = paper_tube()
-    els = tuple(Element(tube, shell_radius=9.1e-3, shell_length=SHELL_LENGTH) for _ in range(4))
-    return assemble(Network(els, (Supply("main", Gas(dead_volume, control=control)),)))
+    els = tuple(Inflatable(tube, shell_radius=9.1e-3, shell_length=SHELL_LENGTH) for _ in range(4))
+    return deployment_model(Network(els, (SupplyLine("main", Gas(dead_volume, control=control)),)))
 
 
 def test_undeclared_effects_are_not_compiled():
@@ -100,7 +100,7 @@ def test_gas_moles_control_compresses_the_injected_gas():
 
 def test_seeded_runs_are_deterministic():
     a = simulate(model("noisy", 1), injection())
-    b = simulate(assemble(paper_network(4, RATIO, 0.15, 1)), injection())
+    b = simulate(deployment_model(paper_network(4, RATIO, 0.15, 1)), injection())
     c = run("noisy", 2)
     np.testing.assert_array_equal(np.asarray(a.pressure), np.asarray(b.pressure))
     np.testing.assert_array_equal(np.asarray(a.lengths), np.asarray(b.lengths))
@@ -111,7 +111,7 @@ def test_thickness_imperfections_scatter_the_peaks_and_set_the_order():
     imp = Imperfections(0.05, "thickness", seed=3)
     f = imp_mod.factors(imp, 4)
     np.testing.assert_array_equal(f, imp_mod.factors(imp, 4))
-    m = assemble(paper_network(4, RATIO, 0.0, imperfections=imp))
+    m = deployment_model(paper_network(4, RATIO, 0.0, imperfections=imp))
     assert m.effects == ("imperfections",)
     pm0 = float(model("shelled").peak_pressure_pa()[0])
     np.testing.assert_allclose(np.asarray(m.peak_pressure_pa()), pm0 * f, rtol=1e-12)
@@ -122,7 +122,7 @@ def test_thickness_imperfections_scatter_the_peaks_and_set_the_order():
 
 
 def test_radius_imperfections_change_the_shell_ratio_and_drop():
-    m = assemble(paper_network(4, RATIO, 0.0, imperfections=Imperfections(0.03, "radius", seed=1)))
+    m = deployment_model(paper_network(4, RATIO, 0.0, imperfections=Imperfections(0.03, "radius", seed=1)))
     f = imp_mod.factors(Imperfections(0.03, "radius", seed=1), 4)
     drops = np.asarray(m.drop)
     # A wider core in the same shell (smaller R_s / R) has a smaller drop.
@@ -131,10 +131,10 @@ def test_radius_imperfections_change_the_shell_ratio_and_drop():
 
 def test_independent_supplies_do_not_share_pressure():
     tube = paper_tube()
-    shelled = Element(tube, shell_radius=9.1e-3, shell_length=SHELL_LENGTH, supply="a")
-    free = Element(tube, supply="b")
-    net = Network((shelled, free, shelled, free), (Supply("a"), Supply("b")))
-    m = assemble(net)
+    shelled = Inflatable(tube, shell_radius=9.1e-3, shell_length=SHELL_LENGTH, supply="a")
+    free = Inflatable(tube, supply="b")
+    net = Network((shelled, free, shelled, free), (SupplyLine("a"), SupplyLine("b")))
+    m = deployment_model(net)
     assert m.effects == ("supplies",)
     inj = np.asarray(injection())
     sched = np.stack([inj / 2, inj / 3], axis=1)
@@ -145,8 +145,8 @@ def test_independent_supplies_do_not_share_pressure():
     np.testing.assert_allclose(vols[1:, [0, 2]].sum(axis=1), sched[1:, 0], rtol=1e-10)
     np.testing.assert_allclose(vols[1:, [1, 3]].sum(axis=1), sched[1:, 1], rtol=1e-10)
     # Each supply behaves like its own two-tube network.
-    alone_a = simulate(assemble(Network((Element(tube, 9.1e-3, SHELL_LENGTH),) * 2)), sched[:, 0])
-    alone_b = simulate(assemble(Network((Element(tube),) * 2)), sched[:, 1])
+    alone_a = simulate(deployment_model(Network((Inflatable(tube, 9.1e-3, SHELL_LENGTH),) * 2)), sched[:, 0])
+    alone_b = simulate(deployment_model(Network((Inflatable(tube),) * 2)), sched[:, 1])
     np.testing.assert_allclose(np.asarray(seq.pressure)[:, 0], np.asarray(alone_a.pressure)[:, 0], rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(np.asarray(seq.pressure)[:, 1], np.asarray(alone_b.pressure)[:, 0], rtol=1e-9, atol=1e-6)
     assert not np.allclose(np.asarray(seq.pressure)[:, 0], np.asarray(seq.pressure)[:, 1])
@@ -156,8 +156,8 @@ def test_new_parameters_reuse_the_compiled_sequence():
     run("noisy", 1)
     before = seq_mod._run._cached._cache_size()
     for seed in (7, 8):
-        simulate(assemble(paper_network(4, RATIO, 0.2, seed)), injection())
-    simulate(assemble(paper_network(4, RATIO, 0.15, 1, imperfections=Imperfections(0.01, seed=2))), injection())
+        simulate(deployment_model(paper_network(4, RATIO, 0.2, seed)), injection())
+    simulate(deployment_model(paper_network(4, RATIO, 0.15, 1, imperfections=Imperfections(0.01, seed=2))), injection())
     assert seq_mod._run._cached._cache_size() == before + 1  # only the new effect set compiles
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from _inflation_cases import SHELL_LENGTH, injection, model
-from jaxdeploy.physics.inflation import Element, Fluctuations, Gas, Network, Supply, paper_network, paper_tube, simulate
+from jaxdeploy.physics.inflation import Inflatable, Fluctuations, Gas, Network, SupplyLine, paper_network, paper_tube, simulate
 
 
 def test_no_tubes():
@@ -31,19 +31,19 @@ def test_negative_or_non_finite_injection(bad, pattern):
 def test_shell_narrower_than_core():
     tube = paper_tube()
     with pytest.raises(ValueError, match=r"shell_radius must be > the core radius R = 0\.0037 m.*got 0\.003 m.*\(0\.0037, inf\)"):
-        Element(tube, shell_radius=3.0e-3, shell_length=SHELL_LENGTH)
+        Inflatable(tube, shell_radius=3.0e-3, shell_length=SHELL_LENGTH)
     with pytest.raises(ValueError, match=r"shell_length must be > the core length L = 0\.1 m.*got 0\.05 m"):
-        Element(tube, shell_radius=9.1e-3, shell_length=0.05)
+        Inflatable(tube, shell_radius=9.1e-3, shell_length=0.05)
     with pytest.raises(ValueError, match=r"given together"):
-        Element(tube, shell_radius=9.1e-3)
+        Inflatable(tube, shell_radius=9.1e-3)
 
 
 def test_tube_on_undeclared_supply():
-    el = Element(paper_tube(), supply="aux")
+    el = Inflatable(paper_tube(), supply="aux")
     with pytest.raises(ValueError, match=r"elements\[1\]\.supply must be one of the declared supplies \('main',\).*'aux'"):
-        Network((Element(paper_tube()), el))
+        Network((Inflatable(paper_tube()), el))
     with pytest.raises(ValueError, match=r"names must be unique"):
-        Network((Element(paper_tube()),), (Supply("main"), Supply("main")))
+        Network((Inflatable(paper_tube()),), (SupplyLine("main"), SupplyLine("main")))
 
 
 def test_effect_parameters_are_checked():
@@ -58,11 +58,11 @@ def test_effect_parameters_are_checked():
 
 
 def test_shell_below_the_peak_stretch_has_no_sequence():
-    from jaxdeploy.physics.inflation import assemble
+    from jaxdeploy.physics.inflation import deployment_model
 
-    net = Network((Element(paper_tube(), shell_radius=1.5 * 3.7e-3, shell_length=SHELL_LENGTH),))
+    net = Network((Inflatable(paper_tube(), shell_radius=1.5 * 3.7e-3, shell_length=SHELL_LENGTH),))
     with pytest.raises(ValueError, match=r"shell_radius / R = 1\.5 must be > the peak hoop stretch l1_m = 1\.597"):
-        assemble(net)
+        deployment_model(net)
 
 
 def test_wrong_injection_shape():

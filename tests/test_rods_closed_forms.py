@@ -5,7 +5,8 @@ import pytest
 from scipy.integrate import solve_bvp
 
 from jaxdeploy.rods.discrete import assemble, point_positions, split_state
-from jaxdeploy.rods.scenes import (cantilever_scene, chord_amplitude, pinned_elastica, pinned_elastica_closed_form,
+from jaxdeploy.rods.continuum import elastica_closed_form
+from jaxdeploy.rods.scenes import (cantilever_scene, chord_amplitude, pinned_elastica,
                               pinned_elastica_scene, solve_pinned_elastica)
 from jaxdeploy.rods.scenes.three_point import midspan_deflection, three_point_bending_scene
 from jaxdeploy.rods.solve import perturb, solve
@@ -80,14 +81,15 @@ def test_branch_switch_by_mode_picks_side(euler):
     assert bool(up.converged) and bool(up.stable) and bool(down.converged)
     ymid_up, ymid_down = float(up.nodes[0, N // 2, 1]), float(down.nodes[0, N // 2, 1])
     assert ymid_up * ymid_down < 0 and ymid_up == pytest.approx(-ymid_down, rel=1e-8)
-    _, _, a = pinned_elastica_closed_form(2 * np.arcsin(np.sqrt(2 * 0.02)))  # asymptotic k
+    a = elastica_closed_form(1.0, 1.0, end_slope=2 * np.arcsin(np.sqrt(2 * 0.02))).amplitude  # asymptotic k
     assert abs(ymid_up) == pytest.approx(a, rel=0.05)
 
 
 @pytest.mark.parametrize("slope_deg", [30, 90, 120, 150])
 def test_post_buckled_pinned_elastica(slope_deg):
     slope = np.deg2rad(slope_deg)
-    F, d, a = pinned_elastica_closed_form(slope)
+    cf = elastica_closed_form(1.0, 1.0, end_slope=slope)
+    F, d, a = cf.force, cf.chord, cf.amplitude
     m, g = pinned_elastica(N, end_slope=slope)
     amp, eq = solve_pinned_elastica(m, g, stability=True)
     assert bool(eq.converged)
@@ -105,7 +107,7 @@ def test_post_buckled_pinned_elastica(slope_deg):
 
 def test_convergence_order_two():
     slope = 1.0
-    _, _, a = pinned_elastica_closed_form(slope)
+    a = elastica_closed_form(1.0, 1.0, end_slope=slope).amplitude
     errs = []
     for n in (8, 16, 32):
         m, g = pinned_elastica(n, end_slope=slope)

@@ -2,9 +2,9 @@
 
 Along the uniform closed-end path the propagation pressure ``P_p`` is where an unbulged
 state ``u`` and a bulged state ``b`` coexist at one pressure with equal grand potential
-``g = w - p v / 2`` (PHYSICS.md section 2; Chater & Hutchinson, J. Appl. Mech. 51, 269, 1984).
+``g = w - p v / 2`` (``docs/theory/bulging.md#maxwell``; Chater & Hutchinson, J. Appl. Mech. 51, 269, 1984).
 Equal ``g`` is equivalent to the equal-area rule ``P_p (v_b - v_u) = int_{v_u}^{v_b} P dv``
-(seed Eq. 1) because ``dw = p dv / 2`` along the path. Everything is dimensionless
+(Jones et al., PRL 130, 128201, 2023, Eq. 1) because ``dw = p dv / 2`` along the path. Everything is dimensionless
 (``p = P R / (mu H)``, ``v = l1^2 l2``; see :mod:`jaxdeploy.physics.tube`).
 
 The construction is solved as one scalar root in the pressure ``pp``: for each trial ``pp``
@@ -15,7 +15,7 @@ optimistix bisection in a guaranteed bracket (see :mod:`jaxdeploy._roots`), so r
 machine precision, never NaN, and differentiable by the implicit function theorem (first
 derivatives: ``grad``, ``jacfwd``; second derivatives are not supported).
 
-Shell of radius ``R_s`` (``l_s = R_s / R``), two readings (PHYSICS.md section 3):
+Shell of radius ``R_s`` (``l_s = R_s / R``), two readings (``docs/theory/bulging.md#shell-readings``):
 
 * ``"sliding"`` (default, reading a): in the bulged phase the core fills the shell,
   ``l1 = l_s``, and slides axially without friction; its axial stretch follows the core's
@@ -53,6 +53,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxdeploy import _validate
+from jaxdeploy.results import RESULTS, from_regime, is_successful, raise_if_failed
 from jaxdeploy._roots import bracketed_root, default_tolerances, hybrid_root, shrink
 from jaxdeploy.physics.tube import Tube, axial_stretch, energy, extrema, pressure, pressure_scale
 
@@ -69,7 +70,9 @@ class BulgeResult(eqx.Module):
     ``p_prop``: propagation (plateau) pressure. ``drop = (p_peak - p_prop) / p_peak``.
     ``lambda_unbulged_*`` and ``lambda_bulge_*``: hoop and axial stretches of the coexisting
     phases; ``v_unbulged``, ``v_bulge``: their volumes per reference length ``l1^2 l2``.
-    ``regime``: index into :data:`REGIMES`. ``converged``: every root polish converged.
+    ``regime``: index into :data:`REGIMES` (which sentinel conventions apply).
+    ``result``: a :class:`jaxdeploy.results.RESULTS` member, the regime's member when every
+    root polish converged, else ``RESULTS.not_converged``; ``converged`` is derived from it.
     """
 
     lambda_peak: jax.Array
@@ -83,7 +86,12 @@ class BulgeResult(eqx.Module):
     v_unbulged: jax.Array
     v_bulge: jax.Array
     regime: jax.Array
-    converged: jax.Array
+    result: RESULTS
+
+    @property
+    def converged(self) -> jax.Array:
+        """Boolean array: every root polish converged (derived from ``result``)."""
+        return is_successful(self.result)
 
     def regime_name(self):
         """Regime names (a str, or a list for batched results)."""
@@ -248,7 +256,7 @@ def _free(tube: Tube, n_grid, rtol, atol):
         v_unbulged=jnp.where(b, lu**2 * l2u, one),
         v_bulge=jnp.where(b, lb**2 * l2b, inf),
         regime=regime,
-        converged=ok_ext & (~b | (ok & ok_u & ok_b)),
+        result=from_regime(regime, ok_ext & (~b | (ok & ok_u & ok_b))),
     )
     return result, br, ext
 
@@ -299,7 +307,7 @@ def _shelled(tube, free: BulgeResult, br: _Branches, ext, ls, shell_model):
         v_unbulged=pick(lu**2 * l2u, free.v_unbulged, ls_below**2 * l2_below),
         v_bulge=pick(ls_safe**2 * l2b, free.v_bulge, ls_below**2 * l2_below),
         regime=regime,
-        converged=free.converged & (~active | (ok & ok_u & ok_b)),
+        result=from_regime(regime, free.converged & (~active | (ok & ok_u & ok_b))),
     )
 
 
@@ -359,6 +367,7 @@ def maxwell(
     n_grid: int = 256,
     rtol: float | None = None,
     atol: float | None = None,
+    throw: bool = False,
 ):
     """Free and shelled Maxwell constructions in one compiled call.
 
@@ -367,6 +376,7 @@ def maxwell(
     The free construction is computed once and shared by all shells; a 1,000-point master
     curve is one jitted call. New values of any argument reuse the compiled code (the
     structure, ``shell_model``, ``n_grid`` and tolerances are the only static inputs).
+    ``throw``: raise if a root polish failed (default: report it in ``result``).
     """
     _check(tube, shell_model, n_grid)
     if shell_ratios is not None:
@@ -375,7 +385,11 @@ def maxwell(
         shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
         if shell_ratios.ndim != 1:
             raise ValueError(f"shell_ratio must be a scalar or 1-D array, got shape {shell_ratios.shape}")
-    return _construct(_as_arrays(tube), shell_ratios, shell_model, n_grid, rtol, atol)
+    free, shells = _construct(_as_arrays(tube), shell_ratios, shell_model, n_grid, rtol, atol)
+    free = raise_if_failed(free, free.result, throw, "maxwell (free construction)")
+    if shells is not None:
+        shells = raise_if_failed(shells, shells.result, throw, "maxwell (shelled construction)")
+    return free, shells
 
 
 def bulge(
@@ -386,6 +400,7 @@ def bulge(
     n_grid: int = 256,
     rtol: float | None = None,
     atol: float | None = None,
+    throw: bool = False,
 ) -> BulgeResult:
     """Maxwell construction for one tube: free when ``shell_ratio`` is None, else one shell.
 
@@ -393,7 +408,7 @@ def bulge(
     the shell ratio and every material and geometric parameter; vmappable over both.
     """
     if shell_ratio is None:
-        return maxwell(tube, None, shell_model=shell_model, n_grid=n_grid, rtol=rtol, atol=atol)[0]
+        return maxwell(tube, None, shell_model=shell_model, n_grid=n_grid, rtol=rtol, atol=atol, throw=throw)[0]
     scalar = jnp.ndim(shell_ratio) == 0
     _, shells = maxwell(
         tube,
@@ -402,6 +417,7 @@ def bulge(
         n_grid=n_grid,
         rtol=rtol,
         atol=atol,
+        throw=throw,
     )
     if scalar:
         return jax.tree_util.tree_map(lambda x: x[0], shells)

@@ -2,7 +2,7 @@
 
 A tube of reference mid-surface radius ``R`` (m), wall thickness ``H`` (m), length ``L`` (m)
 and membrane material ``W(l1, l2)`` (Pa) is inflated uniformly: hoop stretch ``l1 = r / R``,
-axial stretch ``l2 = ell / L``. With ``W_i = dW/dl_i`` (PHYSICS.md section 1):
+axial stretch ``l2 = ell / L``. With ``W_i = dW/dl_i`` (``docs/theory/materials-and-tubes.md#tube-balances``):
 
 * hoop (Laplace) balance ``P = H W_1 / (R l1 l2)``;
 * axial balance ``2 pi R H W_2 = F + pi R^2 l1^2 P``.
@@ -32,6 +32,7 @@ import numpy as np
 import optimistix as optx  # Newton for the general (non-I1) end condition
 
 from jaxdeploy import _validate
+from jaxdeploy.results import RESULTS, from_optimistix, is_successful, raise_if_failed, where
 from jaxdeploy._roots import bracketed_root, default_tolerances, shrink
 from jaxdeploy.physics.materials import Material, latex
 
@@ -106,24 +107,34 @@ def _axial_residual(l2, args):
     return w2  # zero_axial_force
 
 
-def axial_stretch(tube: Tube, l1, *, rtol=None, atol=None):
-    """Axial stretch ``l2`` of the uniform state at hoop stretch ``l1`` under the end condition."""
+def axial_stretch(tube: Tube, l1, *, rtol=None, atol=None, throw: bool = False, with_result: bool = False):
+    """Axial stretch ``l2`` of the uniform state at hoop stretch ``l1`` under the end condition.
+
+    Closed form for ``W(I1)`` materials with closed ends and for a fixed stretch; otherwise an
+    ``optimistix.Newton`` root of the axial balance, whose outcome is kept: ``throw=True``
+    raises if it failed, ``with_result=True`` returns ``(l2, result)`` with a
+    :class:`jaxdeploy.results.RESULTS` member (``successful`` for the closed forms).
+    """
     l1 = jnp.asarray(l1)
     if not jnp.issubdtype(l1.dtype, jnp.floating):
         l1 = l1.astype(jnp.result_type(float))
+    exact = RESULTS.successful
     if tube.end_condition == "fixed_stretch":
-        return jnp.broadcast_to(jnp.asarray(tube.axial_stretch, l1.dtype), l1.shape)
+        l2 = jnp.broadcast_to(jnp.asarray(tube.axial_stretch, l1.dtype), l1.shape)
+        return (l2, exact) if with_result else l2
     if tube.end_condition == "closed":
         guess = jnp.sqrt(0.25 * (l1**2 + jnp.sqrt(l1**4 + 8.0 / l1**2)))
     else:
         guess = l1**-0.5
-    if tube.material.i1_only:
-        return guess
+    if tube.material.i1_only:  # closed form for both end conditions
+        return (guess, exact) if with_result else guess
     rtol, atol = default_tolerances(l1.dtype, rtol, atol)
     sol = optx.root_find(
         _axial_residual, optx.Newton(rtol=rtol, atol=atol), guess, (tube, l1), max_steps=64, throw=False
     )
-    return sol.value
+    result = from_optimistix(sol.result)
+    l2 = raise_if_failed(sol.value, result, throw, "axial_stretch")
+    return (l2, result) if with_result else l2
 
 
 def pressure(tube: Tube, l1):
@@ -191,8 +202,9 @@ class Extrema(eqx.Module):
 
     ``has_peak``: ``p(l1)`` has a local maximum (the bulging instability exists);
     ``has_valley``: it also has a later local minimum (a stiffening branch: a propagating bulge).
-    Missing extrema carry ``lambda = l1_max`` and ``p = p(l1_max)``. ``converged`` is False if a
-    root polish failed; ``l1_max`` is the stretch limit used.
+    Missing extrema carry ``lambda = l1_max`` and ``p = p(l1_max)``. ``result``
+    (:class:`jaxdeploy.results.RESULTS`) is ``bracket_failed`` if a root polish failed, and
+    ``converged`` is derived from it; ``l1_max`` is the stretch limit used.
     """
 
     lambda_peak: jax.Array
@@ -202,7 +214,12 @@ class Extrema(eqx.Module):
     has_peak: jax.Array
     has_valley: jax.Array
     l1_max: jax.Array
-    converged: jax.Array
+    result: RESULTS
+
+    @property
+    def converged(self) -> jax.Array:
+        """Every root polish converged (derived from ``result``)."""
+        return is_successful(self.result)
 
 
 def _slope_root(l1, args):
@@ -251,7 +268,7 @@ def extrema(tube: Tube, *, n_grid=256, lambda_max=20.0, rtol=None, atol=None) ->
         has_peak=has_peak,
         has_valley=has_valley,
         l1_max=l1_max,
-        converged=ok_p & ok_v,
+        result=where(ok_p & ok_v, RESULTS.successful, RESULTS.bracket_failed),
     )
 
 

@@ -1,4 +1,4 @@
-"""Effective bending stiffness of a deployed element, ``B_eq(P)`` (PHYSICS.md section 5).
+"""Effective bending stiffness of a deployed element, ``B_eq(P)`` (``docs/theory/rods.md#stiffness``).
 
 A deployed core-shell element behaves as an inextensible, unshearable Kirchhoff rod whose
 bending stiffness grows with the supply pressure. The paper fits a linear law from

@@ -16,7 +16,7 @@ from jaxdeploy.jsonio import dump_json
 def _run(args) -> int:
     import numpy as np
 
-    from jaxdeploy.physics.inflation import assemble, full_deployment_volume, linear_injection, simulate, summary
+    from jaxdeploy.physics.inflation import deployment_model, full_deployment_volume, linear_injection, simulate, summary
     from jaxdeploy.physics.inflation.paper import RADIUS, SHELL_RADIUS, paper_network
 
     if not (isinstance(args.tubes, int) and args.tubes >= 1):
@@ -27,9 +27,9 @@ def _run(args) -> int:
         raise ValueError(f"--steps must be >= 10, got {args.steps}")
     ratio = args.shell_ratio
     network = paper_network(args.tubes, ratio, args.fluctuation, args.seed)
-    model = assemble(network)
+    model = deployment_model(network)
     ref_ratio = ratio if ratio is not None else SHELL_RADIUS / RADIUS
-    ref = model if ratio is not None else assemble(paper_network(args.tubes, ref_ratio, 0.0))
+    ref = model if ratio is not None else deployment_model(paper_network(args.tubes, ref_ratio, 0.0))
     v_end = 1.02 * float(full_deployment_volume(ref)[0])
     seq = simulate(model, linear_injection(v_end, args.steps), record=args.out is not None)
     out = summary(seq)

@@ -1,13 +1,15 @@
-"""Shared figure set-up: the Agg backend (no display needed) and saving with parent folders."""
+"""Shared figure set-up: default sizes and saving with parent folders.
+
+No backend is chosen here (importing the library never switches matplotlib's backend): the
+command line selects the non-interactive Agg backend through ``MPLBACKEND`` before matplotlib
+is imported, and in a notebook or script the user's backend stands.
+"""
 
 from __future__ import annotations
 
 import pathlib
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def new_figure(width=6.0, height=4.2, **kwargs):

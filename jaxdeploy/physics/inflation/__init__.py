@@ -17,20 +17,20 @@ from jaxdeploy.physics.inflation.analysis import (
 from jaxdeploy.physics.inflation.fluctuations import Fluctuations
 from jaxdeploy.physics.inflation.gas import Gas
 from jaxdeploy.physics.inflation.imperfections import Imperfections
-from jaxdeploy.physics.inflation.model import DeploymentModel, assemble, full_deployment_volume
-from jaxdeploy.physics.inflation.network import EFFECTS, Element, Network, Supply
+from jaxdeploy.physics.inflation.model import DeploymentModel, deployment_model, full_deployment_volume
+from jaxdeploy.physics.inflation.network import EFFECTS, Inflatable, Network, SupplyLine
 from jaxdeploy.physics.inflation.paper import paper_network, paper_tube
 from jaxdeploy.physics.inflation.sequence import Sequence, linear_injection, simulate
 
 
 def deploy(network: Network, injected, *, n_newton: int = 4, record: bool = True, **assemble_knobs) -> Sequence:
-    """``simulate(assemble(network, **assemble_knobs), injected, ...)``."""
-    return simulate(assemble(network, **assemble_knobs), injected, n_newton=n_newton, record=record)
+    """``simulate(deployment_model(network, **assemble_knobs), injected, ...)``."""
+    return simulate(deployment_model(network, **assemble_knobs), injected, n_newton=n_newton, record=record)
 
 
 __all__ = [
-    "EFFECTS", "DeploymentModel", "Element", "Fluctuations", "Gas", "Imperfections", "Network", "Sequence",
-    "Supply", "assemble", "deploy", "full_deployment_volume", "linear_injection", "nucleation_order",
+    "EFFECTS", "DeploymentModel", "Inflatable", "Fluctuations", "Gas", "Imperfections", "Network", "Sequence",
+    "SupplyLine", "deployment_model", "deploy", "full_deployment_volume", "linear_injection", "nucleation_order",
     "nucleation_volumes", "paper_network", "paper_tube", "required_fluctuation", "simulate", "summary",
     "synchrony", "synchrony_margin",
 ]

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.physics.bulging import bulge
+from jaxdeploy.results import name as result_name
 from jaxdeploy.physics.inflation.sequence import Sequence
 
 
@@ -61,7 +62,8 @@ def summary(seq: Sequence) -> dict:
         cap_volumes=[float(x) if np.isfinite(x) else None for x in caps],
         max_solve_residual=float(np.max(np.asarray(seq.solve_residual))),
         final_pressure=[float(x) for x in np.asarray(seq.pressure)[-1]],
-        bracket_ok=bool(np.asarray(seq.bracket_ok)),
+        bracket_ok=bool(np.asarray(seq.ok)),
+        result=result_name(seq.result),
         effects=list(seq.effects),
     )
 

@@ -8,7 +8,7 @@ grid: ``xi_{n+1} = a xi_n + sqrt(1 - a^2) eta_n``, ``a = exp(-|dV| / ell)``. ``F
 fluctuation amplitude (the standard deviation of the plateau as a fraction of ``P_p``) and
 ``ell`` the correlation length (m^3). The factor ``1 + F xi`` is floored at 0.05 so that the
 front pressure stays positive. Only the plateau fluctuates: nucleation still needs the
-supply pressure to reach a tube's ``P_m`` (seed, Fig. 2d text: the fluctuations let the
+supply pressure to reach a tube's ``P_m`` (Jones et al. 2023, Fig. 2d text: the fluctuations let the
 pressure exceed ``P_m`` after bulging, so that further bulges nucleate).
 """
 

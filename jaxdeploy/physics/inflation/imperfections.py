@@ -41,7 +41,7 @@ def factors(imp: Imperfections, n: int) -> np.ndarray:
 
 
 def apply(imp: Imperfections, elements: tuple) -> tuple:
-    """Elements with the scattered field (eager; returns new :class:`Element` objects)."""
+    """Elements with the scattered field (eager; returns new :class:`Inflatable` objects)."""
     f = factors(imp, len(elements))
     out = []
     for el, fi in zip(elements, f):

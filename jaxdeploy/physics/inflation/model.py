@@ -129,7 +129,7 @@ def _check_bulge(result, where_):
         raise ValueError(f"{where_}: the Maxwell construction did not converge; refine the bulging knobs")
 
 
-def assemble(
+def deployment_model(
     network: Network,
     *,
     n_table: int = 129,
@@ -169,7 +169,7 @@ def assemble(
         regime = int(np.asarray(free.regime))
         if regime != BULGING:
             raise ValueError(
-                f"Element.tube.material {type(material).__name__} has no propagating bulge "
+                f"Inflatable.tube.material {type(material).__name__} has no propagating bulge "
                 f"(regime {REGIMES[regime]}); a deployment sequence needs a peak and a stiffening branch"
             )
         _check_bulge(free, "free core")

@@ -3,9 +3,9 @@
 A :class:`Network` is a plain description in SI units, validated eagerly (``ValueError``
 naming the field, its value and the allowed range). Effects are declared, never implied:
 ``imperfections`` and ``fluctuations`` are ``None`` unless given, gas compressibility lives on
-a :class:`Supply` only when that supply carries a :class:`~jaxdeploy.physics.inflation.gas.Gas`, and
+a :class:`SupplyLine` only when that supply carries a :class:`~jaxdeploy.physics.inflation.gas.Gas`, and
 several supplies are an effect of their own (``"supplies"``). :attr:`Network.effects` lists
-the declared effect names; :func:`jaxdeploy.physics.inflation.assemble` records them, statically, on
+the declared effect names; :func:`jaxdeploy.physics.inflation.deployment_model` records them, statically, on
 the assembled model, and the compiled sequence contains exactly those terms.
 """
 
@@ -26,7 +26,7 @@ from jaxdeploy.physics.tube import Tube
 EFFECTS = ("imperfections", "fluctuations", "gas", "supplies")
 
 
-class Supply(eqx.Module):
+class SupplyLine(eqx.Module):
     """A pressure supply (a syringe pump and its line). ``name`` identifies it.
 
     ``gas``: ``None`` (incompressible fluid, the default control: injected volume) or a
@@ -38,16 +38,16 @@ class Supply(eqx.Module):
 
     def __check_init__(self):
         if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"Supply.name must be a non-empty string, got {self.name!r}")
+            raise ValueError(f"SupplyLine.name must be a non-empty string, got {self.name!r}")
         if self.gas is not None and not isinstance(self.gas, Gas):
-            raise ValueError(f"Supply.gas must be None or a Gas, got {type(self.gas).__name__}")
+            raise ValueError(f"SupplyLine.gas must be None or a Gas, got {type(self.gas).__name__}")
 
 
-class Element(eqx.Module):
+class Inflatable(eqx.Module):
     """One core-shell inflatable: a core :class:`~jaxdeploy.physics.tube.Tube` and an optional shell.
 
     ``shell_radius`` ``R_s`` (m, > ``R``) and ``shell_length`` ``L_s`` (m, > ``L``) come
-    together or not at all; ``supply`` names the :class:`Supply` the tube is joined to.
+    together or not at all; ``supply`` names the :class:`SupplyLine` the tube is joined to.
     """
 
     tube: Tube
@@ -57,25 +57,25 @@ class Element(eqx.Module):
 
     def __check_init__(self):
         if not isinstance(self.tube, Tube):
-            raise ValueError(f"Element.tube must be a jaxdeploy Tube, got {type(self.tube).__name__}")
+            raise ValueError(f"Inflatable.tube must be a jaxdeploy Tube, got {type(self.tube).__name__}")
         if (self.shell_radius is None) != (self.shell_length is None):
             raise ValueError(
-                "Element.shell_radius and Element.shell_length must be given together, got "
+                "Inflatable.shell_radius and Inflatable.shell_length must be given together, got "
                 f"shell_radius={self.shell_radius!r}, shell_length={self.shell_length!r}"
             )
         if self.shell_radius is not None:
-            _validate.positive("Element.shell_radius", self.shell_radius)
-            _validate.positive("Element.shell_length", self.shell_length)
+            _validate.positive("Inflatable.shell_radius", self.shell_radius)
+            _validate.positive("Inflatable.shell_length", self.shell_length)
             r, rs = float(np.asarray(self.tube.radius)), float(np.asarray(self.shell_radius))
             if not rs > r:
                 raise ValueError(
-                    f"Element.shell_radius must be > the core radius R = {r} m (a shell narrower than "
+                    f"Inflatable.shell_radius must be > the core radius R = {r} m (a shell narrower than "
                     f"its core), got {rs} m; allowed range ({r}, inf)"
                 )
             ln, ls = float(np.asarray(self.tube.length)), float(np.asarray(self.shell_length))
             if not ls > ln:
                 raise ValueError(
-                    f"Element.shell_length must be > the core length L = {ln} m, got {ls} m; "
+                    f"Inflatable.shell_length must be > the core length L = {ln} m, got {ls} m; "
                     f"allowed range ({ln}, inf)"
                 )
 
@@ -87,25 +87,25 @@ class Element(eqx.Module):
 class Network(eqx.Module):
     """Tubes on supplies, with the declared effects.
 
-    ``elements``: a non-empty tuple of :class:`Element`. ``supplies``: the declared supplies
+    ``elements``: a non-empty tuple of :class:`Inflatable`. ``supplies``: the declared supplies
     (default one, named ``"main"``); each element's ``supply`` must name one of them.
     ``imperfections``/``fluctuations``: ``None`` (not simulated) or the effect's parameters.
     """
 
     elements: tuple
-    supplies: tuple = (Supply(),)
+    supplies: tuple = (SupplyLine(),)
     imperfections: Imperfections | None = None
     fluctuations: Fluctuations | None = None
 
     def __check_init__(self):
         if not isinstance(self.elements, tuple) or len(self.elements) == 0:
             n = len(self.elements) if isinstance(self.elements, (tuple, list)) else self.elements
-            raise ValueError(f"Network.elements must be a non-empty tuple of Element (at least 1 tube), got {n!r}")
+            raise ValueError(f"Network.elements must be a non-empty tuple of Inflatable (at least 1 tube), got {n!r}")
         for i, el in enumerate(self.elements):
-            if not isinstance(el, Element):
-                raise ValueError(f"Network.elements[{i}] must be an Element, got {type(el).__name__}")
+            if not isinstance(el, Inflatable):
+                raise ValueError(f"Network.elements[{i}] must be an Inflatable, got {type(el).__name__}")
         if not isinstance(self.supplies, tuple) or len(self.supplies) == 0:
-            raise ValueError(f"Network.supplies must be a non-empty tuple of Supply, got {self.supplies!r}")
+            raise ValueError(f"Network.supplies must be a non-empty tuple of SupplyLine, got {self.supplies!r}")
         names = [s.name for s in self.supplies]
         if len(set(names)) != len(names):
             raise ValueError(f"Network.supplies names must be unique, got {names}")

@@ -1,11 +1,11 @@
 """The paper's Fig. 2d network: four latex tubes, ``R = 3.7 mm``, ``L = 10 cm``, optionally in
-shells ``R_s = 9.1 mm``, ``L_s = 17.5 cm`` (seed, Fig. 2d text).
+shells ``R_s = 9.1 mm``, ``L_s = 17.5 cm`` (Jones et al. 2023, Fig. 2d text).
 
 Wall and modulus (our choice; the paper gives neither in its main text): ``H = 1.0 mm``
 (``H/R = 0.27``, commercial latex tubing of this bore has walls of 0.8-1.6 mm) and
 ``mu = 0.54 MPa`` (natural latex, Young's modulus ~1.6 MPa); with the Gent core (``Jm = 97.2``)
 and the sliding shell model the plateau with the 9.1 mm shell is then
-``P_p = 0.681 mu H / R = 99.4 kPa`` (PHYSICS.md section 3: ~100 kPa) and ``P_m = 110.8 kPa``.
+``P_p = 0.681 mu H / R = 99.4 kPa`` (``docs/theory/inflation.md#paper-network``: ~100 kPa) and ``P_m = 110.8 kPa``.
 Only ``mu H / R`` matters (the sequence is dimensionless in ``P R / (mu H)``), so any pair with
 ``mu H = 540 N/m`` gives the same figure. ``H/R = 0.27 >= 0.1`` triggers the tube's
 thin-wall warning: we silence it here on purpose, as a documented approximation.
@@ -29,7 +29,7 @@ import warnings
 import numpy as np
 
 from jaxdeploy.physics.inflation.fluctuations import Fluctuations
-from jaxdeploy.physics.inflation.network import Element, Network, Supply
+from jaxdeploy.physics.inflation.network import Inflatable, Network, SupplyLine
 from jaxdeploy.physics.materials import latex
 from jaxdeploy.physics.tube import Tube
 
@@ -68,10 +68,10 @@ def paper_network(
         raise ValueError(f"n_tubes must be an integer >= 1 (at least one tube), got {n_tubes!r}")
     tube = paper_tube()
     if shell_ratio is None:
-        el = Element(tube)
+        el = Inflatable(tube)
     else:
-        el = Element(tube, shell_radius=float(shell_ratio) * RADIUS, shell_length=shell_length)
+        el = Inflatable(tube, shell_radius=float(shell_ratio) * RADIUS, shell_length=shell_length)
     fl = Fluctuations(fluctuation, correlation, int(seed)) if fluctuation > 0 else None
     if fluctuation < 0 or not np.isfinite(fluctuation):
         raise ValueError(f"fluctuation must be finite and >= 0, got {fluctuation}; allowed range [0, 10]")
-    return Network(tuple([el] * int(n_tubes)), (Supply(),), imperfections=imperfections, fluctuations=fl)
+    return Network(tuple([el] * int(n_tubes)), (SupplyLine(),), imperfections=imperfections, fluctuations=fl)

@@ -30,7 +30,7 @@ the factor ``1 + F xi(V)`` and an excursion of the plateau above an unnucleated 
 ``s = 0``, so without a volume jump): the excursions are read as transient pressure spikes
 (stick-slip of the front in the wrinkled shell, fast compared with the injection) that every
 tube on the supply sees, and a tube pushed past its peak needs no extra injected volume to
-become unstable (seed, Fig. 2d text). Otherwise no front moves and ``P`` solves ``f(P) = 0`` by a
+become unstable (Jones et al. 2023, Fig. 2d text). Otherwise no front moves and ``P`` solves ``f(P) = 0`` by a
 bracketed (``[0, P_c]``), safeguarded Newton iteration warm-started from the previous step
 (``n_newton`` iterations; the accuracy of ``P``). Whatever volume is left (Newton's residual,
 or a front overshooting its cap within a step) is then given to the tubes in proportion to
@@ -55,6 +55,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdeploy.results import RESULTS, is_successful, where
 from jaxdeploy.physics.inflation import fluctuations as _fl
 from jaxdeploy.physics.inflation import gas as _gas
 from jaxdeploy.physics.inflation.model import DeploymentModel
@@ -77,7 +78,9 @@ class Sequence(eqx.Module):
     inside the step (exact up to the table's accuracy when one event falls in a step and the
     supply is incompressible or stroke-driven; on the step grid for nucleations triggered by
     fluctuations);
-    ``final_*``: the last state; ``bracket_ok``: every Newton bracket held a root.
+    ``final_*``: the last state; ``result`` (:class:`jaxdeploy.results.RESULTS`):
+    ``successful``, or ``bracket_failed`` if a pressure-solve bracket held no root at some
+    step; ``ok`` is derived from it.
     """
 
     injected: jax.Array
@@ -92,10 +95,15 @@ class Sequence(eqx.Module):
     final_lengths: jax.Array
     final_fraction: jax.Array
     final_nucleated: jax.Array
-    bracket_ok: jax.Array
+    result: RESULTS
     cap_length: jax.Array
     supply_index: jax.Array
     effects: tuple = eqx.field(static=True)
+
+    @property
+    def ok(self) -> jax.Array:
+        """Every step's pressure solve was bracketed (derived from ``result``)."""
+        return is_successful(self.result)
 
 
 def _interp(p, tp, tv, tl):
@@ -320,7 +328,7 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
     Compiled once per (network structure, number of steps, knobs).
     """
     if not isinstance(model, DeploymentModel):
-        raise ValueError(f"model must be a DeploymentModel (see assemble), got {type(model).__name__}")
+        raise ValueError(f"model must be a DeploymentModel (see deployment_model), got {type(model).__name__}")
     arr = check_injection("injected", injected)
     k = model.n_supplies
     if arr.ndim == 1:
@@ -354,7 +362,7 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
         final_lengths=final_lengths,
         final_fraction=sv,
         final_nucleated=nuc,
-        bracket_ok=jnp.all(out["ok"]),
+        result=where(jnp.all(out["ok"]), RESULTS.successful, RESULTS.bracket_failed),
         cap_length=model.cap_length,
         supply_index=model.supply_index,
         effects=model.effects,

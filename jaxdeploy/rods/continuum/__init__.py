@@ -11,10 +11,10 @@ Accuracy: float64 defaults (ODE rtol 1e-10) reproduce the elliptic-integral elas
 configuration, then a few ms per solve (``benchmarks/RESULTS_rods.md``).
 """
 
-from jaxdeploy.rods.continuum._closed_form import PinnedElastica, pinned_elastica
+from jaxdeploy.rods.continuum._closed_form import PinnedElastica, elastica_closed_form
 from jaxdeploy.rods.continuum._conditions import EndCondition, clamped, free, pinned, roller
 from jaxdeploy.rods.continuum._guess import straight_guess
-from jaxdeploy.rods.continuum._network import Element, Topology, topology
+from jaxdeploy.rods.continuum._network import ShootingElement, Topology, topology
 from jaxdeploy.rods.continuum._scenes import (
     elastica_chord_guess,
     elastica_force_angle_guess,
@@ -26,7 +26,7 @@ from jaxdeploy.rods.continuum._scenes import (
 from jaxdeploy.rods.continuum._shooting import ContinuumResult, ShootingConfig, solve_network
 
 __all__ = [
-    "ContinuumResult", "Element", "EndCondition", "PinnedElastica", "ShootingConfig", "Topology",
-    "clamped", "elastica_chord_guess", "elastica_force_angle_guess", "free", "midspan_amplitude", "pinned", "pinned_elastica", "roller",
+    "ContinuumResult", "ShootingElement", "EndCondition", "PinnedElastica", "ShootingConfig", "Topology",
+    "clamped", "elastica_chord_guess", "elastica_force_angle_guess", "free", "midspan_amplitude", "pinned", "elastica_closed_form", "roller",
     "solve_cantilever", "solve_elastica_chord", "solve_elastica_force", "solve_network", "straight_guess", "topology",
 ]

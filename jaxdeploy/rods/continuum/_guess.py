@@ -16,10 +16,10 @@ from collections.abc import Sequence
 import jax
 import jax.numpy as jnp
 
-from jaxdeploy.rods.continuum._network import Element
+from jaxdeploy.rods.continuum._network import ShootingElement
 
 
-def straight_guess(elements: Sequence[Element]):
+def straight_guess(elements: Sequence[ShootingElement]):
     """Start-state guess ``(E, 6)`` of ``(x, y, theta, n_x, n_y, m)`` per element (SI units)."""
     E = len(elements)
     angle, start, end = [None] * E, [None] * E, [None] * E

@@ -38,7 +38,7 @@ from jaxdeploy.rods.continuum._conditions import EndCondition
 JOINTS = ("rigid", "pinned")
 
 
-class Element(eqx.Module):
+class ShootingElement(eqx.Module):
     """One inextensible, unshearable planar rod element.
 
     Fields: ``B`` bending stiffness [N m^2] (> 0); ``L`` length [m] (> 0); ``end`` condition at
@@ -60,19 +60,19 @@ class Element(eqx.Module):
     joint: str = eqx.field(static=True, default="rigid")
 
     def __check_init__(self):
-        _validate.positive("Element.B", self.B)
-        _validate.positive("Element.L", self.L)
-        _validate.finite("Element.kappa0", self.kappa0)
-        _validate.finite("Element.joint_angle", self.joint_angle)
-        _validate.finite("Element.load", self.load)
+        _validate.positive("ShootingElement.B", self.B)
+        _validate.positive("ShootingElement.L", self.L)
+        _validate.finite("ShootingElement.kappa0", self.kappa0)
+        _validate.finite("ShootingElement.joint_angle", self.joint_angle)
+        _validate.finite("ShootingElement.load", self.load)
         if jnp.shape(self.load) != (2,):
-            raise ValueError(f"Element.load must have shape (2,) (q_x, q_y) [N/m], got shape {jnp.shape(self.load)}")
-        _validate.one_of("Element.joint", self.joint, JOINTS)
+            raise ValueError(f"ShootingElement.load must have shape (2,) (q_x, q_y) [N/m], got shape {jnp.shape(self.load)}")
+        _validate.one_of("ShootingElement.joint", self.joint, JOINTS)
         if self.parent is None and self.start is None:
-            raise ValueError("Element.start must be an EndCondition for a root element (parent=None), got None")
+            raise ValueError("ShootingElement.start must be an EndCondition for a root element (parent=None), got None")
         if self.parent is not None and self.start is not None:
             raise ValueError(
-                f"Element.start must be None for a child element (parent={self.parent}): its start is the parent's end node"
+                f"ShootingElement.start must be None for a child element (parent={self.parent}): its start is the parent's end node"
             )
 
 
@@ -97,7 +97,7 @@ class Topology(eqx.Module):
         return c
 
 
-def topology(elements: Sequence[Element]) -> Topology:
+def topology(elements: Sequence[ShootingElement]) -> Topology:
     """Validate the network structure of ``elements`` and return its static :class:`Topology`.
 
     Raises ``ValueError`` for an empty network, a parent index out of range or not earlier in the
@@ -105,11 +105,11 @@ def topology(elements: Sequence[Element]) -> Topology:
     translations are not fixed (no imposed ``x`` or no imposed ``y`` anywhere).
     """
     if len(elements) == 0:
-        raise ValueError("elements must contain at least one Element, got an empty sequence")
+        raise ValueError("elements must contain at least one ShootingElement, got an empty sequence")
     parent, rigid, sfix, efix = [], [], [], []
     for i, el in enumerate(elements):
-        if not isinstance(el, Element):
-            raise ValueError(f"elements[{i}] must be an Element, got {type(el).__name__}")
+        if not isinstance(el, ShootingElement):
+            raise ValueError(f"elements[{i}] must be an ShootingElement, got {type(el).__name__}")
         if el.parent is not None and not (isinstance(el.parent, int) and 0 <= el.parent < i):
             raise ValueError(
                 f"elements[{i}].parent must be an index in [0, {i - 1}] (parents precede children), got {el.parent!r}"
@@ -141,7 +141,7 @@ class Stacked(eqx.Module):
     end_load: Float[Array, "E 3"]
 
 
-def as_arrays(elements: Sequence[Element]) -> list[Element]:
+def as_arrays(elements: Sequence[ShootingElement]) -> list[ShootingElement]:
     """The elements with every concrete numeric leaf (Python or NumPy scalar) as a float64-or-default
     NumPy array, so that ``jit`` traces it instead of specialising on its value."""
 
@@ -155,7 +155,7 @@ def as_arrays(elements: Sequence[Element]) -> list[Element]:
     return [jax.tree_util.tree_map(conv, el) for el in elements]
 
 
-def stack(elements: Sequence[Element]) -> Stacked:
+def stack(elements: Sequence[ShootingElement]) -> Stacked:
     """Stack the numeric fields of ``elements`` (works on traced values)."""
     zero3 = jnp.zeros(3)
 

@@ -11,8 +11,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate
+from jaxdeploy._roots import bracketed_root
 from jaxdeploy.rods.continuum._conditions import clamped, free, pinned, roller
-from jaxdeploy.rods.continuum._network import Element
+from jaxdeploy.rods.continuum._network import ShootingElement
 from jaxdeploy.rods.continuum._shooting import ContinuumResult, ShootingConfig, solve_network
 
 
@@ -29,14 +30,11 @@ def _ellip_KE(m, iters: int = 8):
     return K, K * (1.0 - acc)
 
 
-def _bisect_k(g, iters: int = 14):
-    """Root ``k`` in ``[0, k_max]`` of a function decreasing in ``k``, to ``2^-iters`` (guesses only)."""
-    lo, hi = 0.0, 0.999
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        up = g(mid) > 0.0
-        lo, hi = jnp.where(up, mid, lo), jnp.where(up, hi, mid)
-    return 0.5 * (lo + hi)
+def _bisect_k(g):
+    """Root ``k`` in ``[0, 0.999]`` of ``g`` (sign change assumed), to ~1e-5: guesses only, so the
+    clipped end of the bracket stands when there is none (:func:`jaxdeploy._roots.bracketed_root`)."""
+    k, _ = bracketed_root(lambda k, _: g(k), None, 0.0, 0.999, rtol=1e-5, atol=1e-5, max_steps=20)
+    return k
 
 
 def elastica_chord_guess(B, L, chord, mode: int = 1, direction: float = 1.0):
@@ -105,7 +103,7 @@ def _check_mode(mode, direction):
 
 def solve_elastica_chord(
     B, L, chord, *, mode: int = 1, direction: float = 1.0, fractions=None, config: ShootingConfig | None = None,
-    throw: bool = True,
+    throw: bool = False,
 ) -> ContinuumResult:
     """Post-buckled elastica with pinned, torque-free ends at ``(0, 0)`` and ``(chord, 0)``.
 
@@ -127,12 +125,12 @@ def solve_elastica_chord(
             "(singular equilibrium), got 0.0"
         )
     _check_mode(mode, direction)
-    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=pinned((chord, 0.0)))
+    el = ShootingElement(B=B, L=L, start=pinned((0.0, 0.0)), end=pinned((chord, 0.0)))
     return solve_network([el], _ChordGuess(mode, float(direction)), fractions=fractions, config=config, throw=throw)
 
 
 def solve_elastica_force(
-    B, L, force, *, angle_guess=None, fractions=None, config: ShootingConfig | None = None, throw: bool = True
+    B, L, force, *, angle_guess=None, fractions=None, config: ShootingConfig | None = None, throw: bool = False
 ) -> ContinuumResult:
     """Pinned rod at the origin, other end on a roller along ``y = 0`` pushed by ``force`` [N] (> 0: compression).
 
@@ -147,13 +145,13 @@ def solve_elastica_force(
         _validate.finite("angle_guess", angle_guess)
         if _validate.is_concrete(angle_guess):
             angle_guess = np.asarray(angle_guess, float)
-    el = Element(B=B, L=L, start=pinned((0.0, 0.0)), end=roller(y=0.0, force_x=-force))
+    el = ShootingElement(B=B, L=L, start=pinned((0.0, 0.0)), end=roller(y=0.0, force_x=-force))
     return solve_network([el], _ForceGuess(angle_guess), fractions=fractions, config=config, throw=throw)
 
 
 def solve_cantilever(
     B, L, tip_force=(0.0, 0.0), tip_moment=0.0, *, clamp_angle=0.0, load=(0.0, 0.0), kappa0=0.0,
-    fractions=None, config: ShootingConfig | None = None, throw: bool = True,
+    fractions=None, config: ShootingConfig | None = None, throw: bool = False,
 ) -> ContinuumResult:
     """Cantilever clamped at the origin at angle ``clamp_angle`` [rad], free end loaded by ``tip_force``
     [N] and ``tip_moment`` [N m], optional uniform load ``load`` [N/m] and natural curvature ``kappa0`` [1/m].
@@ -164,7 +162,7 @@ def solve_cantilever(
     """
     _validate.positive("B", B)
     _validate.positive("L", L)
-    el = Element(B=B, L=L, start=clamped((0.0, 0.0), clamp_angle), end=free(tip_force, tip_moment),
+    el = ShootingElement(B=B, L=L, start=clamped((0.0, 0.0), clamp_angle), end=free(tip_force, tip_moment),
                  load=load, kappa0=kappa0)
     return solve_network([el], None, fractions=fractions, config=config, throw=throw)
 

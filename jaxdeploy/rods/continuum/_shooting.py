@@ -34,8 +34,9 @@ import optimistix as optx
 from jaxtyping import Array, Bool, Float, Int
 
 from jaxdeploy import _validate
+from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods.continuum._guess import straight_guess
-from jaxdeploy.rods.continuum._network import Element, Stacked, Topology, as_arrays, stack, topology
+from jaxdeploy.rods.continuum._network import ShootingElement, Stacked, Topology, as_arrays, stack, topology
 
 _DEFAULT_FRACTIONS = np.linspace(0.0, 1.0, 65)
 SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
@@ -93,8 +94,10 @@ class ShootingConfig(eqx.Module):
 class ContinuumResult(eqx.Module):
     """Equilibrium of a rod network from :func:`solve_network` (SI units, arrays ``(E, n_save)``).
 
-    - ``converged``: bool; Newton terminated successfully *and* every ODE solve succeeded *and*
-      the final residual is finite. Never trust the other fields when it is False.
+    - ``result``: a :class:`jaxdeploy.results.RESULTS` member: ``successful`` when Newton
+      terminated successfully *and* every ODE solve succeeded *and* the final residual is
+      finite (``nonfinite`` when it is not); ``converged`` is derived from it. Never trust the
+      other fields when it is False.
     - ``residual``: max-norm of the dimensionless residual at the returned state.
     - ``newton_steps``: Newton iterations taken.
     - ``fractions``: the sampled arc-length fractions ``s / L``, ``(n,)``.
@@ -103,7 +106,7 @@ class ContinuumResult(eqx.Module):
     - ``start_state``, ``end_state``: ``(E, 6)`` states ``(x, y, theta, n_x, n_y, m)`` at ``s = 0`` and ``s = L``.
     """
 
-    converged: Bool[Array, ""]
+    result: RESULTS
     residual: Float[Array, ""]
     newton_steps: Int[Array, ""]
     fractions: Float[Array, " n"]
@@ -116,6 +119,11 @@ class ContinuumResult(eqx.Module):
     m: Float[Array, "E n"]
     start_state: Float[Array, "E 6"]
     end_state: Float[Array, "E 6"]
+
+    @property
+    def converged(self) -> Bool[Array, ""]:
+        """The solve succeeded (derived from ``result``)."""
+        return is_successful(self.result)
 
 
 def _rhs(sigma, z, args):
@@ -237,7 +245,7 @@ def _solve(topo: Topology, cfg: ShootingConfig, throw: bool, elements, guess, fr
     ok = (sol.result == optx.RESULTS.successful) & jnp.isfinite(res_norm)
     samples = ys[:, :-1] * scaled.state_scale
     out = ContinuumResult(
-        converged=ok,
+        result=where(jnp.isfinite(res_norm), from_optimistix(sol.result), RESULTS.nonfinite),
         residual=jnp.where(jnp.isfinite(res_norm), res_norm, jnp.inf),
         newton_steps=sol.stats["num_steps"],
         fractions=fractions,
@@ -263,12 +271,12 @@ def _straight(elements):
 
 
 def solve_network(
-    elements: Sequence[Element],
+    elements: Sequence[ShootingElement],
     guess=None,
     *,
     fractions=None,
     config: ShootingConfig | None = None,
-    throw: bool = True,
+    throw: bool = False,
 ) -> ContinuumResult:
     """Static equilibrium of a tree-like network of planar Kirchhoff rods by multiple shooting.
 
@@ -282,8 +290,9 @@ def solve_network(
     - ``fractions``: arc-length fractions ``s / L`` in ``[0, 1]``, non-decreasing, where the shape is
       sampled (default 65 equispaced points). ``fractions[-1]`` should be 1 to include the end.
     - ``config``: :class:`ShootingConfig` accuracy knobs.
-    - ``throw``: if True (default) raise (via ``eqx.error_if``, also under ``jit``) when the solve did
-      not converge; if False return the result with ``converged`` False.
+    - ``throw``: if True raise (via ``eqx.error_if``, also under ``jit``) when the solve did not
+      converge; if False (default, as everywhere in jaxdeploy) return the result with
+      ``converged`` False.
 
     Differentiable (``jax.grad``, ``jax.jacfwd``) in every numeric field of the elements (``B``, ``L``,
     ``kappa0``, loads, imposed positions and angles) by the implicit function theorem.

@@ -1,7 +1,6 @@
 """The paper's beam scenes and single-rod reference scenes (builders reused by examples, CLI, tests)."""
 
-from jaxdeploy.rods.scenes.elastica import (cantilever_scene, chord_amplitude, pinned_elastica, pinned_elastica_closed_form,
+from jaxdeploy.rods.scenes.elastica import (cantilever_scene, chord_amplitude, pinned_elastica,
                        pinned_elastica_scene, solve_pinned_elastica)
 
-__all__ = ["cantilever_scene", "chord_amplitude", "pinned_elastica", "pinned_elastica_closed_form",
-           "pinned_elastica_scene", "solve_pinned_elastica"]
+__all__ = ["cantilever_scene", "chord_amplitude", "pinned_elastica", "pinned_elastica_scene", "solve_pinned_elastica"]

@@ -1,6 +1,6 @@
 """Single-rod reference scenes: the post-buckled pinned elastica and the tip-loaded cantilever.
 
-Closed forms (PHYSICS.md section 5), first mode of a rod of length ``L`` and stiffness ``B``
+Closed forms (``docs/theory/rods.md#elastica-closed-forms``), first mode of a rod of length ``L`` and stiffness ``B``
 with torque-free (pinned) ends under an end load ``F``, modulus ``k = sin(theta0/2)``
 (``theta0``: end slope): ``L sqrt(F/B) = 2 K(k)``, chord ``d = L (2 E(k)/K(k) - 1)``,
 amplitude ``a = k L / K(k)`` (``K``, ``E``: complete elliptic integrals of modulus ``k``;
@@ -14,12 +14,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy.rods.continuum._closed_form import elastica_closed_form
 from jaxdeploy.rods.discrete import Model, assemble
 from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
 from jaxdeploy.rods.solve import solve
 from jaxdeploy.rods.stiffness import ConstantStiffness
 
-__all__ = ["pinned_elastica_scene", "pinned_elastica", "solve_pinned_elastica", "pinned_elastica_closed_form",
+__all__ = ["pinned_elastica_scene", "pinned_elastica", "solve_pinned_elastica", 
            "cantilever_scene", "chord_amplitude"]
 
 
@@ -38,18 +39,6 @@ def pinned_elastica_scene(force, length=1.0, stiffness=1.0) -> Scene:
     )
 
 
-def pinned_elastica_closed_form(end_slope, length=1.0, stiffness=1.0):
-    """``(force, chord, amplitude)`` of the first-mode pinned elastica with end slope
-    ``end_slope`` (rad, in (0, pi)) from the elliptic-integral formulas (SI units)."""
-    from scipy.special import ellipe, ellipk
-
-    V.in_range("end_slope", end_slope, 0.0, np.pi, lower_open=True, upper_open=True)
-    k = np.sin(end_slope / 2)
-    K, E = ellipk(k**2), ellipe(k**2)
-    force = (2 * K / length) ** 2 * stiffness
-    return force, length * (2 * E / K - 1), k * length / K
-
-
 def pinned_elastica(n_segments=100, *, force=None, end_slope=None, length=1.0, stiffness=1.0):
     """``(model, guess)`` for the post-buckled pinned elastica with ``n_segments`` segments.
 
@@ -61,7 +50,7 @@ def pinned_elastica(n_segments=100, *, force=None, end_slope=None, length=1.0, s
     if (force is None) == (end_slope is None):
         raise ValueError("give exactly one of force or end_slope")
     if force is None:
-        force = pinned_elastica_closed_form(end_slope, length, stiffness)[0]
+        force = elastica_closed_form(stiffness, length, end_slope=end_slope).force
     model = assemble(pinned_elastica_scene(force, length, stiffness), n_segments)
     return model, elastica_guess(model)
 

@@ -1,6 +1,6 @@
 """Reconfiguration of a two-element loop by pressure (Fig. 3c-d analogue).
 
-Reference scene (issue #3): an outer element of length ``l_o`` whose two ends are pinned
+Reference scene (``docs/theory/rods.md#paper-scenes``): an outer element of length ``l_o`` whose two ends are pinned
 together at joint A, and an inner element of length ``l_i`` from A to the outer element's
 midpoint M, pinned at both ends; each element on its own supply. Without the inner element
 the outer closes into the torque-free "drop" elastica of zero chord
@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy._roots import bracketed_root
 from jaxdeploy.rods.discrete import Model, assemble, state_from_shape
 from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support
 from jaxdeploy.rods.solve import continuation, stack_models
@@ -60,14 +61,25 @@ def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imp
     )
 
 
-def _solve_scalar(f, lo, hi):
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        if f(lo) * f(mid) <= 0:
-            hi = mid
-        else:
-            lo = mid
-    return 0.5 * (lo + hi)
+def _drop_top(a, u):
+    """Tangent angle of the drop's upper half: zero curvature at A, vertical tangent at M."""
+    return a - (a + jnp.pi / 2) * u**2
+
+
+def _drop_closure(a, quad):
+    """Height of M above A (per half length) for the drop of parameter ``a``: zero when closed."""
+    return jnp.trapezoid(jnp.sin(_drop_top(a, quad)), quad)
+
+
+def _arch_chord(beta, args):
+    """Chord (per length) of the first-mode arch ``theta = beta cos(pi s)`` minus its target."""
+    quad, target = args
+    return jnp.trapezoid(jnp.cos(beta * jnp.cos(jnp.pi * quad)), quad) - target
+
+
+def _root(fn, args, lo, hi):
+    root, _ = bracketed_root(fn, args, lo, hi, rtol=1e-12, atol=1e-12)
+    return float(root)
 
 
 def loop_guess(model: Model):
@@ -76,15 +88,11 @@ def loop_guess(model: Model):
     n = model.n
     l_o, l_i = float(sc.elements[0].length), float(sc.elements[1].length)
     u = (np.arange(n // 2) + 0.5) / (n // 2)
-    quad = np.linspace(0, 1, 2001)
-
-    def top(a, uu):  # zero curvature at A, vertical tangent at M
-        return a - (a + np.pi / 2) * uu**2
-
-    a = _solve_scalar(lambda a: np.trapezoid(np.sin(top(a, quad)), quad), 0.0, np.pi)
-    chord = 0.5 * l_o * np.trapezoid(np.cos(top(a, quad)), quad)
-    th_top = top(a, u)
-    th_bot = -np.pi - top(a, 1 - u)
+    quad = jnp.linspace(0.0, 1.0, 2001)
+    a = _root(_drop_closure, quad, 0.0, np.pi)
+    chord = 0.5 * l_o * float(jnp.trapezoid(jnp.cos(_drop_top(a, quad)), quad))
+    th_top = np.asarray(_drop_top(a, u))
+    th_bot = -np.pi - np.asarray(_drop_top(a, 1 - u))
     th_o = np.concatenate([th_top, th_bot]) if n % 2 == 0 else None
     if th_o is None:
         raise ValueError(f"loop scenes need an even n_segments, got {n}")
@@ -92,7 +100,7 @@ def loop_guess(model: Model):
     if chord >= l_i:
         beta = 1e-2
     else:
-        beta = _solve_scalar(lambda b: np.trapezoid(np.cos(b * np.cos(np.pi * quad)), quad) - chord / l_i, 1e-6, 2.4)
+        beta = _root(_arch_chord, (quad, jnp.asarray(chord / l_i)), 1e-6, 2.4)
     th_i = beta * np.cos(np.pi * s)
     return state_from_shape(model, np.stack([th_o, th_i]), np.zeros((2, 2)))
 
