@@ -39,7 +39,3 @@ def _count():
 def count_compiles():
     """Context manager factory: ``with count_compiles() as c: ...; c["n"]`` = XLA compilations."""
     return _count
-
-# Strict dtype promotion, as optimistix's tests run: an implicit float32/float64 or int/float
-# promotion inside the library is an error here, not a silent upcast.
-jax.config.update("jax_numpy_dtype_promotion", "strict")

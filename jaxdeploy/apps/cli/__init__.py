@@ -47,6 +47,35 @@ def _configure_jax():
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
+class _StoreOnce(argparse._StoreAction):
+    """A scalar option given twice is an error (argparse would keep the last value silently)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        seen = namespace.__dict__.setdefault("_given", set())
+        if self.dest in seen:
+            parser.error(f"{option_string} given more than once (give it once)")
+        seen.add(self.dest)
+        super().__call__(parser, namespace, values, option_string)
+
+
+class _ExtendFresh(argparse._StoreAction):
+    """A list option given several times accumulates (``--x 1 2 --x 3`` is ``[1, 2, 3]``); the
+    first use replaces the default instead of extending it."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        seen = namespace.__dict__.setdefault("_given", set())
+        current = list(getattr(namespace, self.dest) or []) if self.dest in seen else []
+        seen.add(self.dest)
+        setattr(namespace, self.dest, current + list(values))
+
+
+def _no_silent_overrides(parser: argparse.ArgumentParser) -> None:
+    """Give every plain ``store`` option of ``parser`` the once-only or accumulating behaviour."""
+    for action in parser._actions:
+        if type(action) is argparse._StoreAction and action.option_strings:
+            action.__class__ = _ExtendFresh if action.nargs in ("+", "*") else _StoreOnce
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jaxdeploy",
@@ -60,6 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
         register = getattr(module, "register", None)
         if register is not None:
             register(sub)
+    for child in sub.choices.values():
+        _no_silent_overrides(child)
     return parser
 
 
@@ -68,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     _configure_jax()
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.__dict__.pop("_given", None)
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
