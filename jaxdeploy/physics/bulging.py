@@ -320,6 +320,21 @@ def _construct(tube, shell_ratios, shell_model, n_grid, rtol, atol):
     return free, shells
 
 
+def check_inputs(tube, shell_ratios, shell_model=DEFAULT_SHELL_MODEL, n_grid=256):
+    """Validate the inputs of :func:`maxwell` eagerly (``ValueError`` naming the field) and return
+    the shell ratios as a strongly typed 1-D array (or None). Callers that run a cached compiled
+    construction (the command line) call it first, since validation inside a trace runs only once."""
+    _check(tube, shell_model, n_grid)
+    if shell_ratios is None:
+        return None
+    _validate.finite("shell_ratio", shell_ratios)
+    _validate.greater_than("shell_ratio", shell_ratios, 1.0, "1 (R_s must exceed R)")
+    shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
+    if shell_ratios.ndim != 1:
+        raise ValueError(f"shell_ratio must be a scalar or 1-D array, got shape {shell_ratios.shape}")
+    return shell_ratios
+
+
 def _check(tube, shell_model, n_grid):
     if not isinstance(tube, Tube):
         raise ValueError(f"tube must be a jaxdeploy.physics.tube.Tube, got {type(tube).__name__}")
@@ -378,13 +393,7 @@ def maxwell(
     structure, ``shell_model``, ``n_grid`` and tolerances are the only static inputs).
     ``throw``: raise if a root polish failed (default: report it in ``result``).
     """
-    _check(tube, shell_model, n_grid)
-    if shell_ratios is not None:
-        _validate.finite("shell_ratio", shell_ratios)
-        _validate.greater_than("shell_ratio", shell_ratios, 1.0, "1 (R_s must exceed R)")
-        shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
-        if shell_ratios.ndim != 1:
-            raise ValueError(f"shell_ratio must be a scalar or 1-D array, got shape {shell_ratios.shape}")
+    shell_ratios = check_inputs(tube, shell_ratios, shell_model, n_grid)
     free, shells = _construct(_as_arrays(tube), shell_ratios, shell_model, n_grid, rtol, atol)
     free = raise_if_failed(free, free.result, throw, "maxwell (free construction)")
     if shells is not None:

@@ -29,49 +29,62 @@ def _add_material(parser):
     parser.add_argument("--radius", type=float, default=None, help="mid-surface radius R, m (SI output)")
 
 
-def _run_bulge(args) -> int:
+_FREE_FIELDS = ("lambda_peak", "p_peak", "p_prop", "drop", "lambda_bulge_hoop", "lambda_bulge_axial",
+                "lambda_unbulged_hoop")
+_SHELL_FIELDS = ("p_prop", "drop", "lambda_bulge_axial", "lambda_bulge_hoop", "lambda_unbulged_hoop")
+
+
+def _bulge_kernel(mu, jm, radius, thickness, shell_ratios, shell_model):
+    """Free and shelled constructions of a Gent tube as a dict of arrays (the exported kernel)."""
     from jaxdeploy.physics.bulging import maxwell
+    from jaxdeploy.physics.materials import Gent
+    from jaxdeploy.physics.tube import Tube
+
+    tube = Tube(radius=radius, thickness=thickness, material=Gent(mu, jm))
+    free, shells = maxwell(tube, shell_ratios if shell_ratios.size else None, shell_model=shell_model)
+    out = {f"free/{k}": getattr(free, k) for k in _FREE_FIELDS + ("regime",)}
+    out["free/converged"] = free.converged
+    if shells is not None:
+        out.update({f"shells/{k}": getattr(shells, k) for k in _SHELL_FIELDS + ("regime",)})
+        out["shells/converged"] = shells.converged
+    return out
+
+
+def _run_bulge(args) -> int:
+    import functools
+
+    import numpy as np
+
+    from jaxdeploy.apps.cli import _aot
+    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL, REGIMES, check_inputs
     from jaxdeploy.physics.tube import pressure_scale
 
     tube, si = _tube(args)
-    free, shells = maxwell(tube, args.shell_ratio or None, shell_model=args.shell_model)
+    shell_model = args.shell_model or DEFAULT_SHELL_MODEL
+    ratios = check_inputs(tube, args.shell_ratio or None, shell_model)
+    ratios = np.zeros((0,)) if ratios is None else np.asarray(ratios)
+    mat = tube.material
+    r = _aot.run(f"bulge-{shell_model}", functools.partial(_bulge_kernel, shell_model=shell_model),
+                 mat.mu, mat.jm, tube.radius, tube.thickness, ratios)
+    r = {k: np.asarray(v) for k, v in r.items()}
     scale = float(pressure_scale(tube)) if si else None
     out = {
         "units": "pressures in mu H / R" + ("; *_pa in Pa" if si else ""),
         "jm": args.jm,
-        "shell_model": args.shell_model,
-        "unconstrained": {
-            "lambda_peak": free.lambda_peak,
-            "p_peak": free.p_peak,
-            "p_prop": free.p_prop,
-            "drop": free.drop,
-            "lambda_bulge_hoop": free.lambda_bulge_hoop,
-            "lambda_bulge_axial": free.lambda_bulge_axial,
-            "lambda_unbulged_hoop": free.lambda_unbulged_hoop,
-            "regime": free.regime_name(),
-            "converged": free.converged,
-        },
+        "shell_model": shell_model,
+        "unconstrained": {**{k: r[f"free/{k}"] for k in _FREE_FIELDS},
+                          "regime": REGIMES[int(r["free/regime"])], "converged": r["free/converged"]},
         "shells": [],
     }
     if si:
-        out["unconstrained"]["p_peak_pa"] = float(free.p_peak) * scale
-        out["unconstrained"]["p_prop_pa"] = float(free.p_prop) * scale
-    if shells is not None:
-        names = shells.regime_name()
-        for i, x in enumerate(args.shell_ratio):
-            item = {
-                "shell_ratio": x,
-                "p_prop": shells.p_prop[i],
-                "drop": shells.drop[i],
-                "lambda_bulge_axial": shells.lambda_bulge_axial[i],
-                "lambda_bulge_hoop": shells.lambda_bulge_hoop[i],
-                "lambda_unbulged_hoop": shells.lambda_unbulged_hoop[i],
-                "regime": names[i],
-                "converged": shells.converged[i],
-            }
-            if si:
-                item["p_prop_pa"] = float(shells.p_prop[i]) * scale
-            out["shells"].append(item)
+        out["unconstrained"]["p_peak_pa"] = float(r["free/p_peak"]) * scale
+        out["unconstrained"]["p_prop_pa"] = float(r["free/p_prop"]) * scale
+    for i, x in enumerate(args.shell_ratio):
+        item = {"shell_ratio": x, **{k: r[f"shells/{k}"][i] for k in _SHELL_FIELDS},
+                "regime": REGIMES[int(r["shells/regime"][i])], "converged": r["shells/converged"][i]}
+        if si:
+            item["p_prop_pa"] = float(r["shells/p_prop"][i]) * scale
+        out["shells"].append(item)
     if args.json:
         print(dump_json(out))
     else:
@@ -100,18 +113,20 @@ def _run_pv(args) -> int:
     from jaxdeploy.apps.plot.bulging import pv_figure
 
     tube, _ = _tube(args)
-    path = pv_figure(tube, args.out, shell_ratio=args.shell_ratio, shell_model=args.shell_model)
+    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL
+
+    path = pv_figure(tube, args.out, shell_ratio=args.shell_ratio, shell_model=args.shell_model or DEFAULT_SHELL_MODEL)
     print(f"wrote {path}")
     return 0
 
 
 def register(sub) -> None:
-    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL, SHELL_MODELS
-
+    # No library import here: building the parser must stay cheap. The shell model is checked
+    # by the library (a ValueError naming the allowed readings, exit 2).
     p = sub.add_parser("bulge", help="peak and propagation pressures, free and in shells")
     _add_material(p)
     p.add_argument("--shell-ratio", type=float, nargs="*", default=[], help="R_s / R values (> 1)")
-    p.add_argument("--shell-model", default=DEFAULT_SHELL_MODEL, choices=SHELL_MODELS)
+    p.add_argument("--shell-model", default=None, help="'sliding' (default) or 'wall'")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run_bulge)
 
@@ -125,7 +140,7 @@ def register(sub) -> None:
     _add_material(p)
     p.add_argument("--out", default="out/pv.png")
     p.add_argument("--shell-ratio", type=float, default=9.1 / 3.7)
-    p.add_argument("--shell-model", default=DEFAULT_SHELL_MODEL, choices=SHELL_MODELS)
+    p.add_argument("--shell-model", default=None, help="'sliding' (default) or 'wall'")
     p.set_defaults(func=_run_pv)
 
 
