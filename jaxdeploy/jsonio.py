@@ -1,9 +1,14 @@
-"""Helpers shared by subcommands: JSON output that never contains NaN or inf."""
+"""Strict JSON for every layer: output that never contains NaN or inf (non-finite values become
+``null``), input that refuses the ``NaN``/``Infinity`` literals Python's ``json`` accepts by
+default, and atomic writes (a temporary file in the target folder, ``fsync``, ``os.replace``),
+so a file is either the old one or the new one, never half written."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import pathlib
 from typing import Any
 
 import numpy as np
@@ -31,3 +36,36 @@ def to_jsonable(obj: Any) -> Any:
 def dump_json(obj: Any) -> str:
     """Serialise with :func:`to_jsonable`, strict JSON (``allow_nan=False``)."""
     return json.dumps(to_jsonable(obj), indent=2, allow_nan=False)
+
+
+def _refuse_constant(name):
+    raise ValueError(f"{name} is not allowed in strict JSON (use null for a missing value)")
+
+
+def loads_strict(text: str, what: str = "JSON") -> Any:
+    """Parse ``text``; malformed JSON and ``NaN``/``Infinity``/``-Infinity`` literals raise
+    ``ValueError`` naming ``what`` (e.g. the file)."""
+    try:
+        return json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{what} is not valid JSON: {err}") from err
+    except ValueError as err:
+        raise ValueError(f"{what}: {err}") from err
+
+
+def write_atomic(path, data: str | bytes) -> pathlib.Path:
+    """Write ``data`` to ``path`` atomically (parents created); returns the path."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    mode = "wb" if isinstance(data, bytes) else "w"
+    try:
+        with open(tmp, mode) as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path

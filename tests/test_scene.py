@@ -150,3 +150,39 @@ def test_rod_scene_cli(tmp_path, capsys):
     bad.write_text('{"elements": 3, "supplies": []}')
     assert main(["rod-scene", str(bad), "--json"]) == 2
     assert "must be a list" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity"])
+def test_non_finite_literals_are_refused(tmp_path, literal):
+    """Python's json accepts NaN/Infinity by default; a scene file may not carry them."""
+    p = tmp_path / "nan.json"
+    p.write_text('{"elements": [{"name": "a", "length": %s, "supply": "p", "law": {"kind": "constant", '
+                 '"value": 1}}], "supplies": [{"name": "p", "pressure": 0}]}' % literal)
+    with pytest.raises(ValueError, match=f"{literal} is not allowed"):
+        Scene.load(p)
+
+
+def test_folder_instead_of_file(tmp_path):
+    with pytest.raises(ValueError, match="is a folder"):
+        Scene.load(tmp_path)
+
+
+def test_save_is_atomic_and_strict(tmp_path, monkeypatch):
+    """A failing write leaves the old file intact and no temporary file behind."""
+    import os
+
+    from jaxdeploy.rods.scenes.elastica import cantilever_scene
+
+    scene = cantilever_scene((0.0, -1.0))
+    path = tmp_path / "scene.json"
+    scene.save(path)
+    before = path.read_text()
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", broken)
+    with pytest.raises(OSError, match="disk full"):
+        scene.save(path)
+    assert path.read_text() == before and sorted(p.name for p in tmp_path.iterdir()) == ["scene.json"]
+    assert "NaN" not in before and Scene.load(path).to_dict() == scene.to_dict()

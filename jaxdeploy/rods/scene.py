@@ -39,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy.jsonio import loads_strict, write_atomic
 from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
 
 __all__ = [
@@ -343,9 +344,8 @@ class Scene(eqx.Module):
         }
 
     def save(self, path) -> None:
-        """Write the scene as JSON to ``path``."""
-        with open(path, "w") as fh:
-            json.dump(self.to_dict(), fh, indent=2)
+        """Write the scene as strict JSON to ``path`` (atomically)."""
+        write_atomic(path, json.dumps(self.to_dict(), indent=2, allow_nan=False))
 
     @classmethod
     def from_dict(cls, d) -> "Scene":
@@ -356,13 +356,11 @@ class Scene(eqx.Module):
         """Read and validate a JSON scene; malformed files raise ``ValueError``."""
         if not os.path.exists(path):
             raise ValueError(f"scene file {str(path)!r} does not exist")
+        if os.path.isdir(path):
+            raise ValueError(f"scene file {str(path)!r} is a folder, not a JSON file")
         with open(path) as fh:
             text = fh.read()
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise ValueError(f"scene file {str(path)!r} is not valid JSON: {err}") from err
-        return _scene_from_dict(d)
+        return _scene_from_dict(loads_strict(text, f"scene file {str(path)!r}"))
 
 
 _ITEM_FIELDS = {

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 import pathlib
+
+from jaxdeploy.jsonio import write_atomic
 
 __all__ = ["run", "source_digest"]
 
@@ -42,15 +43,6 @@ def _key(name, args) -> str:
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:32]
 
 
-def _write_atomic(path: pathlib.Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def run(name: str, kernel, *args):
     """``kernel(*args)`` (arrays in, a dict of arrays out), from the exported cache when present."""
     import jax
@@ -72,8 +64,7 @@ def run(name: str, kernel, *args):
     if exported is None:
         exported = jax.export.export(jax.jit(kernel))(*args)
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            _write_atomic(path, bytes(exported.serialize()))
+            write_atomic(path, bytes(exported.serialize()))
         except OSError:  # an unwritable cache folder costs speed, never the answer
             pass
     return exported.call(*args)
