@@ -1,6 +1,7 @@
 """Bad input gets a ValueError naming the field, before any tracing."""
 
 import math
+import re
 import warnings
 
 import pytest
@@ -21,7 +22,7 @@ from jaxdeploy.physics.tube import Tube
         (lambda: Gent(1.0, math.inf), "Jm"),
         (lambda: NeoHookean(-2.0), "mu"),
         (lambda: MooneyRivlin(0.0, 0.1), "c1"),
-        (lambda: Ogden((1.0,), (-2.0,)), "mu_p * alpha_p"),
+        (lambda: Ogden((1.0,), (-2.0,)), "mus[0] * alphas[0] must be > 0"),
         (lambda: Ogden((1.0, 2.0), (2.0,)), "matching"),
         (lambda: Tube(thickness=0.0), "H"),
         (lambda: Tube(thickness=-0.01), "H"),
@@ -33,7 +34,7 @@ from jaxdeploy.physics.tube import Tube
     ],
 )
 def test_invalid_parameters_are_named(make, field):
-    with pytest.raises(ValueError, match=field.replace("*", r"\*")):
+    with pytest.raises(ValueError, match=re.escape(field)):
         make()
 
 

@@ -138,7 +138,8 @@ class Ogden(Material):
             _validate.finite(f"mus[{i}]", m)
             _validate.finite(f"alphas[{i}]", a)
             if _validate.is_concrete((m, a)) and not float(m) * float(a) > 0:
-                raise ValueError(f"Ogden term {i} needs mu_p * alpha_p > 0, got mu={m}, alpha={a}")
+                raise ValueError(f"Ogden mus[{i}] * alphas[{i}] must be > 0 (a stable term), got mus[{i}]={m}, "
+                                 f"alphas[{i}]={a}")
 
     def energy(self, l1, l2):
         l3 = 1.0 / (l1 * l2)
