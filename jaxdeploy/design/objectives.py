@@ -20,6 +20,23 @@ The *curve-to-curve* objective is the symmetric mean
 ``(mean_i D(a_i, B)^2 + mean_k D(b_k, A)^2) / 2`` (m^2); the *Chamfer* objective is the same
 with point sets instead of polylines (``d_j`` = distance to the point ``c_j``). The reported
 metric :func:`rms_outline_distance` uses the hard minimum (``tau = 0``).
+
+The *arc-length distance* (:func:`arclength_distance`, the default of :class:`OutlineTerm`) is
+a true distance between curves: the hard minimum (``tau = 0``) and, instead of a mean over
+vertices, a trapezoidal integral along each curve's arc length,
+
+    D(A, B) = (int_A d(a, B)^2 ds_A / |A| + int_B d(b, A)^2 ds_B / |B|) / 2   (m^2),
+
+with ``d(p, C)`` the distance from ``p`` to the nearest point of polyline ``C``. It is ``>= 0``
+and ``0`` only when each curve's vertices lie on the other, and it does not depend on how
+densely a curve is sampled (vertices inserted on a polyline's segments change neither the
+polyline nor, to quadrature accuracy, the integrals; zero-length segments, such as the joint
+points repeated between elements of an outline, get zero weight). ``d^2`` to a polyline is
+continuously differentiable away from the polyline's medial axis (the nearest point is
+unique), which holds near a match, so no smoothing is needed; the old soft minimum with
+``tau > 0`` under-estimates ``min d^2`` by up to ``tau ln K`` (``K`` segments) and can make a
+perfect match read below zero (``-tau ln 2`` at a shared vertex): that is why the default is
+``smoothing = 0``.
 """
 
 from __future__ import annotations
@@ -31,7 +48,7 @@ import numpy as np
 
 __all__ = [
     "check_target", "softmin", "point_set_sq_distances", "polyline_sq_distances", "chamfer", "curve_distance",
-    "rms_outline_distance", "outline_span", "resample_polyline",
+    "rms_outline_distance", "outline_span", "resample_polyline", "arclength_weights", "arclength_distance",
     "Term", "OutlineTerm", "PointTargets", "TargetValue", "Margin", "RangePenalty", "Smoothness", "Objective",
 ]
 
@@ -108,6 +125,34 @@ def curve_distance(a, b, smoothing=0.0):
     return _sym(polyline_sq_distances(a, b), polyline_sq_distances(b, a), tau)
 
 
+def arclength_weights(polyline):
+    """Trapezoidal arc-length weights (K,) of a polyline's vertices, summing to 1 (traceable).
+
+    ``w_k = (l_{k-1} + l_k) / (2 sum l)`` with ``l_k`` the segment lengths; NaN-free gradients
+    for zero-length segments (repeated points)."""
+    e = jnp.diff(polyline, axis=0)
+    s2 = jnp.sum(e**2, axis=-1)
+    pos = s2 > 0
+    seg = jnp.where(pos, jnp.sqrt(jnp.where(pos, s2, 1.0)), 0.0)
+    zero = jnp.zeros((1,), seg.dtype)
+    w = jnp.concatenate([seg, zero]) + jnp.concatenate([zero, seg])
+    return w / jnp.maximum(2.0 * jnp.sum(seg), jnp.finfo(seg.dtype).tiny)
+
+
+def arclength_distance(a, b, smoothing=0.0, b_weights=None):
+    """Arc-length-weighted symmetric curve distance (m^2) between polylines ``a`` and ``b``
+    (module docstring): ``>= 0``, ``0`` only on a match, independent of sampling density.
+
+    ``smoothing`` (m) > 0 replaces the hard minimum by the soft minimum (then a lower bound,
+    off by at most ``smoothing^2 ln K``); ``b_weights``: precomputed weights of ``b``."""
+    tau = smoothing**2
+    wa = arclength_weights(a)
+    wb = arclength_weights(b) if b_weights is None else b_weights
+    da = softmin(polyline_sq_distances(a, b), tau)
+    db = softmin(polyline_sq_distances(b, a), tau)
+    return 0.5 * (jnp.sum(wa * da) + jnp.sum(wb * db))
+
+
 def rms_outline_distance(a, b):
     """RMS (m) of the hard point-to-curve distances, symmetric:
     ``sqrt((sum_i d(a_i, B)^2 + sum_k d(b_k, A)^2) / (M + K))``. Zero iff the polylines' vertices
@@ -142,25 +187,31 @@ class Term(eqx.Module):
         raise NotImplementedError
 
 
+#: Outline distance modes of :class:`OutlineTerm`.
+OUTLINE_MODES = ("distance", "curve", "chamfer")
+
+
 class OutlineTerm(Term):
     """Outline match ``D / span^2`` between ``outputs[key]`` (M, 2) and a target polyline (K, 2).
 
-    ``mode``: ``"curve"`` (curve-to-curve, default) or ``"chamfer"`` (point sets).
-    ``smoothing``: soft-min width as a fraction of the span (default 1e-3: the bias
-    ``tau log 2`` is 1e-6 span^2, far below a 1 % RMS). Dividing by ``span^2`` makes the term
-    the mean squared outline distance in units of the span.
+    ``mode``: ``"distance"`` (default: :func:`arclength_distance`, a true distance, >= 0 and
+    independent of the sampling density of either curve), ``"curve"`` (vertex means,
+    :func:`curve_distance`) or ``"chamfer"`` (point sets). ``smoothing``: soft-min width as a
+    fraction of the span (default 0: the hard minimum; ``s > 0`` biases the term low by up to
+    ``s^2 ln K``, e.g. ``-s^2 ln 2`` at a perfect match). Dividing by ``span^2`` makes the
+    term the mean squared outline distance in units of the span.
     """
 
     target: jax.Array
     span: float = eqx.field(static=True)
     key: str = eqx.field(static=True, default="outline")
-    mode: str = eqx.field(static=True, default="curve")
-    smoothing: float = eqx.field(static=True, default=1e-3)
+    mode: str = eqx.field(static=True, default="distance")
+    smoothing: float = eqx.field(static=True, default=0.0)
 
-    def __init__(self, target, key="outline", mode="curve", smoothing=1e-3):
+    def __init__(self, target, key="outline", mode="distance", smoothing=0.0):
         arr = check_target(target)
-        if mode not in ("curve", "chamfer"):
-            raise ValueError(f"mode must be one of ('curve', 'chamfer'), got {mode!r}")
+        if mode not in OUTLINE_MODES:
+            raise ValueError(f"mode must be one of {OUTLINE_MODES}, got {mode!r}")
         if not (float(smoothing) >= 0):
             raise ValueError(f"smoothing must be >= 0, got {smoothing!r}")
         self.target = jnp.asarray(arr)
@@ -172,7 +223,7 @@ class OutlineTerm(Term):
     def __call__(self, values, outputs):
         pts = outputs[self.key]
         s = self.smoothing * self.span
-        fn = curve_distance if self.mode == "curve" else chamfer
+        fn = {"distance": arclength_distance, "curve": curve_distance, "chamfer": chamfer}[self.mode]
         return fn(pts, self.target, s) / self.span**2
 
     def rms(self, points):

@@ -182,9 +182,9 @@ def _adam_iteration(problem, opt, it: _Iterate):
         J, g, c, rec, out = _eval(problem, opt, u, it.carry)
         evals += 1
         if bool(rec["ok"]):
-            return _Iterate(u, state, c, J, g, rec, out), True, evals
+            return _Iterate(u, state, c, J, g, rec, out), True, evals, np.inf
         t *= 0.5
-    return it, False, evals
+    return it, False, evals, np.inf
 
 
 def _lbfgs_iteration(problem, opt, it: _Iterate):
@@ -194,6 +194,7 @@ def _lbfgs_iteration(problem, opt, it: _Iterate):
         state = opt.tx.init(it.u)
         d, state, gd = _direction(opt, it.g, state, it.u)
         gd = float(gd)
+    predicted = -gd if np.isfinite(gd) else np.inf  # first-order decrease of the full step
     J0 = float(it.J)
     t, lo, hi = 1.0, 0.0, np.inf
     best, evals = None, 0
@@ -210,11 +211,11 @@ def _lbfgs_iteration(problem, opt, it: _Iterate):
                 t = 2.0 * t
                 continue
         else:
-            return _Iterate(u, state, c, J, g, rec, out), True, evals
+            return _Iterate(u, state, c, J, g, rec, out), True, evals, predicted
         t = 0.5 * (lo + hi) if hi < np.inf else 2.0 * t
     if best is not None:  # Armijo holds, curvature not reached within the budget: take it
-        return best, True, evals
-    return it, False, evals
+        return best, True, evals, predicted
+    return it, False, evals, predicted
 
 
 # -- checkpoints ---------------------------------------------------------------------------
@@ -287,13 +288,20 @@ def _progress(progress, total, initial):
 def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int = 200,
              learning_rate: float | None = None, target_loss: float | None = None, gtol: float = 0.0,
              checkpoint=None, checkpoint_every: int = 10, resume: bool = True, progress: bool | None = None,
-             callback=None, max_failures: int = 3, keep_outputs: bool = False) -> DesignResult:
+             callback=None, max_failures: int = 3, keep_outputs: bool = False,
+             ftol: float = 1e-12) -> DesignResult:
     """Minimise ``problem``'s objective over its free parameters; returns a :class:`DesignResult`.
 
     ``method``: ``"adam"``, ``"lbfgs"`` or an :class:`Optimizer`. ``steps``: total iterations
     (a resumed run counts the checkpoint's). Stops early when ``J <= target_loss`` or the
     gradient norm (in ``u``) is ``<= gtol``, or after ``max_failures`` consecutive rejected
-    iterations (``status = "failed"``). ``checkpoint``: ``.npz`` path written every
+    iterations (``status = "failed"``). ``ftol`` (L-BFGS): stationarity test, ``status = "ftol"``
+    (converged) when the quasi-Newton step predicts a decrease ``-g.d <= ftol * J_0`` (``J_0``
+    the initial loss; ``-g.d = g.H.g`` is the squared Newton decrement): the line search cannot
+    improve on round-off there, so a run that reached the optimum stops converged instead of
+    collecting rejected steps and reporting ``"failed"``; ``"failed"`` is kept for runs whose
+    steps are rejected away from a stationary point (failed solves, non-finite losses).
+    ``checkpoint``: ``.npz`` path written every
     ``checkpoint_every`` iterations and at the end; with ``resume`` an existing checkpoint of
     the same problem and optimiser is continued. ``progress``: a tqdm bar (default: only on a
     terminal). ``callback(iteration, record)``: called after every iteration (raise to
@@ -339,16 +347,20 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
                                               "optimizer": opt.describe(), "status": status,
                                               "elapsed": elapsed0 + time.perf_counter() - t0})
 
+    if not (isinstance(ftol, (int, float)) and ftol >= 0 and np.isfinite(ftol)):
+        raise ValueError(f"ftol must be a finite number >= 0, got {ftol!r}")
+    j_scale = max(abs(float(history["loss"][0])) if history.get("loss") else abs(float(it.J)),
+                  np.finfo(float).tiny)
     step = _adam_iteration if opt.method == "adam" else _lbfgs_iteration
     bar = _progress(progress, steps, start)
     failures, k = 0, start
-    done = status in ("target_loss", "gtol", "failed") or (
+    done = status in ("target_loss", "gtol", "ftol", "failed") or (
         target_loss is not None and float(it.J) <= target_loss) or float(it.record["grad_norm"]) <= gtol
     if done and status == "max_steps":
         status = "target_loss" if target_loss is not None and float(it.J) <= target_loss else "gtol"
     try:
         while k < steps and not done:
-            it, accepted, evals = step(problem, opt, it)
+            it, accepted, evals, predicted = step(problem, opt, it)
             k += 1
             _append(history, it.record, k, elapsed0 + time.perf_counter() - t0, evals, accepted)
             failures = 0 if accepted else failures + 1
@@ -360,6 +372,8 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
                 status, done = "target_loss", True
             elif gn <= gtol:
                 status, done = "gtol", True
+            elif predicted <= ftol * j_scale:
+                status, done = "ftol", True
             elif failures >= max_failures:
                 status, done = "failed", True
             if k % checkpoint_every == 0 or done or k == steps:

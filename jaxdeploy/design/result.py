@@ -4,7 +4,9 @@ A :class:`DesignResult` holds the design (``values``: ``{key: float}`` in SI), t
 space (bounds, freezing), the history (one list per quantity, one entry per iteration:
 ``loss``, ``term/<name>``, ``grad_norm``, ``accepted``, ``converged``,
 ``solver_iterations``, ``residual``, ``time`` in s since the start), the final loss and
-terms, the stop ``status`` (``"max_steps"``, ``"target_loss"``, ``"gtol"`` or ``"failed"``),
+terms, the stop ``status`` (``"max_steps"``, ``"target_loss"``, ``"gtol"``, ``"ftol"`` (the
+L-BFGS step predicts no decrease above round-off: converged, see
+:func:`jaxdeploy.design.optimize.optimize`) or ``"failed"``),
 the optimiser, the problem description (its scene as JSON) and free-form ``report``
 entries (metrics of the example that produced it).
 """

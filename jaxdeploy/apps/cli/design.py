@@ -1,9 +1,17 @@
-"""Subcommand ``design``: the design examples, each writing a figure and a JSON report.
+"""Subcommand ``design``: run a design spec file, or one of the design examples.
 
-``jaxdeploy design wing [--out DIR] [--steps N]``: the wing network matched to its embedded
-target outline from a deliberately wrong design (the README's main job); writes
-``DIR/wing.png`` (target, start, result, history) and ``DIR/wing.json`` (design, scene,
-history and the report, with ``rms_over_span``).
+``jaxdeploy design SPEC.json [--out DIR] [--json] [--steps N] [--starts K]``: the design
+problem stated by the spec (:mod:`jaxdeploy.design.spec`; copy ``design_examples/wing.json``
+as a template); writes ``DIR/<name>.json`` (design, scene, history, report) and
+``DIR/<name>.png`` (target, start and result outlines with the loss history). ``--json``
+prints one JSON object: ``parameters`` (final value of every key), ``rms_over_span`` (with
+an outline objective), ``status``, ``iterations``, ``files`` and the rest of the report;
+without it a one-line summary. ``--starts K``: K Latin-hypercube starts in the bounded
+parameters, best kept, all reported (``starts``). Exit code 0 when the run converged
+(``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
+
+``jaxdeploy design wing [--out DIR] [--steps N]``: the wing network matched to its target
+outline from a deliberately wrong design; reads ``design_examples/wing.json``.
 ``jaxdeploy design loop``: inner-supply pressure of the two-element loop for a target inner
 amplitude (``DIR/loop.png``, ``DIR/loop.json``).
 ``jaxdeploy design shell``: shell ratio of the four-tube network for synchronised deployment
@@ -11,16 +19,40 @@ with a margin (``DIR/shell.png``, ``DIR/shell.json``).
 ``jaxdeploy design sensitivity``: which wing parameters move the tip most (ranked Jacobian and
 a vmap sweep; ``DIR/sensitivity.png``, ``DIR/sensitivity.json``).
 
-The report is also printed as JSON on stdout. Default ``DIR``: ``out/design``.
+The examples print their report as JSON on stdout. Default ``DIR``: ``out/design``.
 """
 
 from __future__ import annotations
 
+import os
+
 from jaxdeploy.jsonio import dump_json
 
+EXAMPLES = ("wing", "loop", "shell", "sensitivity")
 _KEEP = ("example", "rms_over_span", "meets_goal", "iterations", "seconds_incl_compile", "status",
          "amplitude_over_lo", "amplitude_error_over_lo", "meets_1e-4", "reconfiguration_over_lo", "P_i_pa",
          "shell_ratio", "drop", "synchrony_margin", "meets_margin", "lengths_by_tip_motion", "elapsed_s")
+
+
+def _run_spec(args) -> int:
+    from jaxdeploy.apps.examples import design as X
+
+    if not os.path.exists(args.example):
+        raise ValueError(f"design spec {args.example!r} does not exist (or name an example: {list(EXAMPLES)})")
+    if args.starts is not None and args.starts < 1:
+        raise ValueError(f"--starts must be an integer >= 1, got {args.starts}")
+    progress = False if args.no_progress else None
+    rep, paths = X.run_spec_file(args.example, args.out, steps=args.steps, progress=progress, starts=args.starts,
+                                 seed=args.seed)
+    rep["files"] = paths
+    if args.json:
+        print(dump_json(rep))
+    else:
+        rms = rep.get("rms_over_span")
+        extra = "" if rms is None else f", rms/span {rms:.3e}"
+        print(f"{rep['name']}: {rep['status']} after {rep['iterations']} iterations, loss {rep['loss']:.3e}{extra}; "
+              f"files {paths}")
+    return 1 if rep["status"] == "failed" else 0
 
 
 def _run(args) -> int:
@@ -28,6 +60,10 @@ def _run(args) -> int:
 
     if args.steps is not None and args.steps < 1:
         raise ValueError(f"--steps must be an integer >= 1, got {args.steps}")
+    if args.example not in EXAMPLES:
+        return _run_spec(args)
+    if args.starts is not None:
+        raise ValueError(f"--starts applies to spec files, not to the example {args.example!r}")
     kw = {} if args.steps is None else {"steps": args.steps}
     progress = False if args.no_progress else None
     if args.example == "wing":
@@ -39,6 +75,8 @@ def _run(args) -> int:
     else:
         rep, paths = X.run_sensitivity(args.out)
     summary = {k: rep[k] for k in _KEEP if k in rep}
+    if "parameters" in rep:
+        summary["parameters"] = rep["parameters"]
     summary["files"] = paths
     print(dump_json(summary))
     ok = rep.get("meets_goal", rep.get("meets_1e-4", rep.get("meets_margin", True)))
@@ -46,10 +84,14 @@ def _run(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("design", help="inverse design examples (wing, loop, shell, sensitivity)",
-                              description=__doc__.split("\n\n")[0])
-    p.add_argument("example", choices=("wing", "loop", "shell", "sensitivity"), help="which design example")
+    p = subparsers.add_parser("design", help="inverse design from a spec file, or the examples (wing, loop, shell, "
+                                             "sensitivity)", description=__doc__.split("\n\n")[0])
+    p.add_argument("example", metavar="SPEC_OR_EXAMPLE",
+                   help=f"a design spec (.json), or an example: {', '.join(EXAMPLES)}")
     p.add_argument("--out", default="out/design", help="output folder for the figure and JSON (default out/design)")
-    p.add_argument("--steps", type=int, default=None, help="iterations at most (default: the example's)")
+    p.add_argument("--steps", type=int, default=None, help="iterations at most (default: the spec's or example's)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object (spec files)")
+    p.add_argument("--starts", type=int, default=None, help="K Latin-hypercube starts, best kept (spec files)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the starts (default 0)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(func=_run)

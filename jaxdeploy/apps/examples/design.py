@@ -196,10 +196,71 @@ def _finite(x):
 
 
 # -- runners: figure + JSON (the CLI and design_examples/ call these) ------------------------
-def run_wing(out_dir=None, *, steps=200, progress=None):
-    """Wing outline match; writes ``wing.png`` and ``wing.json`` into ``out_dir`` (if given)."""
-    from jaxdeploy.apps.examples.wing import WING_TARGET, wing_design
+#: The shipped spec files (templates): ``design_examples/`` of the source tree.
+EXAMPLES_DIR = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "design_examples"))
+WING_SPEC = os.path.join(EXAMPLES_DIR, "wing.json")
 
+
+def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, annotate=None):
+    """Run a design spec file (:mod:`jaxdeploy.design.spec`); writes ``<name>.json`` (the result
+    with its report) and ``<name>.png`` (outline figure with an outline objective, else the
+    history) into ``out_dir`` (if given). ``starts``: Latin-hypercube starts
+    (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under ``starts``.
+    ``annotate(report)``: adds fields to the report before it is written.
+    Returns ``(report, paths)``."""
+    from jaxdeploy.design.spec import load_spec, run_spec, spec_report
+
+    spec = load_spec(path)
+    if starts is not None:
+        from jaxdeploy.design.starts import multistart
+
+        res, runs, best = multistart(lambda sp: run_spec(spec, steps=steps, progress=False, space=sp,
+                                                         checkpoint=False),
+                                     spec.space, starts, seed=seed, progress=progress)
+        res.report["starts"] = {"k": starts, "seed": seed, "best": best, "runs": runs}
+    else:
+        res = run_spec(spec, steps=steps, progress=progress)
+    rep = res.report
+    if annotate is not None:
+        annotate(rep)
+    paths = {}
+    if out_dir is not None:
+        from jaxdeploy.apps.plot.design import outline_figure
+
+        i = spec.outline_term_index()
+        if i is not None:
+            title = f"{spec.name}: design from {os.path.basename(str(path))}"
+            start = res.start_outputs["outline"] if res.start_outputs is not None else res.outputs["outline"]
+            fig = outline_figure(spec.targets[i], start, res.outputs["outline"], res.history, title=title,
+                                 rms_over_span=rep.get("rms_over_span"))
+        else:
+            from jaxdeploy.apps.plot.design import _plt, plot_history
+
+            plt = _plt()
+            fig, ax = plt.subplots(figsize=(5.0, 3.8))
+            plot_history(ax, res.history)
+            ax.set_title(spec.name)
+        paths = write_outputs(out_dir, spec.name, res, rep, fig)
+    rep["files"] = paths
+    return rep, paths
+
+
+def run_wing(out_dir=None, *, steps=200, progress=None):
+    """Wing outline match; writes ``wing.png`` and ``wing.json`` into ``out_dir`` (if given).
+
+    Reads the shipped spec ``design_examples/wing.json`` (a template for one's own designs)
+    when the source tree is there, else builds the same problem in Python
+    (:func:`jaxdeploy.apps.examples.wing.wing_design`)."""
+    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, WING_TARGET, WRONG_START, wing_design
+
+    if os.path.exists(WING_SPEC):
+        def annotate(rep):
+            rep.update({"example": "wing", "goal_rms_over_span": 0.01, "meets_goal": rep["rms_over_span"] < 0.01,
+                        "spec": WING_SPEC, "start": dict(WRONG_START), "true_design": dict(TRUE_DESIGN),
+                        "relative_parameter_error": {k: abs(rep["parameters"][k] / TRUE_DESIGN[k] - 1.0)
+                                                     for k in TRUE_DESIGN}})
+
+        return run_spec_file(WING_SPEC, out_dir, steps=steps, progress=progress, annotate=annotate)
     res, rep = wing_design(steps=steps, progress=progress)
     paths = {}
     if out_dir is not None:

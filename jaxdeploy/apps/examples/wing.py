@@ -106,7 +106,7 @@ def generate_target(design=None, n_segments=N_SEGMENTS):
     return np.asarray(ev._outputs(model, eq.y, eq.nodes)["outline"]), eq
 
 
-def wing_problem(target=None, start=None, smoothing=1e-3):
+def wing_problem(target=None, start=None, smoothing=0.0):
     """The outline-matching problem: 16 parameters (8 lengths, 8 pressures) from ``start``
     (default :data:`WRONG_START`) to match ``target`` (default :data:`WING_TARGET`)."""
     start = dict(WRONG_START if start is None else start)

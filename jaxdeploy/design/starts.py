@@ -1,0 +1,81 @@
+"""Several starts of one design problem: Latin-hypercube starts in the bounded parameters.
+
+:func:`latin_hypercube` draws ``K`` designs: each free parameter with two finite bounds gets
+one value in each of ``K`` equal strata of its range (McKay, Beckman & Conover,
+Technometrics 21, 239, 1979), the strata shuffled independently per parameter (a seeded
+``numpy`` generator), and kept strictly inside the bounds (the bounding transforms of
+:mod:`jaxdeploy.design.params` reach a bound only at infinity); parameters without two finite
+bounds, and frozen ones, keep their initial value.
+
+:func:`multistart` runs the optimiser from each start. All starts share one compiled
+loss-and-gradient step (a :class:`~jaxdeploy.design.problem.Problem` ignores the initial
+values of free parameters in its compile key), so ``K`` starts cost ``K`` runs and one
+compilation; they run one after the other (the L-BFGS line search is a Python loop, which
+does not vmap), with a progress bar over the starts. The best result (lowest final loss
+among runs whose solves converged) is returned with every run's summary.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from jaxdeploy.design.params import DesignSpace
+
+__all__ = ["latin_hypercube", "multistart"]
+
+
+def latin_hypercube(space: DesignSpace, k: int, *, seed: int = 0, include_initial: bool = True) -> list:
+    """``k`` value dicts ``{key: float}`` (module docstring); with ``include_initial`` the first
+    is the space's own initial design."""
+    if not (isinstance(k, int) and k >= 1):
+        raise ValueError(f"starts must be an integer >= 1, got {k!r}")
+    rng = np.random.default_rng(seed)
+    base = {p.key: p.value for p in space.params}
+    bounded = [p for p in space.params if not p.frozen and math.isfinite(p.lower) and math.isfinite(p.upper)]
+    n = k - 1 if include_initial else k
+    out = [dict(base)] if include_initial else []
+    if n == 0:
+        return out
+    cols = {}
+    for p in bounded:
+        u = (rng.permutation(n) + rng.uniform(0.0, 1.0, n)) / n
+        u = np.clip(u, 1e-3, 1.0 - 1e-3)
+        cols[p.key] = p.lower + (p.upper - p.lower) * u
+    for i in range(n):
+        d = dict(base)
+        d.update({key: float(c[i]) for key, c in cols.items()})
+        out.append(d)
+    return out
+
+
+def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None):
+    """``(best, runs)``: ``run(space_i) -> DesignResult`` for each Latin-hypercube start;
+    ``runs`` is a list of ``{start, values, loss, status, iterations, converged}``."""
+    starts = latin_hypercube(space, k, seed=seed)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(starts), desc="starts", unit="start", leave=False)
+    results, runs = [], []
+    try:
+        for i, s in enumerate(starts):
+            res = run(space.with_values(s))
+            results.append(res)
+            runs.append({"start": i, "initial": s, "values": dict(res.values), "loss": res.final.get("loss"),
+                         "status": res.status, "iterations": res.iterations,
+                         "converged": bool(res.final.get("converged", False))})
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(best=f"{min(r['loss'] for r in runs):.3e}")
+    finally:
+        if bar is not None:
+            bar.close()
+    ok = [i for i, r in enumerate(runs) if r["converged"] and r["loss"] is not None and math.isfinite(r["loss"])]
+    best = min(ok or range(len(runs)), key=lambda i: runs[i]["loss"] if runs[i]["loss"] is not None else math.inf)
+    return results[best], runs, best
