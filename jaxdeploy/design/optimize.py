@@ -49,6 +49,7 @@ from jaxdeploy.design.result import DesignResult
 __all__ = ["optimize", "Optimizer", "load_checkpoint", "trace_count", "METHODS"]
 
 METHODS = ("adam", "lbfgs")
+_STALLS = 3  # accepted L-BFGS iterations in a row that gain <= ftol relative: stationary
 _TRACES = [0]
 
 
@@ -353,15 +354,17 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
                   np.finfo(float).tiny)
     step = _adam_iteration if opt.method == "adam" else _lbfgs_iteration
     bar = _progress(progress, steps, start)
-    failures, k = 0, start
+    failures, k, stalls = 0, start, 0
     done = status in ("target_loss", "gtol", "ftol", "failed") or (
         target_loss is not None and float(it.J) <= target_loss) or float(it.record["grad_norm"]) <= gtol
     if done and status == "max_steps":
         status = "target_loss" if target_loss is not None and float(it.J) <= target_loss else "gtol"
     try:
         while k < steps and not done:
+            J_prev = float(it.J)
             it, accepted, evals, predicted = step(problem, opt, it)
             k += 1
+            stalls = stalls + 1 if accepted and J_prev - float(it.J) <= ftol * abs(J_prev) else 0
             _append(history, it.record, k, elapsed0 + time.perf_counter() - t0, evals, accepted)
             failures = 0 if accepted else failures + 1
             J, gn = float(it.J), float(it.record["grad_norm"])
@@ -372,7 +375,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
                 status, done = "target_loss", True
             elif gn <= gtol:
                 status, done = "gtol", True
-            elif predicted <= ftol * j_scale:
+            elif (not accepted and predicted <= ftol * j_scale) or (opt.method == "lbfgs" and stalls >= _STALLS):
                 status, done = "ftol", True
             elif failures >= max_failures:
                 status, done = "failed", True
