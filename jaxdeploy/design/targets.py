@@ -8,7 +8,9 @@
   resolved by it, no hand-written path parser). ``svgelements`` resolves coordinates to CSS
   pixels (1 px = 1/96 in = 0.0254/96 m), so a drawing that declares its size in physical
   units (``width="100mm"``) has its true size by default; ``scale`` (m per px) overrides it,
-  e.g. for a drawing traced in arbitrary units. SVG's y axis points down: ``flip_y`` (default
+  e.g. for a drawing traced in arbitrary units. (svgelements 1.9 counts 1 mm as 3.7795296 px,
+  5e-7 short of 96/25.4; :data:`PX_IN_M` follows its mm, so millimetre drawings come out
+  exact and inch ones 5e-7 relative large.) SVG's y axis points down: ``flip_y`` (default
   True) turns it up. Straight segments give their end points exactly; curved segments
   (Beziers, arcs) are sampled at ``curve_samples`` points each.
 
@@ -32,8 +34,8 @@ from jaxdeploy.design.objectives import check_target
 
 __all__ = ["load_csv", "load_svg", "load_target", "PX_IN_M", "TARGET_FORMATS"]
 
-#: One CSS pixel in m (the unit svgelements resolves coordinates to).
-PX_IN_M = 0.0254 / 96.0
+#: One svgelements pixel in m: 1e-3 m over svgelements' own px per mm (3.7795296, module docstring).
+PX_IN_M = 1e-3 / 3.7795296
 TARGET_FORMATS = ("csv", "svg")
 
 
