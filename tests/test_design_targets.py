@@ -108,13 +108,21 @@ def test_objective_does_not_depend_on_curve_sampling(tmp_path):
     model = finest[::32] + np.array([0.0, 2e-4])
     a, b, c = (float(O.arclength_distance(model, t)) for t in (coarse, fine, finest))
     assert abs(b / c - 1) < 5e-3 and abs(b / c - 1) < abs(a / c - 1) / 20  # second order in the sample spacing
-    # the old vertex mean changes with the density of the same polyline; the arc-length one does not
-    dense = O.resample_polyline(coarse, 301)
-    dense = np.unique(np.concatenate([coarse, dense]), axis=0)
-    dense = dense[np.argsort(np.hypot(*(dense - coarse[0]).T))]
-    d1, d2 = float(O.arclength_distance(model, coarse)), float(O.arclength_distance(model, dense))
-    v1, v2 = float(O.curve_distance(model, coarse)), float(O.curve_distance(model, dense))
-    assert abs(d2 / d1 - 1) < 1e-2 < abs(v2 / v1 - 1)
+    # the same polyline with points inserted on its segments: 20 or 80 per segment, or 400 crowded
+    # into its first segment. The arc-length distance converges; the old vertex mean follows the crowd.
+    def insert(t, counts):
+        parts = [t[:1]]
+        for (p, q), n in zip(zip(t[:-1], t[1:]), counts):
+            f = np.linspace(0, 1, n + 2)[1:-1]
+            parts += [p + f[:, None] * (q - p), q[None]]
+        return np.concatenate(parts)
+
+    k = coarse.shape[0] - 1
+    t20, t80, crowd = insert(coarse, [20] * k), insert(coarse, [80] * k), insert(coarse, [400] + [20] * (k - 1))
+    d20, d80, dc = (float(O.arclength_distance(model, t)) for t in (t20, t80, crowd))
+    v20, vc = (float(O.curve_distance(model, t)) for t in (t20, crowd))
+    assert abs(d80 / d20 - 1) < 1e-3 and abs(dc / d20 - 1) < 1e-3
+    assert abs(vc / v20 - 1) > 0.05
 
 
 # -- the same curve from CSV, SVG and resampled gives the same optimum ----------------------
