@@ -212,6 +212,7 @@ def test_outline_distance_is_nonnegative_and_zero_only_on_target():
     assert float(O.arclength_distance(shifted, t)) == pytest.approx(1e-6, rel=0.05)
 
 
+@pytest.mark.slow
 def test_independent_target_recovers_parameters_and_run_ends_converged(recovered):
     """Target: a SciPy shooting solve of the cantilever (not jaxdeploy). 16 segments: the
     discretisation bias is 2e-5 in L and 4e-3 in P (32 segments: 6e-5, 1e-3)."""
@@ -224,6 +225,7 @@ def test_independent_target_recovers_parameters_and_run_ends_converged(recovered
     assert res.report["start_rms_over_span"] > 10 * res.report["rms_over_span"]
 
 
+@pytest.mark.slow
 def test_cli_runs_a_spec_and_prints_one_json(recovered, tmp_path, capsys):
     spec, res = recovered
     path = tmp_path / "c.json"

@@ -146,6 +146,7 @@ def csv_svg_runs(tmp_path_factory):
     return a, b
 
 
+@pytest.mark.slow
 def test_csv_and_svg_targets_give_the_same_optimum(csv_svg_runs):
     a, b = csv_svg_runs
     assert a.status in ("ftol", "gtol") and b.status in ("ftol", "gtol")
