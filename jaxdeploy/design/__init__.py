@@ -5,7 +5,10 @@
 * :mod:`~jaxdeploy.design.problem`: evaluators (physics) and the design problem;
 * :mod:`~jaxdeploy.design.optimize`: Adam / L-BFGS loops, history, checkpoints;
 * :mod:`~jaxdeploy.design.result`: results as JSON;
-* :mod:`~jaxdeploy.design.sensitivity`, :mod:`~jaxdeploy.design.sweeps`: Jacobians and sweeps.
+* :mod:`~jaxdeploy.design.sensitivity`, :mod:`~jaxdeploy.design.sweeps`: Jacobians and sweeps;
+* :mod:`~jaxdeploy.design.spec`: design spec files (JSON) -> problems; :mod:`~jaxdeploy.design.targets`:
+  target outlines from CSV / SVG; :mod:`~jaxdeploy.design.chain`: shell ratio -> P_p -> pressure -> shape;
+  :mod:`~jaxdeploy.design.starts`: Latin-hypercube starts.
 """
 
 from jaxdeploy.design.objectives import (Margin, Objective, OutlineTerm, PointTargets, RangePenalty, Smoothness, TargetValue, Term,
@@ -15,3 +18,7 @@ from jaxdeploy.design.optimize import Optimizer, load_checkpoint, optimize, trac
 from jaxdeploy.design.params import DesignSpace, Param, apply_to_scene, length_params, pressure_params
 from jaxdeploy.design.problem import AbstractEvaluator, BulgeEvaluator, FunctionEvaluator, Problem
 from jaxdeploy.design.result import DesignResult
+from jaxdeploy.design.chain import ChainEvaluator
+from jaxdeploy.design.spec import DesignSpec, load_spec, parse_spec, run_spec
+from jaxdeploy.design.starts import latin_hypercube, multistart
+from jaxdeploy.design.targets import load_csv, load_svg, load_target

@@ -53,7 +53,8 @@ class DesignResult:
     @property
     def scene(self):
         """The evaluator's scene (JSON dict) with the design's lengths and pressures, or None."""
-        sc = self.problem.get("evaluator", {}).get("scene")
+        ev = self.problem.get("evaluator", {})
+        sc = ev.get("scene", ev.get("rod", {}).get("scene"))  # a chain evaluator holds its scene in "rod"
         if sc is None:
             return None
         sc = json.loads(json.dumps(sc))

@@ -52,8 +52,10 @@ def latin_hypercube(space: DesignSpace, k: int, *, seed: int = 0, include_initia
 
 
 def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None):
-    """``(best, runs)``: ``run(space_i) -> DesignResult`` for each Latin-hypercube start;
-    ``runs`` is a list of ``{start, values, loss, status, iterations, converged}``."""
+    """``(best_result, runs, best_index)``: ``run(space_i) -> DesignResult`` for each
+    Latin-hypercube start; ``runs`` lists ``{start, initial, values, loss, status, iterations,
+    converged}`` (a start that raises ``ValueError`` is reported with ``status = "failed"``
+    and its ``error``; all failing raises)."""
     starts = latin_hypercube(space, k, seed=seed)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -65,17 +67,28 @@ def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None)
     results, runs = [], []
     try:
         for i, s in enumerate(starts):
-            res = run(space.with_values(s))
+            try:
+                res = run(space.with_values(s))
+            except ValueError as err:  # e.g. a start whose first solve fails: reported, not fatal
+                results.append(None)
+                runs.append({"start": i, "initial": s, "values": None, "loss": None, "status": "failed",
+                             "iterations": 0, "converged": False, "error": str(err)})
+                continue
             results.append(res)
             runs.append({"start": i, "initial": s, "values": dict(res.values), "loss": res.final.get("loss"),
                          "status": res.status, "iterations": res.iterations,
                          "converged": bool(res.final.get("converged", False))})
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix(best=f"{min(r['loss'] for r in runs):.3e}")
+                done = [r["loss"] for r in runs if r["loss"] is not None]
+                if done:
+                    bar.set_postfix(best=f"{min(done):.3e}")
     finally:
         if bar is not None:
             bar.close()
-    ok = [i for i, r in enumerate(runs) if r["converged"] and r["loss"] is not None and math.isfinite(r["loss"])]
-    best = min(ok or range(len(runs)), key=lambda i: runs[i]["loss"] if runs[i]["loss"] is not None else math.inf)
+    ran = [i for i, r in enumerate(runs) if r["loss"] is not None and math.isfinite(r["loss"])]
+    if not ran:
+        raise ValueError(f"every one of the {len(runs)} starts failed; first error: {runs[0].get('error')}")
+    ok = [i for i in ran if runs[i]["converged"]]
+    best = min(ok or ran, key=lambda i: runs[i]["loss"])
     return results[best], runs, best
