@@ -9,9 +9,15 @@ Measures, in one run on this machine:
    (implicit gradients by the design layer's custom VJP; see ``jaxdeploy.design.scene_eval``);
 3. the same optimisation with central finite-difference gradients (``gradient="fd"``:
    ``2 n = 32`` extra warm-started solves per evaluation) as the baseline; the ratio of the
-   two runs' times (after compilation) is printed.
+   two runs' times (after compilation) is printed;
+4. the spec path (``design_examples/wing.json`` through :mod:`jaxdeploy.design.spec`) against
+   the Python API (:func:`jaxdeploy.apps.examples.wing.wing_problem`): time to read, validate
+   and build the problem (median of repeats), and the compiled run of each;
+5. ``--starts K`` scaling: :func:`jaxdeploy.design.starts.multistart` on the wing spec for
+   K = 1, 2, 4, 8 (after compilation; each start capped at ``--start-steps`` iterations).
 
-Usage: ``python benchmarks/bench_design.py [--repeats N]``.
+Usage: ``python benchmarks/bench_design.py [--repeats N] [--start-steps N]``. The machine may be
+shared: timings are noisy (repeat before comparing).
 """
 
 from __future__ import annotations
@@ -69,6 +75,7 @@ def _run(problem, opt, steps=200):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--start-steps", type=int, default=60)
     args = ap.parse_args(argv)
 
     problem = wing_problem()
@@ -117,12 +124,55 @@ def main(argv=None):
         f"({res.iterations} iterations, {wall:.1f} s, RMS/span {rms:.2e}).",
         "",
     ]
+    lines += _spec_and_starts(args, per_it)
     text = "\n".join(lines)
     with open(os.path.join(HERE, "RESULTS_design.md"), "w") as fh:
         fh.write(text)
     print(text)
     print(f"gradient/solve ratio: {ratio:.2f}; FD/implicit time per iteration: {per_it_fd / per_it:.1f}")
     return 0
+
+
+def _spec_and_starts(args, per_it_api):
+    from jaxdeploy.apps.examples.design import WING_SPEC
+    from jaxdeploy.design.spec import load_spec, run_spec
+    from jaxdeploy.design.starts import multistart
+
+    t_build_spec = _median_time(lambda: load_spec(WING_SPEC).problem(), max(3, args.repeats // 4))
+    t_build_api = _median_time(lambda: wing_problem(), max(3, args.repeats // 4))
+    spec = load_spec(WING_SPEC)
+    t0 = time.perf_counter()
+    first = run_spec(spec, progress=False)
+    wall_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    again = run_spec(spec, progress=False)
+    per_it_spec = (time.perf_counter() - t0) / max(again.iterations, 1)
+    lines = [
+        "## Spec path against the Python API",
+        "",
+        f"Read + validate + build the wing problem: spec `design_examples/wing.json` {t_build_spec * 1e3:.1f} ms, "
+        f"Python `wing_problem()` {t_build_api * 1e3:.1f} ms (median).",
+        f"Spec run: {first.iterations} iterations, {wall_first:.1f} s incl. compile, "
+        f"{per_it_spec * 1e3:.1f} ms / iteration compiled (Python API above: {per_it_api * 1e3:.1f} ms; the spec's "
+        "evaluator has no named points, the API's has four), status {first.status}, "
+        f"RMS/span {first.report['rms_over_span']:.2e}.",
+        "",
+        f"## Starts (Latin hypercube, each start at most {args.start_steps} iterations, compiled)",
+        "",
+        "| K | wall s | s / start | best loss | converged starts | failed starts |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for k in (1, 2, 4, 8):
+        t0 = time.perf_counter()
+        best, runs, _ = multistart(lambda sp: run_spec(spec, steps=args.start_steps, progress=False, space=sp,
+                                                       checkpoint=False), spec.space, k, seed=0, progress=False)
+        w = time.perf_counter() - t0
+        conv = sum(r["status"] in ("target_loss", "gtol", "ftol") for r in runs)
+        fail = sum(r["status"] == "failed" for r in runs)
+        lines.append(f"| {k} | {w:.1f} | {w / k:.2f} | {best.final['loss']:.2e} | {conv} | {fail} |")
+    lines += ["", "Starts run one after the other with one compiled step (the L-BFGS line search is a Python "
+              "loop, which does not vmap): time grows linearly in K.", ""]
+    return lines
 
 
 if __name__ == "__main__":
