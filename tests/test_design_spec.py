@@ -239,3 +239,41 @@ def test_cli_runs_a_spec_and_prints_one_json(recovered, tmp_path, capsys):
     assert os.path.getsize(rep["files"]["figure"]) > 5_000
     saved = json.load(open(rep["files"]["json"]))
     assert saved["report"]["parameters"] == rep["parameters"]
+
+
+def test_wing_spec_is_the_wing_example_as_a_template():
+    """``jaxdeploy design wing`` reads design_examples/wing.json: its start, bounds and target
+    are those of the Python example (jaxdeploy.apps.examples.wing)."""
+    from jaxdeploy.apps.examples import design as X
+    from jaxdeploy.apps.examples import wing as W
+
+    assert os.path.samefile(X.WING_SPEC, WING)
+    spec = load_spec(WING)
+    api = W.wing_problem()
+    assert spec.space.keys == api.space.keys
+    for p, q in zip(spec.space.params, api.space.params):
+        assert (p.value, p.lower, p.upper, p.frozen) == pytest.approx((q.value, q.lower, q.upper, q.frozen), rel=1e-15)
+    np.testing.assert_allclose(spec.targets[0], W.WING_TARGET, rtol=0, atol=1e-12)
+    assert spec.data["objectives"][0]["elements"] == list(W.OUTLINE)
+
+
+@pytest.mark.slow
+def test_cli_starts_and_spec_checkpoint_resume(recovered, tmp_path, capsys):
+    spec, res = recovered
+    d = spec.to_dict()
+    d["checkpoint"] = {"path": str(tmp_path / "run.npz"), "every": 2}
+    d["optimizer"]["steps"] = 4
+    first = run_spec(parse_spec(d, str(tmp_path)), progress=False)
+    assert first.iterations == 4 and os.path.exists(tmp_path / "run.npz")
+    d["optimizer"]["steps"] = 100
+    resumed = run_spec(parse_spec(d, str(tmp_path)), progress=False)  # continues from iteration 4
+    assert resumed.values["length/a"] == pytest.approx(res.values["length/a"], rel=1e-9)
+    assert resumed.history["iteration"][:5] == [0, 1, 2, 3, 4]
+    path = tmp_path / "s.json"
+    spec.save(path)
+    assert main(["design", str(path), "--json", "--starts", "3", "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    runs = rep["starts"]["runs"]
+    assert rep["starts"]["k"] == 3 and len(runs) == 3
+    assert rep["loss"] == min(r["loss"] for r in runs if r["loss"] is not None)
+    assert main(["design", str(path), "--starts", "0"]) == 2
