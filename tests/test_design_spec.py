@@ -160,6 +160,10 @@ BAD = [
     (_set(["optimizer", "steps"], -3), "spec.optimizer.steps"),
     (_set(["optimizer", "tolerance"], 1e-3), "spec.optimizer has unknown fields ['tolerance']"),
     (_set(["checkpoint"], "run.pickle"), "spec.checkpoint.path must end in '.npz'"),
+    (_set(["scene", "elements", 0, "length"], -0.1), "spec.scene: element 'a' length must be > 0"),
+    (_set(["scene", "supports"], []), "spec.scene: "),
+    (lambda d: d["objectives"].extend([{"kind": "point", "label": "tip", "element": "a", "target": [0, 0]}] * 2),
+     "spec.objectives[2].label 'tip' is already used"),
     (_set(["checkpoint"], {"path": "a.npz", "every": 0}), "spec.checkpoint.every"),
 ]
 
@@ -187,6 +191,17 @@ def test_non_finite_literals_are_refused(literal, tmp_path):
         load_spec(p)
 
 
+def test_non_finite_literal_in_a_scene_file_is_refused(tmp_path):
+    from jaxdeploy.rods.scene import Scene
+
+    text = json.dumps(Scene.from_dict(cantilever_scene()).to_dict()).replace("0.0001", "NaN", 1)
+    (tmp_path / "scene.json").write_text(text)
+    d = _base()
+    d["scene"] = "scene.json"
+    with pytest.raises(ValueError, match="spec.scene 'scene.json' is not valid JSON: non-finite literal NaN"):
+        parse_spec(d, str(tmp_path))
+
+
 def test_cli_bad_spec_exits_2_with_one_line(tmp_path, capsys):
     d = _base()
     d["parameters"][0]["key"] = "length/nothing"
@@ -208,8 +223,9 @@ def test_outline_distance_is_nonnegative_and_zero_only_on_target():
     for _ in range(20):
         pert = t + rng.normal(scale=1e-4, size=t.shape)
         assert float(O.arclength_distance(pert, t)) > 0.0
-    shifted = t + np.array([0.0, 1e-3])  # a rigid shift of 1 mm: D = (1 mm)^2 away from the ends
-    assert float(O.arclength_distance(shifted, t)) == pytest.approx(1e-6, rel=0.05)
+    line = O.resample_polyline(np.array([[0.0, 0.0], [0.1, 0.0]]), 7)
+    shifted = O.resample_polyline(np.array([[0.0, 1e-3], [0.1, 1e-3]]), 31)  # 1 mm off, another sampling
+    assert float(O.arclength_distance(shifted, line)) == pytest.approx(1e-6, rel=1e-12)
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ import json
 import os
 import sys
 
+import jax
 import numpy as np
 import pytest
 
@@ -98,6 +99,10 @@ def test_svg_transform_path_curves_polygon_and_ids(tmp_path):
     assert PX_IN_M == pytest.approx(0.0254 / 96, rel=1e-6)
 
 
+_dist = jax.jit(O.arclength_distance)
+_vdist = jax.jit(O.curve_distance)
+
+
 def test_objective_does_not_depend_on_curve_sampling(tmp_path):
     """A Bezier target sampled at 8 and 64 points per curve, and a polyline with points
     inserted: the objective of one model outline agrees to quadrature accuracy."""
@@ -106,7 +111,7 @@ def test_objective_does_not_depend_on_curve_sampling(tmp_path):
     fine = load_svg(p, curve_samples=128)
     finest = load_svg(p, curve_samples=1024)
     model = finest[::32] + np.array([0.0, 2e-4])
-    a, b, c = (float(O.arclength_distance(model, t)) for t in (coarse, fine, finest))
+    a, b, c = (float(_dist(model, t)) for t in (coarse, fine, finest))
     assert abs(b / c - 1) < 5e-3 and abs(b / c - 1) < abs(a / c - 1) / 20  # second order in the sample spacing
     # the same polyline with points inserted on its segments: 20 or 80 per segment, or 400 crowded
     # into its first segment. The arc-length distance converges; the old vertex mean follows the crowd.
@@ -119,8 +124,8 @@ def test_objective_does_not_depend_on_curve_sampling(tmp_path):
 
     k = coarse.shape[0] - 1
     t20, t80, crowd = insert(coarse, [20] * k), insert(coarse, [80] * k), insert(coarse, [400] + [20] * (k - 1))
-    d20, d80, dc = (float(O.arclength_distance(model, t)) for t in (t20, t80, crowd))
-    v20, vc = (float(O.curve_distance(model, t)) for t in (t20, crowd))
+    d20, d80, dc = (float(_dist(model, t)) for t in (t20, t80, crowd))
+    v20, vc = (float(_vdist(model, t)) for t in (t20, crowd))
     assert abs(d80 / d20 - 1) < 1e-3 and abs(dc / d20 - 1) < 1e-3
     assert abs(vc / v20 - 1) > 0.05
 

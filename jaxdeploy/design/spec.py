@@ -282,8 +282,8 @@ def load_spec(path) -> DesignSpec:
         text = fh.read()
     try:
         d = json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as err:
-        raise ValueError(f"design spec {str(path)!r} is not valid JSON: {err}") from err
+    except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
+        raise ValueError(f"design spec {str(path)!r} is not valid JSON: {err}") from None
     return parse_spec(d, os.path.dirname(os.path.abspath(path)))
 
 
@@ -303,12 +303,23 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
         out["name"] = name
     # scene
     if isinstance(d["scene"], dict):
-        scene = Scene.from_dict(d["scene"])
-        out["scene"] = scene.to_dict()
+        raw, where = d["scene"], "spec.scene"
+        out["scene"] = None
     else:
         full = _path("spec.scene", d["scene"], base_dir)
-        scene = Scene.load(full)
+        where = f"spec.scene {d['scene']!r}"
+        with open(full) as fh:
+            try:
+                raw = json.loads(fh.read(), parse_constant=_refuse_constant)
+            except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
+                raise ValueError(f"{where} is not valid JSON: {err}") from None
         out["scene"] = full
+    try:
+        scene = Scene.from_dict(raw)
+    except ValueError as err:
+        raise ValueError(f"{where}: {err}") from None
+    if out["scene"] is None:
+        out["scene"] = scene.to_dict()
     out["n_segments"] = _number("spec.n_segments", d.get("n_segments", 8), lo=2, hi=4096, integer=True)
     if "shell_model" in d:
         out["shell_model"] = _str("spec.shell_model", d["shell_model"], ("sliding", "wall"))
@@ -500,6 +511,9 @@ def _objectives(items, scene, space, base_dir):
             targets[i], o["target"] = _target(f"{where}.target", it["target"], base_dir)
         elif kind == "point":
             o["label"] = _str(f"{where}.label", it.get("label", f"point_{i}"))
+            if any(x["kind"] == "point" and x["label"] == o["label"] for x in out):
+                raise ValueError(f"{where}.label {o['label']!r} is already used by another point objective; "
+                                 "labels must be unique")
             o["element"] = element("element")
             o["fraction"] = _number(f"{where}.fraction", it.get("fraction", 1.0), lo=0.0, hi=1.0)
             o["target"] = _pair(f"{where}.target", it["target"])
