@@ -94,3 +94,17 @@ def test_chain_constraint_is_active_and_holds(chain_run):
     # stationary although the penalty is on: the deploy term balances the outline term's pull
     # towards 10 kPa (the gradient of the sum vanishes, not each part)
     assert res.final["grad_norm"] < 1e-6 * max(1.0, res.history["grad_norm"][0])
+
+
+def test_wing_chain_example_deploys_every_element_with_synchrony(tmp_path):
+    """design_examples/wing_chain.json: 8 lengths, 8 pressures, 8 shell ratios of the paper's core."""
+    from jaxdeploy.apps.examples.design import EXAMPLES_DIR, run_spec_file
+
+    rep, paths = run_spec_file(os.path.join(EXAMPLES_DIR, "wing_chain.json"), str(tmp_path), progress=False)
+    assert rep["status"] == "target_loss" and rep["rms_over_span"] < 1e-2
+    assert all(rep["deployed"].values())
+    assert min(rep["deploy_ratio"].values()) >= 1 + MARGIN - 2e-3  # the deploy margin binds ...
+    assert min(rep["deploy_ratio"].values()) < 1 + MARGIN + 1e-2  # ... on at least one supply
+    assert max(rep["required_fluctuation"].values()) <= F - SYNC + 1e-3
+    data = __import__("json").load(open(paths["json"]))
+    assert {e["name"]: e["length"] for e in data["scene"]["elements"]}["s1"] == pytest.approx(rep["parameters"]["length/s1"])
