@@ -578,8 +578,9 @@ def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space
     """Optimise ``spec``'s problem; returns a :class:`~jaxdeploy.design.result.DesignResult`
     whose ``report`` holds ``parameters`` (every key's final value), ``status``, ``iterations``,
     ``loss``, ``terms``, and with an outline objective ``rms_over_span`` (hard RMS outline
-    distance over the target's span, :func:`~jaxdeploy.design.objectives.rms_outline_distance`)
-    and ``start_rms_over_span``; with shells also ``deploy_ratio``, ``deployed`` and
+    distance over the target's span, :func:`~jaxdeploy.design.objectives.rms_outline_distance`,
+    a mean over vertices), ``arclength_rms_over_span`` (the same distance as an arc-length mean,
+    independent of sampling: the square root of the outline term) and ``start_rms_over_span``; with shells also ``deploy_ratio``, ``deployed`` and
     ``required_fluctuation`` per shell. ``steps`` overrides the spec's; ``space`` another
     start; ``checkpoint=False`` ignores the spec's checkpoint."""
     from jaxdeploy.design.optimize import Optimizer, optimize
@@ -610,6 +611,8 @@ def spec_report(spec: DesignSpec, prob, res) -> dict:
         rep["span_m"] = term.span
         if res.outputs is not None:
             rep["rms_over_span"] = float(term.rms(res.outputs["outline"]))
+            if term.mode == "distance" and term.smoothing == 0:  # the term is the arc-length mean square / span^2
+                rep["arclength_rms_over_span"] = math.sqrt(max(res.final["terms"][spec.data["objectives"][i]["name"]], 0.0))
         if res.start_outputs is not None:
             rep["start_rms_over_span"] = float(term.rms(res.start_outputs["outline"]))
     out = res.outputs or {}
