@@ -144,18 +144,37 @@ def _spec_and_starts(args, per_it_api):
     t0 = time.perf_counter()
     first = run_spec(spec, progress=False)
     wall_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    again = run_spec(spec, progress=False)
-    per_it_spec = (time.perf_counter() - t0) / max(again.iterations, 1)
+    # compiled runs, interleaved, median of 3: the spec's run (run_spec: build + optimise + report)
+    # against optimize() on the Python API's problem, same optimiser settings
+    api = wing_problem()
+    kw = dict(method="lbfgs", steps=200, target_loss=(0.25 * 0.01) ** 2, progress=False)
+    optimize(api, **kw)
+    t_spec, t_api, it_spec, it_api = [], [], 0, 0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r = run_spec(spec, progress=False)
+        t_spec.append(time.perf_counter() - t0)
+        it_spec = r.iterations
+        t0 = time.perf_counter()
+        r = optimize(api, **kw)
+        t_api.append(time.perf_counter() - t0)
+        it_api = r.iterations
+    ts, ta = statistics.median(t_spec), statistics.median(t_api)
     lines = [
         "## Spec path against the Python API",
         "",
+        "(This machine's 2 cores may be shared with other work: timings are noisy; rerun before comparing.)",
+        "",
         f"Read + validate + build the wing problem: spec `design_examples/wing.json` {t_build_spec * 1e3:.1f} ms, "
         f"Python `wing_problem()` {t_build_api * 1e3:.1f} ms (median).",
-        f"Spec run: {first.iterations} iterations, {wall_first:.1f} s incl. compile, "
-        f"{per_it_spec * 1e3:.1f} ms / iteration compiled (Python API above: {per_it_api * 1e3:.1f} ms; the spec's "
-        "evaluator has no named points, the API's has four), status {first.status}, "
-        f"RMS/span {first.report['rms_over_span']:.2e}.",
+        "",
+        f"First spec run (incl. compile): {first.iterations} iterations, {wall_first:.1f} s, status {first.status}, "
+        f"RMS/span {first.report['rms_over_span']:.2e}. Compiled runs (median of 3, interleaved): spec "
+        f"(`run_spec`: build + optimise + report) {ts:.2f} s for {it_spec} iterations "
+        f"({ts / max(it_spec, 1) * 1e3:.1f} ms / iteration); Python API (`optimize(wing_problem())`) {ta:.2f} s for "
+        f"{it_api} iterations ({ta / max(it_api, 1) * 1e3:.1f} ms / iteration; its evaluator also computes four "
+        "named points). Per-iteration time after compilation of the earlier table: "
+        f"{per_it_api * 1e3:.1f} ms.",
         "",
         f"## Starts (Latin hypercube, each start at most {args.start_steps} iterations, compiled)",
         "",
@@ -171,7 +190,9 @@ def _spec_and_starts(args, per_it_api):
         fail = sum(r["status"] == "failed" for r in runs)
         lines.append(f"| {k} | {w:.1f} | {w / k:.2f} | {best.final['loss']:.2e} | {conv} | {fail} |")
     lines += ["", "Starts run one after the other with one compiled step (the L-BFGS line search is a Python "
-              "loop, which does not vmap): time grows linearly in K.", ""]
+              "loop, which does not vmap): the wall time is the sum of the starts' runs (random starts take "
+              "more iterations than the template's start; a start whose first solve fails is reported and "
+              "skipped).", ""]
     return lines
 
 
