@@ -293,3 +293,8 @@ def test_cli_starts_and_spec_checkpoint_resume(recovered, tmp_path, capsys):
     assert rep["starts"]["k"] == 3 and len(runs) == 3
     assert rep["loss"] == min(r["loss"] for r in runs if r["loss"] is not None)
     assert main(["design", str(path), "--starts", "0"]) == 2
+    d = spec.to_dict()
+    d["optimizer"] = {"method": "adam", "learning_rate": 0.02, "steps": 5}
+    adam = run_spec(parse_spec(d, str(tmp_path)), progress=False)
+    assert adam.optimizer["method"] == "adam" and adam.iterations == 5 and adam.status == "max_steps"
+    assert adam.final["loss"] < adam.history["loss"][0]
