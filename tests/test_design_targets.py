@@ -1,7 +1,6 @@
 """Target outlines from files (CSV, SVG) and the sampling-density independence of the outline
 objective: the same curve from CSV, from SVG and resampled gives the same optimum."""
 
-import json
 import os
 import sys
 

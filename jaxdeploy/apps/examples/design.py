@@ -208,7 +208,7 @@ def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None,
     (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under ``starts``.
     ``annotate(report)``: adds fields to the report before it is written.
     Returns ``(report, paths)``."""
-    from jaxdeploy.design.spec import load_spec, run_spec, spec_report
+    from jaxdeploy.design.spec import load_spec, run_spec
 
     spec = load_spec(path)
     if starts is not None:
