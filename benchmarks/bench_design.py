@@ -14,7 +14,8 @@ Measures, in one run on this machine:
    the Python API (:func:`jaxdeploy.apps.examples.wing.wing_problem`): time to read, validate
    and build the problem (median of repeats), and the compiled run of each;
 5. ``--starts K`` scaling: :func:`jaxdeploy.design.starts.multistart` on the wing spec for
-   K = 1, 2, 4, 8 (after compilation; each start capped at ``--start-steps`` iterations).
+   K = 1, 2, 4, 8 (after compilation; each start capped at ``--start-steps`` iterations), and
+   the vmapped screen of K = 8 and 32 starts (:func:`jaxdeploy.design.starts.screen_starts`).
 
 Usage: ``python benchmarks/bench_design.py [--repeats N] [--start-steps N]``. The machine may be
 shared: timings are noisy (repeat before comparing).
@@ -189,6 +190,20 @@ def _spec_and_starts(args, per_it_api):
         conv = sum(r["status"] in ("target_loss", "gtol", "ftol") for r in runs)
         fail = sum(r["status"] == "failed" for r in runs)
         lines.append(f"| {k} | {w:.1f} | {w / k:.2f} | {best.final['loss']:.2e} | {conv} | {fail} |")
+    from jaxdeploy.design.starts import latin_hypercube, screen_starts
+
+    prob = spec.problem()
+    for k in (8, 32):
+        starts = latin_hypercube(spec.space, k, seed=0)
+        t0 = time.perf_counter()
+        scr = screen_starts(prob, starts)
+        first_call = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        screen_starts(prob, starts)
+        again = time.perf_counter() - t0
+        lines.append(f"\nScreen of K = {k} starts (`--screen`: one vmapped cold-start evaluation through "
+                     f"`jaxdeploy.design.sweeps.sweep`): {first_call:.1f} s incl. compile, {again * 1e3:.0f} ms compiled; "
+                     f"{int(scr['ok'].sum())} of {k} solvable.")
     lines += ["", "Starts run one after the other with one compiled step (the L-BFGS line search is a Python "
               "loop, which does not vmap): the wall time is the sum of the starts' runs (random starts take "
               "more iterations than the template's start; a start whose first solve fails is reported and "

@@ -293,6 +293,11 @@ def test_cli_starts_and_spec_checkpoint_resume(recovered, tmp_path, capsys):
     assert rep["starts"]["k"] == 3 and len(runs) == 3
     assert rep["loss"] == min(r["loss"] for r in runs if r["loss"] is not None)
     assert main(["design", str(path), "--starts", "0"]) == 2
+    assert main(["design", str(path), "--screen"]) == 2
+    assert main(["design", str(path), "--json", "--starts", "3", "--screen", "--out", str(tmp_path / "o2"),
+                 "--no-progress"]) == 0
+    rep2 = json.loads(capsys.readouterr().out)
+    assert rep2["starts"]["screened"] and all("screened_loss" in r for r in rep2["starts"]["runs"])
     d = spec.to_dict()
     d["optimizer"] = {"method": "adam", "learning_rate": 0.02, "steps": 5}
     adam = run_spec(parse_spec(d, str(tmp_path)), progress=False)

@@ -52,3 +52,24 @@ def test_multistart_keeps_the_best_and_reports_all_with_one_trace():
     assert best.final["loss"] == min(losses) == runs[i]["loss"]
     assert best.values["x/a"] == pytest.approx(1.0, abs=1e-6)  # some start finds the better well
     assert runs[0]["values"]["x/a"] < -0.9  # the given start does not
+
+
+def test_screen_is_one_vmapped_call_matching_each_start_and_skips_unsolvable():
+    prob = _problem()
+    starts = D.latin_hypercube(prob.space, 5, seed=2)
+    scr = D.screen_starts(prob, starts)
+    for s, J in zip(starts, scr["loss"]):
+        one = D.optimize(prob.with_space(prob.space.with_values(s)), steps=0, progress=False)
+        assert J == pytest.approx(one.final["loss"], rel=1e-12)
+    assert scr["ok"].all()
+
+    def cliff(v):
+        return {"r": jnp.where(v["x/a"] > 0.0, jnp.nan, v["x/a"])[None]}
+
+    bad = D.Problem(prob.space, D.FunctionEvaluator(cliff), D.Objective({"fit": D.TargetValue("r", 0.0)}))
+    flags = D.screen_starts(bad, starts)["ok"]
+    assert list(flags) == [s["x/a"] <= 0.0 for s in starts]
+    best, runs, _ = D.multistart(lambda sp: D.optimize(bad.with_space(sp), steps=5, progress=False), prob.space, 5,
+                                 seed=2, progress=False, screen=bad)
+    assert [r["status"] == "failed" for r in runs] == [not f for f in flags]
+    assert all(r["iterations"] == 0 for r, f in zip(runs, flags) if not f)  # skipped, not run

@@ -20,5 +20,5 @@ from jaxdeploy.design.problem import AbstractEvaluator, BulgeEvaluator, Function
 from jaxdeploy.design.result import DesignResult
 from jaxdeploy.design.chain import ChainEvaluator
 from jaxdeploy.design.spec import DesignSpec, load_spec, parse_spec, run_spec
-from jaxdeploy.design.starts import latin_hypercube, multistart
+from jaxdeploy.design.starts import latin_hypercube, multistart, screen_starts
 from jaxdeploy.design.targets import load_csv, load_svg, load_target

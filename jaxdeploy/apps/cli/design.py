@@ -7,7 +7,8 @@ as a template); writes ``DIR/<name>.json`` (design, scene, history, report) and
 prints one JSON object: ``parameters`` (final value of every key), ``rms_over_span`` (with
 an outline objective), ``status``, ``iterations``, ``files`` and the rest of the report;
 without it a one-line summary. ``--starts K``: K Latin-hypercube starts in the bounded
-parameters, best kept, all reported (``starts``). Exit code 0 when the run converged
+parameters, best kept, all reported (``starts``); ``--screen`` first evaluates every start in
+one vmapped call (the sweep machinery) and skips those that cannot be solved. Exit code 0 when the run converged
 (``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
 
 ``jaxdeploy design wing [--out DIR] [--steps N]``: the wing network matched to its target
@@ -42,8 +43,10 @@ def _run_spec(args) -> int:
     if args.starts is not None and args.starts < 1:
         raise ValueError(f"--starts must be an integer >= 1, got {args.starts}")
     progress = False if args.no_progress else None
+    if args.screen and args.starts is None:
+        raise ValueError("--screen applies with --starts K")
     rep, paths = X.run_spec_file(args.example, args.out, steps=args.steps, progress=progress, starts=args.starts,
-                                 seed=args.seed)
+                                 seed=args.seed, screen=args.screen)
     rep["files"] = paths
     if args.json:
         print(dump_json(rep))
@@ -93,5 +96,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print the report as one JSON object (spec files)")
     p.add_argument("--starts", type=int, default=None, help="K Latin-hypercube starts, best kept (spec files)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts (default 0)")
+    p.add_argument("--screen", action="store_true",
+                   help="with --starts: evaluate all starts in one vmapped call first, skip unsolvable ones")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(func=_run)

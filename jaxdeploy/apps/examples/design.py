@@ -201,11 +201,14 @@ EXAMPLES_DIR = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".
 WING_SPEC = os.path.join(EXAMPLES_DIR, "wing.json")
 
 
-def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, annotate=None):
+def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, screen=False,
+                  annotate=None):
     """Run a design spec file (:mod:`jaxdeploy.design.spec`); writes ``<name>.json`` (the result
     with its report) and ``<name>.png`` (outline figure with an outline objective, else the
     history) into ``out_dir`` (if given). ``starts``: Latin-hypercube starts
     (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under ``starts``.
+    ``screen``: first evaluate every start in one vmapped call
+    (:func:`jaxdeploy.design.starts.screen_starts`) and skip those that cannot be solved.
     ``annotate(report)``: adds fields to the report before it is written.
     Returns ``(report, paths)``."""
     from jaxdeploy.design.spec import load_spec, run_spec
@@ -216,8 +219,9 @@ def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None,
 
         res, runs, best = multistart(lambda sp: run_spec(spec, steps=steps, progress=False, space=sp,
                                                          checkpoint=False),
-                                     spec.space, starts, seed=seed, progress=progress)
-        res.report["starts"] = {"k": starts, "seed": seed, "best": best, "runs": runs}
+                                     spec.space, starts, seed=seed, progress=progress,
+                                     screen=spec.problem() if screen else None)
+        res.report["starts"] = {"k": starts, "seed": seed, "best": best, "screened": bool(screen), "runs": runs}
     else:
         res = run_spec(spec, steps=steps, progress=progress)
     rep = res.report
