@@ -24,6 +24,8 @@ from jaxdeploy.design.params import DesignSpace
 __all__ = ["DesignResult"]
 
 FORMAT = "jaxdeploy.design.result/1"
+#: Stop statuses that mean the run converged.
+CONVERGED_STATUSES = ("target_loss", "gtol", "ftol")
 
 
 def _jsonable(obj):
@@ -49,6 +51,22 @@ class DesignResult:
     report: dict = dataclasses.field(default_factory=dict)
     outputs: dict | None = None
     start_outputs: dict | None = None
+
+    @property
+    def result(self):
+        """The stop ``status`` as a :class:`jaxdeploy.results.RESULTS` member: ``successful`` for
+        the converged stops (``target_loss``, ``gtol``, ``ftol``), ``max_steps_reached`` for
+        ``max_steps``, ``not_converged`` for ``failed``."""
+        from jaxdeploy.results import RESULTS
+
+        if self.status in CONVERGED_STATUSES:
+            return RESULTS.successful
+        return RESULTS.max_steps_reached if self.status == "max_steps" else RESULTS.not_converged
+
+    @property
+    def converged(self) -> bool:
+        """The run reached a converged stop (derived from :attr:`result`)."""
+        return self.status in CONVERGED_STATUSES
 
     @property
     def scene(self):
