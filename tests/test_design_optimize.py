@@ -3,7 +3,6 @@
 import json
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -24,22 +23,6 @@ def quadratic(v):
 def _rosen_problem(start=(-1.0, 1.5)):
     space = D.DesignSpace((D.Param("x/a", start[0], -2, 2), D.Param("x/b", start[1], lower=0.0)))
     return D.Problem(space, D.FunctionEvaluator(rosenbrock), D.Objective({"fit": D.TargetValue("r", [0.0, 0.0])}))
-
-
-class _CompileCounter:
-    def __init__(self):
-        self.n = 0
-
-    def __call__(self, event, duration, **kw):
-        if event == "/jax/core/compile/backend_compile_duration":
-            self.n += 1
-
-    def __enter__(self):
-        jax.monitoring.register_event_duration_secs_listener(self)
-        return self
-
-    def __exit__(self, *exc):
-        jax.monitoring.unregister_event_duration_listener(self)
 
 
 def test_lbfgs_solves_rosenbrock_within_bounds():
@@ -64,16 +47,16 @@ def test_adam_and_bounds_and_freezing():
         D.Problem(space.freeze(["x/a"]), D.FunctionEvaluator(quadratic), prob.objective)
 
 
-def test_no_recompilation_across_iterations_and_starts():
+def test_no_recompilation_across_iterations_and_starts(count_compiles):
     prob = _rosen_problem()
     D.optimize(prob, method="lbfgs", steps=2, progress=False)
-    traces = D.trace_count()
-    with _CompileCounter() as cc:
+    traces = D.compiled_steps()
+    with count_compiles() as cc:
         res = D.optimize(prob, method="lbfgs", steps=30, progress=False)
         D.optimize(_rosen_problem(start=(0.5, 0.2)), method="lbfgs", steps=10, progress=False)
     assert res.iterations == 30
-    assert D.trace_count() == traces
-    assert cc.n == 0
+    assert D.compiled_steps() == traces
+    assert cc["n"] == 0
 
 
 def test_progress_bar_on_request(monkeypatch):
@@ -142,9 +125,9 @@ def test_resumed_run_ends_where_uninterrupted_run_ends(demo_runs):
     prob, full, path = demo_runs
     with np.load(path) as data:
         assert json.loads(str(data["meta"]))["iteration"] == 3
-    traces = D.trace_count()
+    traces = D.compiled_steps()
     resumed = D.optimize(prob, method="lbfgs", steps=8, checkpoint=path, checkpoint_every=3, progress=False)
-    assert D.trace_count() == traces  # a scene problem: resuming reuses the compiled step
+    assert D.compiled_steps() == traces  # a scene problem: resuming reuses the compiled step
     assert resumed.iterations == full.iterations == 8
     assert resumed.values == full.values
     assert resumed.history["loss"] == full.history["loss"]

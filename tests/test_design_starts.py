@@ -44,9 +44,9 @@ def test_multistart_keeps_the_best_and_reports_all_with_one_trace():
         return D.optimize(prob.with_space(space), steps=60, progress=False)
 
     run(prob.space)  # compile once
-    before = D.trace_count()
+    before = D.compiled_steps()
     best, runs, i = D.multistart(run, prob.space, 6, seed=0, progress=False)
-    assert D.trace_count() == before  # new starts reuse the compiled step
+    assert D.compiled_steps() == before  # new starts reuse the compiled step
     assert len(runs) == 6 and runs[0]["initial"]["x/a"] == -1.5
     losses = [r["loss"] for r in runs]
     assert best.final["loss"] == min(losses) == runs[i]["loss"]

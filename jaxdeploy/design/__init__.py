@@ -14,7 +14,7 @@
 from jaxdeploy.design.objectives import (Margin, Objective, OutlineTerm, PointTargets, RangePenalty, Smoothness, TargetValue, Term,
                          chamfer, check_target, curve_distance, outline_span, resample_polyline,
                          rms_outline_distance)
-from jaxdeploy.design.optimize import Optimizer, load_checkpoint, optimize, trace_count
+from jaxdeploy.design.optimize import Optimizer, compiled_steps, load_checkpoint, optimize
 from jaxdeploy.design.params import DesignSpace, Param, apply_to_scene, length_params, pressure_params
 from jaxdeploy.design.problem import AbstractEvaluator, BulgeEvaluator, FunctionEvaluator, Problem
 from jaxdeploy.design.result import DesignResult

@@ -46,16 +46,17 @@ from jaxdeploy.design.params import as_numpy
 from jaxdeploy.design.problem import Problem
 from jaxdeploy.design.result import DesignResult
 
-__all__ = ["optimize", "Optimizer", "load_checkpoint", "trace_count", "METHODS"]
+__all__ = ["optimize", "Optimizer", "load_checkpoint", "compiled_steps", "METHODS"]
 
 METHODS = ("adam", "lbfgs")
 _STALLS = 3  # accepted L-BFGS iterations in a row that gain <= ftol relative: stationary
-_TRACES = [0]
 
 
-def trace_count() -> int:
-    """How many times the loss-and-gradient function has been traced in this process."""
-    return _TRACES[0]
+def compiled_steps() -> int:
+    """Number of compiled variants of the loss-and-gradient step held by its jit cache (one per
+    problem structure and option set): reading it never changes the solver (tests use it to
+    check that new values, starts and resumed runs reuse the compiled step)."""
+    return _value_and_grad._cached._cache_size()
 
 
 @functools.lru_cache(maxsize=None)
@@ -134,7 +135,6 @@ def _global_norm(g):
 @eqx.filter_jit
 def _value_and_grad(problem: Problem, u, carry, fd_step):
     """``(J, g, new_carry, record, outputs)`` at ``u``; ``fd_step`` None: implicit gradient, else central FD."""
-    _TRACES[0] += 1
     (J, aux), g = jax.value_and_grad(problem.loss, has_aux=True)(u, carry)
     terms, outputs, new_carry, diag = aux
     if fd_step is not None:
