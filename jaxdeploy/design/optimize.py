@@ -146,7 +146,10 @@ def _value_and_grad(problem: Problem, u, carry, fd_step):
 
 @eqx.filter_jit
 def _direction(opt: Optimizer, g, opt_state, u):
-    d, new_state = opt.tx.update(g, opt_state, u)
+    # optax mixes Python floats with its int32 step count (``decay ** count``): it is not written
+    # for strict dtype promotion, so its update is traced under the standard rules.
+    with jax.numpy_dtype_promotion("standard"):
+        d, new_state = opt.tx.update(g, opt_state, u)
     gd = sum(jnp.sum(a * b) for a, b in zip(jax.tree_util.tree_leaves(g), jax.tree_util.tree_leaves(d)))
     return d, new_state, gd
 
