@@ -53,10 +53,30 @@ def loads_strict(text: str, what: str = "JSON") -> Any:
         raise ValueError(f"{what}: {err}") from err
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_stale_temporaries(path: pathlib.Path) -> None:
+    """Delete the temporary files a killed writer of ``path`` left behind (not a live one's)."""
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        pid = tmp.name[len(path.name) + 2: -len(".tmp")]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            tmp.unlink(missing_ok=True)
+
+
 def write_atomic(path, data: str | bytes) -> pathlib.Path:
-    """Write ``data`` to ``path`` atomically (parents created); returns the path."""
+    """Write ``data`` to ``path`` atomically (parents created); returns the path. Temporary
+    files left by a writer that was killed are removed on the next write."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     mode = "wb" if isinstance(data, bytes) else "w"
     try:

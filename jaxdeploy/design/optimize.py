@@ -35,6 +35,7 @@ import json
 import os
 import sys
 import time
+import zipfile
 
 import equinox as eqx
 import jax
@@ -223,13 +224,22 @@ def _lbfgs_iteration(problem, opt, it: _Iterate):
 
 
 # -- checkpoints ---------------------------------------------------------------------------
+CHECKPOINT_FORMAT = "jaxdeploy.design.checkpoint/2"
+
+
 def _save_checkpoint(path, state, meta):
-    """Write ``state`` (a PyTree of arrays) and ``meta`` (JSON) atomically to ``path`` (.npz)."""
+    """Write ``state`` (a PyTree of arrays) and ``meta`` (JSON, with the format version) to
+    ``path`` (.npz) atomically: a temporary file in the same folder, ``fsync``, ``os.replace``.
+    A kill at any moment leaves either the previous checkpoint or the new one."""
+    import io
+
+    from jaxdeploy.jsonio import write_atomic
+
     leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(state)]
-    tmp = f"{path}.tmp.npz"
     arrays = {f"leaf_{i:05d}": x for i, x in enumerate(leaves)}
-    np.savez(tmp, meta=np.asarray(json.dumps(meta)), **arrays)
-    os.replace(tmp, path)
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.asarray(json.dumps({"format": CHECKPOINT_FORMAT, **meta})), **arrays)
+    write_atomic(path, buf.getvalue())
 
 
 def load_checkpoint(path, problem: Problem, template, optimizer: dict | None = None):
@@ -239,8 +249,12 @@ def load_checkpoint(path, problem: Problem, template, optimizer: dict | None = N
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             leaves = [data[k] for k in sorted(k for k in data.files if k.startswith("leaf_"))]
-    except (OSError, KeyError, ValueError) as err:
-        raise ValueError(f"checkpoint {str(path)!r} is not a jaxdeploy design checkpoint: {err}") from err
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise ValueError(f"checkpoint {str(path)!r} is not a jaxdeploy design checkpoint (truncated or foreign; "
+                         f"it is left as it is: remove it or choose another path): {err}") from err
+    if meta.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"checkpoint {str(path)!r} has format {meta.get('format')!r}, not {CHECKPOINT_FORMAT!r} "
+                         "(written by another version; it is left as it is)")
     fp = problem.fingerprint()
     if meta.get("fingerprint") != fp:
         raise ValueError(
@@ -336,6 +350,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
         it, meta = load_checkpoint(checkpoint, problem, template, opt.describe())
         history, start, elapsed0 = meta["history"], int(meta["iteration"]), float(meta.get("elapsed", 0.0))
         status = meta.get("status", status)
+        counters = meta.get("counters", {})
     else:
         J, g, c, rec, out = _eval(problem, opt, u0, carry0)
         it = _Iterate(u0, opt_state0, c, J, g, rec, out)
@@ -344,11 +359,13 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
         if not bool(rec["ok"]):
             raise ValueError("the initial design cannot be evaluated (solve failed or non-finite loss); "
                              f"diagnostics {jax.device_get(rec)}")
+        counters = {}
 
     def save(k):
         if checkpoint is not None:
             _save_checkpoint(checkpoint, it, {"fingerprint": fp, "iteration": k, "history": history,
                                               "optimizer": opt.describe(), "status": status,
+                                              "counters": {"failures": failures, "stalls": stalls},
                                               "elapsed": elapsed0 + time.perf_counter() - t0})
 
     if not (isinstance(ftol, (int, float)) and ftol >= 0 and np.isfinite(ftol)):
@@ -357,7 +374,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
                   np.finfo(float).tiny)
     step = _adam_iteration if opt.method == "adam" else _lbfgs_iteration
     bar = _progress(progress, steps, start)
-    failures, k, stalls = 0, start, 0
+    failures, k, stalls = int(counters.get("failures", 0)), start, int(counters.get("stalls", 0))
     done = status in ("target_loss", "gtol", "ftol", "failed") or (
         target_loss is not None and float(it.J) <= target_loss) or float(it.record["grad_norm"]) <= gtol
     if done and status == "max_steps":

@@ -574,7 +574,8 @@ def _optimizer(o):
     return out
 
 
-def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space=None, checkpoint=True):
+def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space=None, checkpoint=True,
+             checkpoint_every: int | None = None):
     """Optimise ``spec``'s problem; returns a :class:`~jaxdeploy.design.result.DesignResult`
     whose ``report`` holds ``parameters`` (every key's final value), ``status``, ``iterations``,
     ``loss``, ``terms``, and with an outline objective ``rms_over_span`` (hard RMS outline
@@ -582,7 +583,8 @@ def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space
     a mean over vertices), ``arclength_rms_over_span`` (the same distance as an arc-length mean,
     independent of sampling: the square root of the outline term) and ``start_rms_over_span``; with shells also ``deploy_ratio``, ``deployed`` and
     ``required_fluctuation`` per shell. ``steps`` overrides the spec's; ``space`` another
-    start; ``checkpoint=False`` ignores the spec's checkpoint."""
+    start; ``checkpoint=False`` ignores the spec's checkpoint, a path replaces it (resumed when
+    it exists); ``checkpoint_every`` overrides its interval (iterations)."""
     from jaxdeploy.design.optimize import Optimizer, optimize
 
     if steps is not None and not (isinstance(steps, int) and steps >= 0):
@@ -591,9 +593,15 @@ def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space
     o = spec.optimizer
     opt = Optimizer.create(o.get("method", "lbfgs"), o.get("learning_rate"), memory_size=o.get("memory_size", 10))
     kw = {k: o[k] for k in ("target_loss", "gtol", "ftol", "max_failures") if k in o}
-    ck = spec.checkpoint if checkpoint else None
+    if checkpoint is True or checkpoint is False:
+        ck = spec.checkpoint if checkpoint else None
+    else:
+        path = os.fspath(checkpoint)
+        if not path.endswith(".npz"):
+            raise ValueError(f"checkpoint must be a path ending in '.npz', got {path!r}")
+        ck = {"path": path, "every": (spec.checkpoint or {}).get("every", 10), "resume": True}
     if ck:
-        kw.update(checkpoint=ck["path"], checkpoint_every=ck["every"], resume=ck["resume"])
+        kw.update(checkpoint=ck["path"], checkpoint_every=checkpoint_every or ck["every"], resume=ck["resume"])
     res = optimize(prob, method=opt, steps=o.get("steps", 200) if steps is None else steps, progress=progress,
                    keep_outputs=True, **kw)
     res.report = spec_report(spec, prob, res)

@@ -45,8 +45,14 @@ def _run_spec(args) -> int:
     progress = False if args.no_progress else None
     if args.screen and args.starts is None:
         raise ValueError("--screen applies with --starts K")
+    if args.checkpoint is not None and args.starts is not None:
+        raise ValueError("--checkpoint applies to a single run, not with --starts")
+    if args.checkpoint_every is not None and args.checkpoint_every < 1:
+        raise ValueError(f"--checkpoint-every must be an integer >= 1, got {args.checkpoint_every}")
     rep, paths = X.run_spec_file(args.example, args.out, steps=args.steps, progress=progress, starts=args.starts,
-                                 seed=args.seed, screen=args.screen)
+                                 seed=args.seed, screen=args.screen,
+                                 checkpoint=True if args.checkpoint is None else args.checkpoint,
+                                 checkpoint_every=args.checkpoint_every)
     rep["files"] = paths
     if args.json:
         print(dump_json(rep))
@@ -67,6 +73,9 @@ def _run(args) -> int:
         return _run_spec(args)
     if args.starts is not None:
         raise ValueError(f"--starts applies to spec files, not to the example {args.example!r}")
+    if args.checkpoint is not None:
+        raise ValueError(f"--checkpoint applies to spec files (e.g. design_examples/wing.json), not to the "
+                         f"example {args.example!r}")
     kw = {} if args.steps is None else {"steps": args.steps}
     progress = False if args.no_progress else None
     if args.example == "wing":
@@ -98,5 +107,10 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the starts (default 0)")
     p.add_argument("--screen", action="store_true",
                    help="with --starts: evaluate all starts in one vmapped call first, skip unsolvable ones")
+    p.add_argument("--checkpoint", default=None, metavar="PATH.npz",
+                   help="checkpoint file (spec files): written atomically, resumed when it exists; a truncated or "
+                        "foreign file is refused, never overwritten")
+    p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
+                   help="iterations between checkpoints (default: the spec's, else 10)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     p.set_defaults(func=_run)

@@ -202,14 +202,15 @@ WING_SPEC = os.path.join(EXAMPLES_DIR, "wing.json")
 
 
 def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, screen=False,
-                  annotate=None):
+                  annotate=None, checkpoint=True, checkpoint_every=None):
     """Run a design spec file (:mod:`jaxdeploy.design.spec`); writes ``<name>.json`` (the result
     with its report) and ``<name>.png`` (outline figure with an outline objective, else the
     history) into ``out_dir`` (if given). ``starts``: Latin-hypercube starts
     (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under ``starts``.
     ``screen``: first evaluate every start in one vmapped call
     (:func:`jaxdeploy.design.starts.screen_starts`) and skip those that cannot be solved.
-    ``annotate(report)``: adds fields to the report before it is written.
+    ``annotate(report)``: adds fields to the report before it is written. ``checkpoint``: the
+    spec's (True), none (False) or a path (resumed when it exists; see :func:`run_spec`).
     Returns ``(report, paths)``."""
     from jaxdeploy.design.spec import load_spec, run_spec
 
@@ -223,7 +224,8 @@ def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None,
                                      screen=spec.problem() if screen else None)
         res.report["starts"] = {"k": starts, "seed": seed, "best": best, "screened": bool(screen), "runs": runs}
     else:
-        res = run_spec(spec, steps=steps, progress=progress)
+        res = run_spec(spec, steps=steps, progress=progress, checkpoint=checkpoint,
+                       checkpoint_every=checkpoint_every)
     rep = res.report
     if annotate is not None:
         annotate(rep)
