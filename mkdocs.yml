@@ -84,6 +84,7 @@ nav:
       - Deployment sequence: theory/inflation.md
       - Deployed elements as rods: theory/rods.md
       - Inverse design: theory/design.md
+  - Reliability: reliability.md
   - API reference:
       - Overview: api/index.md
       - Physics: api/physics.md
