@@ -5,8 +5,8 @@ The sequences come from :mod:`jaxdeploy.physics.inflation` (``paper_network``, `
 shells ``R_s = 9.1 mm``, ``L_s = 17.5 cm``; wall and modulus our choice, ``mu H / R = 146 kPa``).
 
 **Virtual experiment** (the paper's reading of its inflation curves): inject at constant rate,
-record the supply pressure, and read the plateau after the peak as its mean and its range
-(min to max) over the window from the first nucleation to the first tube reaching its shell's
+record the supply pressure of one tube, and read the plateau after the peak as its mean and
+its range (min to max) over the window from the nucleation to the tube reaching its shell's
 length. Reading chosen and kept: the paper's (mean and range of the recorded trace). The
 fluctuating trace's mean lies below the construction's ``P_p``, for a physical reason given in
 :data:`LOWER_ENVELOPE` and in the report; the construction lies inside the measured range, and
@@ -139,13 +139,13 @@ def experiment(ctx: Context) -> SectionOutput:
     seeds = ctx.pick([1], [1, 2, 3])
     rows = []
     for r in ratios:
-        quiet = deployment_model(paper_network(4, r, 0.0))
+        quiet = deployment_model(paper_network(1, r, 0.0))
         pp = float(np.asarray(quiet.propagation_pressure_pa())[0])
         pm = float(np.asarray(quiet.peak_pressure_pa())[0])
         inj = linear_injection(1.02 * float(full_deployment_volume(quiet)[0]), steps)
         q = read_plateau(simulate(quiet, inj), pm)
         for seed in seeds:
-            noisy = deployment_model(paper_network(4, r, FLUCTUATION, seed))
+            noisy = deployment_model(paper_network(1, r, FLUCTUATION, seed))
             m = read_plateau(simulate(noisy, inj), pm)
             rows.append(dict(ratio=r, seed=seed, p_prop=pp, p_peak=pm, quiet_mean=q["mean"], **m))
     R = np.array([x["ratio"] for x in rows])
@@ -166,7 +166,7 @@ def experiment(ctx: Context) -> SectionOutput:
     ax.set_xlabel(r"shell ratio $R_s/R$")
     ax.set_ylabel(r"pressure drop $(P_m - P)/P_m$")
     ax.set_xlim(1.0, 7.0)
-    ax.set_title("virtual experiment on the Fig. 2c master curve (4 paper tubes, one supply)", fontsize=9)
+    ax.set_title("virtual experiment on the Fig. 2c master curve (one paper tube per shell ratio)", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     save_figure(fig, ctx, "fig2c_virtual_experiment", out,
                 "Virtual experiment: plateaus read as the paper reads them (mean, range after the peak) on the master "
@@ -197,9 +197,9 @@ def experiment(ctx: Context) -> SectionOutput:
         table.append(f"| {x['ratio']:g} | {x['seed']} | {x['p_prop'] / 1e3:.1f} | {x['mean'] / 1e3:.1f} | "
                      f"{x['min'] / 1e3:.1f} - {x['max'] / 1e3:.1f} | {x['peaks'] / 1e3:.1f} | "
                      f"{x['quiet_mean'] / 1e3:.1f} |")
-    out.text = (f"Four paper tubes on one supply, plateau fluctuation F = {FLUCTUATION:g} P_p, {steps} volume steps. "
+    out.text = (f"One paper tube (R = 3.7 mm, L = 10 cm) per shell ratio, as the paper measures Fig. 2c, plateau fluctuation F = {FLUCTUATION:g} P_p, {steps} volume steps. "
                 "The plateau is read as the paper reads it: mean and range (min to max) of the recorded supply "
-                "pressure from the first nucleation to the first tube reaching its shell length.\n\n"
+                "pressure from the nucleation (the peak) to the tube reaching its shell length.\n\n"
                 + "\n".join(table) + "\n\n**Which reading, and why the mean is lower.** We keep the paper's reading "
                 "and the fluctuation model, and explain the difference. " + LOWER_ENVELOPE + "\n")
     return out
