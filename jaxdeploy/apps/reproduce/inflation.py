@@ -28,7 +28,7 @@ LOWER_ENVELOPE = (
     "and the pressure falls with it (the slip releases volume faster than the pump injects it), but when the "
     "resistance rises the pressure can follow it only as fast as the injection refills the compliance of the "
     "unbulged tubes (stick). The trace therefore spends most of its time at or below the resistance, and its "
-    "mean falls below P_p by a fraction of F (about 1 F here) set by the ratio of the correlation volume to the "
+    "mean falls below P_p by a fraction of F (up to about one F) set by the ratio of the correlation volume to the "
     "volume the pump needs to raise the pressure by F P_p. A syringe-pump experiment records the same envelope; "
     "the construction's P_p is the mean resistance, which is the plateau of the noise-free sequence (checked "
     "exactly) and lies inside the measured range. The slip peaks (local maxima of the trace) bound it from above.")
@@ -94,6 +94,18 @@ def fig2d(ctx: Context) -> SectionOutput:
                           _FIG2D, f"{n_before} of 4 nucleate before the first is full; synchrony "
                           f"{sums[f'core-shell, F = {FLUCTUATION:g}']['synchrony']:.2f}", n_before == 4,
                           "4 of 4 before the first cap"))
+    m = read_plateau(s, pm)
+    inside = m["min"] <= pp <= m["max"]
+    out.rows.append(Row(f"four-tube plateau with fluctuations (F = {FLUCTUATION:g}) read as the paper reads it equals "
+                        "the construction's P_p", _FIG2D + "; design_examples/synchronised_deployment.py",
+                        f"mean {m['mean'] / 1e3:.1f} kPa, range {m['min'] / 1e3:.1f} - {m['max'] / 1e3:.1f} kPa, slip "
+                        f"peaks {m['peaks'] / 1e3:.1f} kPa; P_p = {pp / 1e3:.1f} kPa "
+                        f"({'inside' if inside else ('above' if pp > m['max'] else 'below')} the range)",
+                        "mean below P_p by less than 2 F (the lower envelope)", "explained" if
+                        (1 - 2 * FLUCTUATION) * pp < m["mean"] < pp else "fail",
+                        LOWER_ENVELOPE + " Four tubes on one supply have about four times the compliance of one, so "
+                        "the pressure climbs back more slowly after each slip and the envelope lies deeper than for "
+                        "a single tube (see the virtual experiment)."))
     nq, cq = np.asarray(seqs["core-shell, F = 0"].nucleation_volume), np.asarray(seqs["core-shell, F = 0"].cap_volume)
     o = np.argsort(nq)
     strict = bool(np.all(np.isfinite(nq))) and bool(np.all(nq[o][1:] >= cq[o][:-1] * (1 - 1e-9)))

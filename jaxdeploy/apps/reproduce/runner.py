@@ -44,7 +44,9 @@ def reproduce(out, *, quick: bool = False, only=None, progress: bool | None = No
 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sections = registry.select(only)
+    chosen = registry.select(only)
+    # the missing panels are always listed, whatever --only selects
+    sections = tuple(s for s in registry.SECTIONS if s in chosen or not s.available)
     ctx = Context(out, quick=bool(quick))
     t_start = time.perf_counter()
     done = []
