@@ -1,6 +1,11 @@
 """``jaxdeploy reproduce``: the registry, the report, the plateau reading, and the quick run end to end."""
 
+import json
+import os
+import pathlib
 import re
+import subprocess
+import sys
 import types
 
 import numpy as np
@@ -11,6 +16,8 @@ from jaxdeploy.apps.reproduce import SECTIONS, reproduce, select
 from jaxdeploy.apps.reproduce import registry
 from jaxdeploy.apps.reproduce._common import Row
 from jaxdeploy.apps.reproduce.inflation import read_plateau
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_registry_entries_and_missing_panels():
@@ -65,7 +72,8 @@ def test_one_small_section_writes_files_and_a_self_contained_report(tmp_path):
     rep = reproduce(tmp_path, quick=True, only=["closed-end"], progress=False)
     run = [e for e in rep["sections"] if e["key"] == "closed-end"][0]
     assert run["error"] is None and run["seconds"] > 0
-    for f in ("closed_end_tube.png", "closed_end_tube.svg", "closed_end_tube.csv", "report.md", "report.html"):
+    for f in ("closed_end_tube.png", "closed_end_tube.svg", "closed_end_tube.csv", "report.md", "report.html",
+              "report.json"):
         assert (tmp_path / f).stat().st_size > 0, f
     header = (tmp_path / "closed_end_tube.csv").read_text().splitlines()[0]
     assert header.split(",")[:2] == ["lambda1", "lambda2_closed_form"]
@@ -79,6 +87,7 @@ def test_one_small_section_writes_files_and_a_self_contained_report(tmp_path):
     assert re.search(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/]{1000}', html)
     assert 'src="closed' not in html  # no external image
     assert f"{len(rep['rows'])} rows" in md
+    assert json.loads((tmp_path / "report.json").read_text())["counts"]["pass"] == len(rep["rows"])
 
 
 def test_a_failing_section_is_reported_not_skipped(tmp_path, monkeypatch):
@@ -93,22 +102,28 @@ def test_a_failing_section_is_reported_not_skipped(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_quick_run_passes_or_explains_every_row(tmp_path):
-    rep = reproduce(tmp_path, quick=True, progress=False)
+    # the command line, in its own process (as a user runs it: float64 on, standard dtype promotion)
+    code = ("import sys; from jaxdeploy.apps.cli import main; "
+            f"sys.exit(main(['reproduce', '--out', {str(tmp_path)!r}, '--quick', '--no-progress']))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), JAXDEPLOY_CACHE_DIR=str(tmp_path / "cache"))
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    rep = json.loads((tmp_path / "report.json").read_text())
     assert not [e["key"] for e in rep["sections"] if e["error"]]
-    bad = [(r.claim, r.value) for r in rep["rows"] if r.verdict == "fail"]
-    assert not bad
-    assert all(r.explanation for r in rep["rows"] if r.verdict == "explained")
-    expected = {"report.md", "report.html"}
+    assert not [(r["claim"], r["value"]) for r in rep["rows"] if r["verdict"] == "fail"]
+    assert all(r["explanation"] for r in rep["rows"] if r["verdict"] == "explained")
+    assert rep["counts"]["pass"] >= 25 and rep["counts"]["fail"] == 0
+    expected = {"report.md", "report.html", "report.json"}
     for stem in ("closed_end_tube", "elastica", "fig1_wing", "fig2a_pv_shell_ratios", "fig2b_equal_areas",
                  "fig2c_master_curve", "fig2c_virtual_experiment", "fig2d_deployment", "fig3ab_three_point",
                  "fig3c_loop_shapes", "fig3d_loop_amplitude"):
         expected |= {f"{stem}.png", f"{stem}.svg", f"{stem}.csv"}
-    written = {f for e in rep["sections"] for f in e["files"]} | set(rep["files"])
-    assert expected <= written
+    assert expected <= {f for e in rep["sections"] for f in e["files"]} | {"report.md", "report.html", "report.json"}
     for f in expected:
         assert (tmp_path / f).stat().st_size > 0, f
-    claims = " ".join(r.claim for r in rep["rows"])
+    claims = " ".join(r["claim"] for r in rep["rows"])
     for needle in ("hoop stretch about 5.8", "about zero near R_s/R = 2", "about 100 kPa", "only one bare tube",
                    "all shelled tubes deploy", "B_eq linear in P", "longer inner element", "Euler load",
                    "closed-end tube", "independent equal-area"):
         assert needle in claims, needle
+    assert "validation: " in proc.stdout and "missing: Fig. 4a-b" in proc.stdout

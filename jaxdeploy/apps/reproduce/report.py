@@ -3,13 +3,16 @@
 Both hold the same content: a summary of the verdicts, the validation table (the notes of
 explained differences below it), the virtual experiment, the figures section by section with
 their files, the panels not yet available and why, the environment and the time each section
-took. The HTML embeds every PNG as base64, so the one file can be mailed or opened anywhere.
+took. The HTML embeds every PNG as base64, so the one file can be mailed or opened anywhere;
+``report.json`` holds the rows and timings for machines (CI).
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
+import json
 import pathlib
 
 from jaxdeploy.apps.reproduce._common import VERDICTS
@@ -176,9 +179,20 @@ def html_report(rep: dict, out: pathlib.Path) -> str:
     return "\n".join(parts)
 
 
+def as_json(rep: dict) -> dict:
+    """The report's content as plain JSON types (rows as dicts; figures by file name)."""
+    rows = [dataclasses.asdict(r) for r in rep["rows"]]
+    sections = [{k: (e[k] if k != "rows" else [dataclasses.asdict(r) for r in e[k]]) for k in
+                 ("key", "title", "panels", "seconds", "files", "missing", "error", "rows")} for e in rep["sections"]]
+    return dict(quick=rep["quick"], seconds=rep["seconds"], counts=counts(rep["rows"]), rows=rows, sections=sections,
+                environment=rep["environment"])
+
+
 def write(rep: dict, out) -> list:
-    """Write ``report.md`` and ``report.html`` into ``out``; return their names."""
+    """Write ``report.md``, ``report.html`` and ``report.json`` (the same content for machines)
+    into ``out``; return their names."""
     out = pathlib.Path(out)
     (out / "report.md").write_text(markdown(rep))
     (out / "report.html").write_text(html_report(rep, out))
-    return ["report.md", "report.html"]
+    (out / "report.json").write_text(json.dumps(as_json(rep), indent=1))
+    return ["report.md", "report.html", "report.json"]
