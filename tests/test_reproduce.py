@@ -105,7 +105,7 @@ def test_quick_run_passes_or_explains_every_row(tmp_path):
     # the command line, in its own process (as a user runs it: float64 on, standard dtype promotion)
     code = ("import sys; from jaxdeploy.apps.cli import main; "
             f"sys.exit(main(['reproduce', '--out', {str(tmp_path)!r}, '--quick', '--no-progress']))")
-    env = dict(os.environ, PYTHONPATH=str(ROOT), JAXDEPLOY_CACHE_DIR=str(tmp_path / "cache"))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))  # the user's compilation cache: reruns are faster
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
     rep = json.loads((tmp_path / "report.json").read_text())
