@@ -198,6 +198,7 @@ def fig2c(ctx: Context) -> SectionOutput:
 
     from jaxdeploy.apps.plot.bulging import master_curve_figure
     from jaxdeploy.physics.bulging import maxwell
+    from jaxdeploy.physics.inflation.paper import FLUCTUATION
 
     out = SectionOutput()
     tube = _tube()
@@ -234,8 +235,9 @@ def fig2c(ctx: Context) -> SectionOutput:
                         "In the thin-wall closed-end model the drop vanishes exactly where the shell stops the core "
                         "at or before its pressure peak, l_s <= l1_m = 1.597 (regime SHELL_BELOW_PEAK): no "
                         "instability, no drop. The paper reads 'about 2' off measured curves whose drop is within "
-                        "the plateau noise (3 % here at 2.0, against 10 % fluctuations) and whose onset of bulging "
-                        "a thick-walled, imperfect tube reaches later than the ideal thin wall."))
+                        f"the plateau noise there ({d2:.1%} at 2.0 in this model, against plateau fluctuations of "
+                        f"{FLUCTUATION:.0%} of P_p inferred for the paper's tubes) and whose onset of bulging a "
+                        "thick-walled, imperfect tube reaches later than the ideal thin wall."))
     # scale invariance: the master curve of a tube of another size and modulus
     with warnings.catch_warnings():  # H/R = 0.22: the documented thin-wall approximation
         warnings.filterwarnings("ignore", message=r"H/R = .* thin-wall")

@@ -147,7 +147,7 @@ def experiment(ctx: Context) -> SectionOutput:
 
     out = SectionOutput()
     steps = ctx.pick(1000, 4000)
-    ratios = ctx.pick([2.0, 2.46, 3.5], [1.8, 2.0, 2.2, 2.46, 3.0, 3.5, 4.0, 5.0])
+    ratios = ctx.pick([1.8, 2.46, 3.5], [1.8, 2.0, 2.2, 2.46, 3.0, 3.5, 4.0, 5.0])
     seeds = ctx.pick([1], [1, 2, 3])
     rows = []
     for r in ratios:
@@ -203,6 +203,18 @@ def experiment(ctx: Context) -> SectionOutput:
                         f"mean below P_p by at most 2 F = {2 * FLUCTUATION:g}, range containing P_p",
                         "explained" if inside and np.all((ratio < 1) & (ratio > 1 - 2 * FLUCTUATION)) else "fail",
                         LOWER_ENVELOPE))
+    k = R == R.min()
+    neg = float(np.min(d(hi)[k]))
+    out.rows.append(Row("for the most constrained shells (R_s/R near 2) the pressure drop can even become negative",
+                        "Jones et al. 2023, Fig. 2c text", f"R_s/R = {R.min():g}: measured drop {float(np.mean(d(mean)[k])):.3f}"
+                        f" (mean), down to {neg:.3f} (top of the range)", "negative within the measured range",
+                        "explained" if neg < 0 else "fail",
+                        "A quasi-static Maxwell construction cannot give a negative drop (docs/theory/bulging.md). With "
+                        "the plateau fluctuations the front resistance exceeds P_m at times; past its peak the "
+                        "unbulged part of the tube takes no more volume, so the pressure follows the resistance up "
+                        "and the measured range reaches above P_m (a negative drop), while the mean stays below P_m "
+                        "(the lower envelope, note on the plateau mean). The fluctuation amplitude is inferred "
+                        "(jaxdeploy.physics.inflation.paper), not measured."))
     table = ["| R_s/R | seed | P_p construction (kPa) | plateau mean (kPa) | range (kPa) | slip peaks (kPa) | "
              "noise-free (kPa) |", "|---:|---:|---:|---:|---:|---:|---:|"]
     for x in rows:
