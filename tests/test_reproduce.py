@@ -59,13 +59,13 @@ def test_read_plateau_on_a_known_trace():
     p = np.where(v < 1, 110.0 * v, 90.0 + 10.0 * ((v * 4) % 1.0))
     seq = types.SimpleNamespace(pressure=p[:, None], injected=v[:, None], nucleation_volume=np.array([1.0]),
                                 cap_volume=np.array([9.0]))
-    m = read_plateau(seq, 110.0)
+    m = read_plateau(seq)
     w = p[(v > 1.01) & (v < 8.99)]
     assert m["mean"] == pytest.approx(w.mean()) and m["min"] == pytest.approx(w.min())
     assert m["max"] == pytest.approx(w.max()) and 99.0 < m["peaks"] <= 100.0
     seq.cap_volume = np.array([1.015])
     with pytest.raises(ValueError, match="plateau window holds"):
-        read_plateau(seq, 110.0)
+        read_plateau(seq)
 
 
 def test_one_small_section_writes_files_and_a_self_contained_report(tmp_path):

@@ -94,7 +94,7 @@ def fig2d(ctx: Context) -> SectionOutput:
                           _FIG2D, f"{n_before} of 4 nucleate before the first is full; synchrony "
                           f"{sums[f'core-shell, F = {FLUCTUATION:g}']['synchrony']:.2f}", n_before == 4,
                           "4 of 4 before the first cap"))
-    m = read_plateau(s, pm)
+    m = read_plateau(s)
     inside = m["min"] <= pp <= m["max"]
     out.rows.append(Row(f"four-tube plateau with fluctuations (F = {FLUCTUATION:g}) read as the paper reads it equals "
                         "the construction's P_p", _FIG2D + "; design_examples/synchronised_deployment.py",
@@ -122,7 +122,7 @@ def fig2d(ctx: Context) -> SectionOutput:
     return out
 
 
-def read_plateau(seq, peak_pressure):
+def read_plateau(seq):
     """The paper's reading of a recorded trace: mean, min, max and the mean of the slip peaks (local
     maxima) of the supply pressure (Pa) from the first nucleation to the first cap."""
     p = np.asarray(seq.pressure)[:, 0]
@@ -155,10 +155,10 @@ def experiment(ctx: Context) -> SectionOutput:
         pp = float(np.asarray(quiet.propagation_pressure_pa())[0])
         pm = float(np.asarray(quiet.peak_pressure_pa())[0])
         inj = linear_injection(1.02 * float(full_deployment_volume(quiet)[0]), steps)
-        q = read_plateau(simulate(quiet, inj), pm)
+        q = read_plateau(simulate(quiet, inj))
         for seed in seeds:
             noisy = deployment_model(paper_network(1, r, FLUCTUATION, seed))
-            m = read_plateau(simulate(noisy, inj), pm)
+            m = read_plateau(simulate(noisy, inj))
             rows.append(dict(ratio=r, seed=seed, p_prop=pp, p_peak=pm, quiet_mean=q["mean"], **m))
     R = np.array([x["ratio"] for x in rows])
     pp, pm = np.array([x["p_prop"] for x in rows]), np.array([x["p_peak"] for x in rows])
@@ -206,8 +206,9 @@ def experiment(ctx: Context) -> SectionOutput:
     k = R == R.min()
     neg = float(np.min(d(hi)[k]))
     out.rows.append(Row("for the most constrained shells (R_s/R near 2) the pressure drop can even become negative",
-                        "Jones et al. 2023, Fig. 2c text", f"R_s/R = {R.min():g}: measured drop {float(np.mean(d(mean)[k])):.3f}"
-                        f" (mean), down to {neg:.3f} (top of the range)", "negative within the measured range",
+                        "Jones et al. 2023, Fig. 2c text",
+                        f"R_s/R = {R.min():g}: measured drop {float(np.mean(d(mean)[k])):.3f} (mean), down to "
+                        f"{neg:.3f} (top of the range)", "negative within the measured range",
                         "explained" if neg < 0 else "fail",
                         "A quasi-static Maxwell construction cannot give a negative drop (docs/theory/bulging.md). With "
                         "the plateau fluctuations the front resistance exceeds P_m at times; past its peak the "
@@ -221,7 +222,8 @@ def experiment(ctx: Context) -> SectionOutput:
         table.append(f"| {x['ratio']:g} | {x['seed']} | {x['p_prop'] / 1e3:.1f} | {x['mean'] / 1e3:.1f} | "
                      f"{x['min'] / 1e3:.1f} - {x['max'] / 1e3:.1f} | {x['peaks'] / 1e3:.1f} | "
                      f"{x['quiet_mean'] / 1e3:.1f} |")
-    out.text = (f"One paper tube (R = 3.7 mm, L = 10 cm) per shell ratio, as the paper measures Fig. 2c, plateau fluctuation F = {FLUCTUATION:g} P_p, {steps} volume steps. "
+    out.text = (f"One paper tube (R = 3.7 mm, L = 10 cm) per shell ratio, as the paper measures Fig. 2c, plateau "
+                f"fluctuation F = {FLUCTUATION:g} P_p, {steps} volume steps. "
                 "The plateau is read as the paper reads it: mean and range (min to max) of the recorded supply "
                 "pressure from the nucleation (the peak) to the tube reaching its shell length.\n\n"
                 + "\n".join(table) + "\n\n**Which reading, and why the mean is lower.** We keep the paper's reading "
