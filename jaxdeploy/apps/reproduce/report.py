@@ -62,14 +62,14 @@ def markdown(rep: dict) -> str:
         if e["key"] == "experiment" and (e["text"] or e["figures"]):
             lines += ["", "## Virtual experiment", "", e["text"]]
             lines += [f"![{cap}]({png})" for png, cap in e["figures"]]
-    lines += ["", "## Figures", ""]
+    lines += ["", "## Figures", ""]  # the experiment's figure is in its own section above
     for e in rep["sections"]:
         if not e["figures"] and not e["error"]:
             continue
         lines += [f"### {e['title']} ({e['panels']})", ""]
         if e["error"]:
             lines += ["Section failed:", "", "```", e["error"], "```", ""]
-        for png, cap in e["figures"]:
+        for png, cap in ([] if e["key"] == "experiment" else e["figures"]):  # shown above already
             lines += [f"![{cap}]({png})", "", f"*{cap}*", ""]
         if e["files"]:
             lines += ["Files: " + ", ".join(f"[{f}]({f})" for f in e["files"]), ""]
@@ -161,7 +161,7 @@ def html_report(rep: dict, out: pathlib.Path) -> str:
         parts.append(f"<h3>{e_(e['title'])} ({e_(e['panels'])})</h3>")
         if e["error"]:
             parts.append(f"<p class='fail'>Section failed:</p><pre>{e_(e['error'])}</pre>")
-        parts += [_img(out, png, cap) for png, cap in e["figures"]]
+        parts += [_img(out, png, cap) for png, cap in ([] if e["key"] == "experiment" else e["figures"])]
         if e["files"]:
             parts.append("<p>Files: " + ", ".join(f"<a href='{e_(f)}'>{e_(f)}</a>" for f in e["files"]) + "</p>")
     missing = [e for e in rep["sections"] if e["missing"]]
