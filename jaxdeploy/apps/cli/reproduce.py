@@ -35,7 +35,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="regenerate the paper's figures and a validation report",
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
-    p.add_argument("--quick", action="store_true", help="reduced resolution (CI; meant to finish within 90 s on an idle 2-core machine)")
+    p.add_argument("--quick", action="store_true",
+                   help="reduced resolution (CI; meant to finish within 90 s on an idle 2-core machine)")
     p.add_argument("--only", nargs="+", default=None, metavar="KEY", choices=keys(),
                    help=f"run only these sections: {', '.join(keys())}")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
