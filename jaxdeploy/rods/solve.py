@@ -44,6 +44,8 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy.rods import discrete as R
+from jaxdeploy.rods.kkt_pattern import kkt_pattern
+from jaxdeploy.rods.sparse import SparseKLU
 
 __all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual", "stability"]
 
@@ -73,7 +75,8 @@ class DampedNewton(optx.AbstractRootFinder):
     Gauss-Newton through ``optimistix.root_find`` makes its implicit adjoint differentiate the
     normal equations (third derivatives of the energy). As an ``AbstractRootFinder`` this
     keeps optimistix's loop, ``max_steps``, result codes and ``ImplicitAdjoint`` on the KKT
-    residual itself. One Jacobian (forward mode) and one dense LU (lineax) per step.
+    residual itself. One Jacobian and one factorisation per step: dense (``jacfwd`` and a
+    lineax LU) by default, or sparse through ``linear_solver`` (colouring and KLU).
     Terminates when ``max|r| <= atol`` and the last step is below ``atol + rtol |y|``.
     """
 
@@ -82,6 +85,9 @@ class DampedNewton(optx.AbstractRootFinder):
     norm: Callable = eqx.field(static=True, default=optx.max_norm)
     newton_steps: int = eqx.field(static=True, default=15)
     max_halvings: int = eqx.field(static=True, default=20)
+    #: ``None``: dense Jacobian (``jacfwd``) and dense LU; else a lineax solver applied to the
+    #: residual's ``JacobianLinearOperator`` (e.g. :class:`jaxdeploy.rods.sparse.SparseKLU`).
+    linear_solver: lx.AbstractLinearSolver | None = None
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
         f, _ = fn(y, args)
@@ -90,8 +96,12 @@ class DampedNewton(optx.AbstractRootFinder):
 
     def step(self, fn, y, args, options, state, tags):
         res = lambda z: fn(z, args)[0]  # noqa: E731
-        J = jax.jacfwd(res)(y)
-        sol = lx.linear_solve(lx.MatrixLinearOperator(J), -state.f, lx.LU(), throw=False)
+        if self.linear_solver is None:
+            J = jax.jacfwd(res)(y)
+            sol = lx.linear_solve(lx.MatrixLinearOperator(J), -state.f, lx.LU(), throw=False)
+        else:
+            op = lx.JacobianLinearOperator(lambda z, a: fn(z, a)[0], y, args)
+            sol = lx.linear_solve(op, -state.f, self.linear_solver, throw=False)
         p = jnp.where(jnp.isfinite(sol.value), sol.value, 0.0)
         phi0 = jnp.sum(state.f**2)
 
@@ -243,24 +253,51 @@ def scale_loads(model: R.Model, factor) -> R.Model:
     return model.with_scene(eqx.tree_at(nodes, sc, replace_fn=lambda x: factor * x))
 
 
-def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1):
+#: Diagonal regularisation of the sparse Newton matrix (dimensionless; + on the primal rows,
+#: - on the multiplier rows): keeps KLU from failing hard on an exactly singular step matrix.
+#: The residual is untouched, so the converged state is exact; the adjoint solve is unshifted.
+_SPARSE_SHIFT = 1e-12
+
+
+#: Sparse factorisation backend: KLU (klujax, inside jit) below this many unknowns, SciPy's
+#: SuperLU (COLAMD, through ``pure_callback``) from it on. Why (measured, pinned elastica):
+#: KLU's AMD ordering plus threshold pivoting meets the near-singular angle block of a rod
+#: (its rigid-rotation mode is held only by the dense end-constraint row) and pivots onto the
+#: dense rows, with fill that grows superlinearly: 0.05 ms at 405 unknowns, 7 ms at 1,605 and
+#: 220 ms at 6,405, against SuperLU/COLAMD's 2.9 ms at 1,605 and 85 ms at 1e5 (fill 1.4).
+KLU_MAX_UNKNOWNS = 1000
+
+
+def _linear_solvers(model, kind, dtype):
+    """``(newton_solver, adjoint_solver)`` for ``kind`` in ``("dense", "sparse")``."""
+    if kind == "dense":
+        return None, lx.LU()
+    pattern = kkt_pattern(model)
+    backend = "klu" if model.n_y < KLU_MAX_UNKNOWNS else "superlu"
+    shift = np.concatenate([np.full(model.n_q, _SPARSE_SHIFT), np.full(model.n_y - model.n_q, -_SPARSE_SHIFT)])
+    return SparseKLU(pattern, jnp.asarray(shift, dtype), backend), SparseKLU(pattern, None, backend)
+
+
+def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1, linear_solver="dense"):
     TRACE_COUNT["solve"] += 1  # trace-time only: counts compilations, not calls
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
+    newton_ls, adjoint_ls = _linear_solvers(model, linear_solver, dtype)
     y0 = jax.lax.stop_gradient(y0)
     if load_steps > 1:  # load continuation from the guess (no gradient flows through it)
         frozen = jax.lax.stop_gradient(model)
 
         def ramp(y, s):
-            sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y, args=scale_loads(frozen, s),
+            sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol, linear_solver=newton_ls), y,
+                                 args=scale_loads(frozen, s),
                                  max_steps=max_steps, throw=False)
             ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
             return jnp.where(ok, sol.value, y), None
 
         factors = (jnp.arange(1, load_steps, dtype=dtype) / load_steps)
         y0, _ = jax.lax.scan(ramp, y0, factors)
-    sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol), y0, args=model, max_steps=max_steps,
-                         throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=lx.LU()))
+    sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol, linear_solver=newton_ls), y0, args=model,
+                         max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=adjoint_ls))
     y = sol.value
     r = jax.lax.stop_gradient(kkt_residual(y, model))
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
@@ -299,9 +336,29 @@ def _prepare_guess(model, guess):
     return g
 
 
+#: ``linear_solver="auto"`` picks the sparse path from this many unknowns ``n_y`` on (float64
+#: only; KLU is double precision). Measured in benchmarks/bench_rods.py (section "dense vs
+#: sparse"): see _AUTO_NOTE there.
+AUTO_SPARSE_MIN_UNKNOWNS = 64
+
+_LINEAR_SOLVERS = ("auto", "dense", "sparse")
+
+
+def _pick_linear_solver(model, y0, linear_solver):
+    if linear_solver not in _LINEAR_SOLVERS:
+        raise ValueError(f"linear_solver must be one of {_LINEAR_SOLVERS}, got {linear_solver!r}")
+    f64 = jnp.dtype(y0.dtype) == jnp.float64
+    if linear_solver == "sparse" and not f64:
+        raise ValueError(f"linear_solver='sparse' needs float64 (KLU is double precision), got dtype {y0.dtype}; "
+                         "enable jax_enable_x64 or use linear_solver='dense'")
+    if linear_solver == "auto":
+        return "sparse" if (f64 and model.n_y >= AUTO_SPARSE_MIN_UNKNOWNS) else "dense"
+    return linear_solver
+
+
 def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
           stability: bool = True, stability_tol: float = 1e-9, throw: bool = False,
-          load_steps: int = 1) -> Equilibrium:
+          load_steps: int = 1, linear_solver: str = "auto") -> Equilibrium:
     """Static equilibrium of ``model`` (jitted; compiled once per topology and options).
 
     ``guess``: ``None`` (the scene layout), a previous :class:`Equilibrium` (warm start), or
@@ -312,7 +369,11 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     (``eqx.error_if``) instead of returning ``converged = False``. ``load_steps``: if > 1,
     first ramp all loads (forces, torques, weights) from the guess in that many equal
     steps (a ``lax.scan`` of solves, one more compiled solve): the robust cold start for
-    large deflections; each step costs about one warm solve.
+    large deflections; each step costs about one warm solve. ``linear_solver``: ``"dense"``
+    (``jacfwd`` Jacobian, dense LU: ``O(n^3)`` per Newton step, fastest for a few dozen
+    unknowns), ``"sparse"`` (Jacobian from its stencil by colouring, KLU: ``O(n)`` for rods
+    and networks; float64 only) or ``"auto"`` (sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS`
+    unknowns on, in float64). Both give the same equilibrium and gradients (to round-off).
 
     Differentiable (implicit function theorem) in every leaf of ``model.scene``.
     """
@@ -324,7 +385,8 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
     model = _strong(model)
     y0 = _strong(_prepare_guess(model, guess))
-    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps)
+    kind = _pick_linear_solver(model, y0, linear_solver)
+    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind)
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
     return eq
@@ -345,12 +407,12 @@ def stack_models(models) -> R.Model:
     return eqx.combine(jax.tree_util.tree_map(lambda *x: jnp.stack(x), *dyns), st0)
 
 
-def _continuation_impl(models, y0, rtol, atol, max_steps, with_stability, stability_tol):
+def _continuation_impl(models, y0, rtol, atol, max_steps, with_stability, stability_tol, linear_solver="dense"):
     dyn, static = eqx.partition(models, eqx.is_array)
 
     def step(y, d):
         m = eqx.combine(d, static)
-        eq = _solve_impl(m, y, rtol, atol, max_steps, with_stability, stability_tol)
+        eq = _solve_impl(m, y, rtol, atol, max_steps, with_stability, stability_tol, 1, linear_solver)
         return jnp.where(eq.converged, eq.y, y), eq
 
     _, eqs = jax.lax.scan(step, y0, dyn)
@@ -361,18 +423,21 @@ _continuation_jit = eqx.filter_jit(_continuation_impl)
 
 
 def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
-                 stability: bool = True, stability_tol: float = 1e-9) -> Equilibrium:
+                 stability: bool = True, stability_tol: float = 1e-9, linear_solver: str = "auto") -> Equilibrium:
     """Follow a branch through stacked models (leading axis = steps), as one ``lax.scan``.
 
     Each step is warm-started from the previous converged state (a failed step keeps the
     last good one as the next guess). ``guess`` seeds the first step (default: the layout of
     the first model). Returns an :class:`Equilibrium` whose leaves have the leading axis.
     Build ``models`` with :func:`stack_models` (e.g. scenes at increasing load or pressure).
+    ``linear_solver`` as in :func:`solve`.
     """
     dyn, static = eqx.partition(models, eqx.is_array)
     first = eqx.combine(jax.tree_util.tree_map(lambda x: x[0], dyn), static)
     y0 = _strong(_prepare_guess(first, guess))
-    return _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol))
+    kind = _pick_linear_solver(first, y0, linear_solver)
+    return _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol),
+                             kind)
 
 
 def perturb(model: R.Model, eq: Equilibrium, amplitude: float):
