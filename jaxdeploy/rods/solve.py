@@ -319,6 +319,35 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
 _solve_jit = eqx.filter_jit(_solve_impl)
 
 
+_DISPATCH: dict = {}
+
+
+def _dispatch(model, y0, opts):
+    """Call the compiled solve for ``model``'s topology and ``opts`` with the model's array
+    leaves only: one ``tree_flatten`` and a plain ``jax.jit`` call (its C++ fast path).
+
+    Why not ``eqx.filter_jit``: it partitions and hashes the whole model PyTree on every call,
+    ~1.3 ms of Python at 100 segments against ~0.4 ms of compiled work (profile in
+    benchmarks/bench_rods.py, "dispatch"). Non-array leaves are part of the cache key (as
+    filter_jit would treat them); weakly typed array leaves are made strong (as ``_strong``).
+    """
+    leaves, treedef = jax.tree_util.tree_flatten(model)
+    mask = tuple(isinstance(x, (jax.Array, np.ndarray)) for x in leaves)
+    statics = tuple(x for x, a in zip(leaves, mask) if not a)
+    arrays = [x.astype(x.dtype) if getattr(x, "weak_type", False) else x for x, a in zip(leaves, mask) if a]
+    key = (treedef, mask, statics, opts)
+    fn = _DISPATCH.get(key)
+    if fn is None:
+        def run(arrays, y0):
+            it = iter(arrays)
+            st = iter(statics)
+            full = [next(it) if a else next(st) for a in mask]
+            return _solve_impl(jax.tree_util.tree_unflatten(treedef, full), y0, *opts)
+
+        fn = _DISPATCH[key] = jax.jit(run)
+    return fn(arrays, y0)
+
+
 def _strong(tree):
     """Drop weak types from float leaves (``jnp.asarray(3.0)`` is weakly typed and would
     otherwise key a new compilation when swapped into a model with ``eqx.tree_at``)."""
@@ -383,10 +412,11 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     if not isinstance(load_steps, int) or load_steps < 1:
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
-    model = _strong(model)
-    y0 = _strong(_prepare_guess(model, guess))
+    y0 = _prepare_guess(model, guess)
+    if getattr(y0, "weak_type", False):
+        y0 = y0.astype(y0.dtype)
     kind = _pick_linear_solver(model, y0, linear_solver)
-    eq = _solve_jit(model, y0, rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind)
+    eq = _dispatch(model, y0, (rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind))
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
     return eq
