@@ -252,6 +252,168 @@ def run_pyelastica(n=100, cap=120.0, vtol=1e-6, r=0.01, rho=1000.0, cfl=0.5, gam
 # ----------------------------------------------------------------------------- report
 
 
+# ----------------------------------------------------------------------------- scaling (issue 9)
+
+
+def lattice_scene(N, n_cell=None, weight=0.05, stiffness=1.0, size=1.0):
+    """N x N square cells of side ``size / N``: horizontal and vertical elements rigidly joined
+    at every grid node, the nodes of the left edge (x = 0) clamped (the edge's own verticals
+    left out: clamped at both ends they would only add redundant constraints), gravity ``weight`` (N/m) on every element."""
+    from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support
+    from jaxdeploy.rods.stiffness import ConstantStiffness
+
+    a = size / N
+    law = ConstantStiffness(stiffness)
+    els, at = [], {}
+    for j in range(N + 1):
+        for i in range(N):
+            nm = f"h{i}_{j}"
+            els.append(Element(nm, a, "p", law, start=(i * a, j * a), angle=0.0, weight=weight))
+            at.setdefault((i, j), []).append((nm, 0.0))
+            at.setdefault((i + 1, j), []).append((nm, 1.0))
+    for i in range(1, N + 1):  # no verticals on the clamped edge: clamped at both ends and
+        for j in range(N):       # inextensible, they would make the constraints redundant
+            nm = f"v{i}_{j}"
+            els.append(Element(nm, a, "p", law, start=(i * a, j * a), angle=1.5707963267948966, weight=weight))
+            at.setdefault((i, j), []).append((nm, 0.0))
+            at.setdefault((i, j + 1), []).append((nm, 1.0))
+    joints = [Joint(f"n{i}_{j}", "rigid", mem) for (i, j), mem in at.items() if len(mem) > 1]
+    supports = [Support(f"c{j}", "clamped", f"h0_{j}", 0.0, (0.0, j * a), 0.0) for j in range(N + 1)]
+    return Scene(els, [Supply("p", 0.0)], joints=joints, supports=supports)
+
+
+def bench_scaling_rod(n, kind, repeats):
+    """Warm public call of the pinned elastica with ``linear_solver=kind``."""
+    from jaxdeploy.rods.scenes import pinned_elastica
+    from jaxdeploy.rods.scenes.elastica import chord_amplitude
+    from jaxdeploy.rods.solve import solve
+
+    model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
+
+    def run():
+        eq = solve(model, guess, stability=False, linear_solver=kind)
+        return chord_amplitude(eq.nodes[0]), eq
+
+    (amp, eq), t_first = first_call(run)
+    t_med, t_min = timed(run, repeats)
+    return dict(n=n, n_y=model.n_y, err=float(amp) - AMP, converged=bool(eq.converged), iters=int(eq.iterations),
+                warm=t_med, warm_min=t_min, compile=t_first - t_med)
+
+
+def bench_lattice(N, kind, repeats, n_seg=4):
+    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.solve import solve
+
+    t = time.perf_counter()
+    model = assemble(lattice_scene(N), n_seg)
+    t_asm = time.perf_counter() - t
+
+    def run():
+        return solve(model, stability=False, linear_solver=kind)
+
+    eq, t_first = first_call(run)
+    t_med, t_min = timed(run, repeats)
+    return dict(N=N, E=model.n_elements, n_y=model.n_y, converged=bool(eq.converged), iters=int(eq.iterations),
+                sag=-float(jnp.min(eq.nodes[..., 1])), warm=t_med, warm_min=t_min, compile=t_first - t_med, assemble=t_asm)
+
+
+def fit_exponent(xs, ts):
+    return float(np.polyfit(np.log(np.asarray(xs, float)), np.log(np.asarray(ts, float)), 1)[0])
+
+
+def scaling_sections(emit, quick, lattice_max, figure_path):
+    """Issue 9: dense vs sparse against unknowns, the lattice network, Richardson extrapolation."""
+    reps = 3 if quick else 10
+    segs = [25, 100, 400, 1600, 6400] if quick else [25, 100, 400, 1600, 6400, 25600, 100000]
+    emit("## Scaling: dense vs sparse KKT Newton (pinned elastica, warm public call)")
+    emit()
+    emit("| segments | unknowns | solver | amplitude error [m] | Newton steps | warm (median) | (min) | compile |")
+    emit("|---:|---:|---|---:|---:|---:|---:|---:|")
+    res = {"dense": [], "sparse": []}
+    for n in segs:
+        for kind in ("dense", "sparse"):
+            if kind == "dense" and n > 400:
+                continue
+            r = bench_scaling_rod(n, kind, reps if n <= 6400 else 2)
+            res[kind].append(r)
+            emit(f"| {n} | {r['n_y']} | {kind} | {r['err']:+.3e} | {r['iters']} | {fmt_t(r['warm'])} | "
+                 f"{fmt_t(r['warm_min'])} | {fmt_t(r['compile'])} |")
+    emit()
+    sp = [r for r in res["sparse"] if r["n_y"] >= 100]
+    e_sp = fit_exponent([r["n_y"] for r in sp], [r["warm_min"] for r in sp])
+    dn = [r for r in res["dense"] if r["n_y"] >= 100]
+    e_dn = fit_exponent([r["n_y"] for r in dn], [r["warm_min"] for r in dn]) if len(dn) > 1 else float("nan")
+    emit(f"Fitted exponent (time ~ unknowns^p, fastest warm calls, unknowns >= 100): sparse p = {e_sp:.2f} "
+         f"({sp[0]['n_y']} to {sp[-1]['n_y']} unknowns), dense p = {e_dn:.2f} (up to {dn[-1]['n_y'] if dn else 0}).")
+    emit()
+    # --- lattice
+    emit("## Lattice network: N x N square cells, rigid joints, left edge clamped, gravity (sparse, 4 segments per element)")
+    emit()
+    emit("| N | elements | unknowns | Newton steps | largest sag [m] | warm (median) | (min) | compile | assemble |")
+    emit("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    lat = []
+    N = 2
+    while N <= lattice_max:
+        r = bench_lattice(N, "sparse", 3 if N <= 8 else 1)
+        lat.append(r)
+        emit(f"| {N} | {r['E']} | {r['n_y']} | {r['iters']} | {r['sag']:.4e} | {fmt_t(r['warm'])} | "
+             f"{fmt_t(r['warm_min'])} | {fmt_t(r['compile'])} | {fmt_t(r['assemble'])} |"
+             + ("" if r["converged"] else " **not converged**"))
+        N *= 2
+    e_lat = fit_exponent([r["n_y"] for r in lat[1:]], [r["warm_min"] for r in lat[1:]]) if len(lat) > 2 else float("nan")
+    emit()
+    emit(f"Fitted exponent (lattice, N >= 4): p = {e_lat:.2f}.")
+    emit()
+    # --- Richardson
+    emit("## Accuracy knob: Richardson extrapolation across n and 2n segments")
+    emit()
+    emit("`a_R = (4 a(2n) - a(n)) / 3` (the discretisation error is O(n^-2), PHYSICS.md section 5). Time = both "
+         "warm solves (sparse path where auto picks it).")
+    emit()
+    emit("| n | error a(n) [m] | time a(n) | error a(2n) [m] | error a_R [m] | time a_R |")
+    emit("|---:|---:|---:|---:|---:|---:|")
+    rich = []
+    for n in ([10, 20, 50] if quick else [10, 20, 50, 100, 200]):
+        a1 = bench_scaling_rod(n, "auto" if n >= 60 else "dense", reps)
+        a2 = bench_scaling_rod(2 * n, "auto" if 2 * n >= 60 else "dense", reps)
+        ar = (4 * (a2["err"] + AMP) - (a1["err"] + AMP)) / 3 - AMP
+        rich.append((n, a1, a2, ar))
+        emit(f"| {n} | {a1['err']:+.3e} | {fmt_t(a1['warm_min'])} | {a2['err']:+.3e} | {ar:+.3e} | "
+             f"{fmt_t(a1['warm_min'] + a2['warm_min'])} |")
+    emit()
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        for kind, mk in (("dense", "s-"), ("sparse", "o-")):
+            if res[kind]:
+                ax[0].loglog([r["n_y"] for r in res[kind]], [r["warm_min"] for r in res[kind]], mk, label=f"rod, {kind}")
+        if lat:
+            ax[0].loglog([r["n_y"] for r in lat], [r["warm_min"] for r in lat], "^-", label="lattice, sparse")
+        ax[0].set_xlabel("unknowns")
+        ax[0].set_ylabel("warm solve [s]")
+        ax[0].legend()
+        ax[0].grid(True, which="both", alpha=0.3)
+        ax[1].loglog([r[1]["warm_min"] for r in rich], [abs(r[1]["err"]) for r in rich], "o-", label="discrete, n segments")
+        ax[1].loglog([r[1]["warm_min"] + r[2]["warm_min"] for r in rich], [max(abs(r[3]), 1e-16) for r in rich], "s-",
+                     label="Richardson (n, 2n)")
+        ax[1].set_xlabel("time [s]")
+        ax[1].set_ylabel("amplitude error [m]")
+        ax[1].legend()
+        ax[1].grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(figure_path, dpi=120)
+        emit(f"Figure: `{Path(figure_path).name}` (left: time against unknowns; right: error against time).")
+        emit()
+    except Exception as err:  # noqa: BLE001
+        emit(f"(figure not written: {type(err).__name__}: {err})")
+        emit()
+    return dict(e_sparse=e_sp, e_dense=e_dn, e_lattice=e_lat, lattice=lat, rich=rich, rod=res)
+
+
 def fmt_t(t):
     return "n/a" if t is None else (f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s")
 
@@ -262,6 +424,8 @@ def main(argv=None):
     ap.add_argument("--pe-cap", type=float, default=None, help="PyElastica wall-time cap [s] (default 120, quick 20)")
     ap.add_argument("--pe-vtol", type=float, default=1e-6, help="PyElastica equilibrium speed tolerance [m/s]")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "RESULTS_rods.md"))
+    ap.add_argument("--lattice-max", type=int, default=16, help="largest lattice N (powers of 2 from 2)")
+    ap.add_argument("--scaling-only", action="store_true", help="only the scaling, lattice and Richardson sections")
     args = ap.parse_args(argv)
     quick = args.quick
     reps = 5 if quick else 50
@@ -290,6 +454,12 @@ def main(argv=None):
 
     disc_missing = discrete_available()
     summary = {}
+    if disc_missing is None:
+        summary["scaling"] = scaling_sections(emit, quick, args.lattice_max, str(Path(args.out).with_name("rods_scaling.png")))
+    if args.scaling_only:
+        Path(args.out).write_text("\n".join(out) + "\n")
+        print(f"wrote {args.out}")
+        return
     # --- discrete
     if disc_missing is None:
         emit("## jaxdeploy discrete solver (reduced-coordinate rod, KKT Newton)")
