@@ -577,6 +577,17 @@ def main(argv=None):
     inside = f" (inside `jax.jit`: {fmt_t(tj)})" if tj is not None else ""
     emit(f"| warm solve <= 5 ms | {fmt_t(ref_t)}{inside} | {'yes' if ref_t <= 5e-3 else 'no'}"
          f"{'' if tj is None or ref_t <= 5e-3 else (' (yes inside jit)' if tj <= 5e-3 else '')} |")
+    sc = summary.get("scaling")
+    if sc is not None:
+        emit(f"| 100 segments: warm public call <= 0.3 ms | {fmt_t(ref_t)} | {'yes' if ref_t <= 3e-4 else 'no'} |")
+        if tj is not None:
+            emit(f"| 100 segments: inside a user's jit <= 0.1 ms | {fmt_t(tj)} | {'yes' if tj <= 1e-4 else 'no'} |")
+        emit(f"| cost exponent <= 1.2, single rod (sparse) | {sc['e_sparse']:.2f} | {'yes' if sc['e_sparse'] <= 1.2 else 'no'} |")
+        emit(f"| cost exponent <= 1.2, lattice | {sc['e_lattice']:.2f} | {'yes' if sc['e_lattice'] <= 1.2 else 'no'} |")
+        big = sc["lattice"][-1] if sc["lattice"] else None
+        if big is not None:
+            emit(f"| 32 x 32 lattice: warm <= 2 s, compile <= 30 s | N = {big['N']}: {fmt_t(big['warm_min'])}, compile "
+                 f"{fmt_t(big['compile'])} | {'yes' if big['N'] >= 32 and big['warm_min'] <= 2 and big['compile'] <= 30 else 'no'} |")
     emit()
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     emit(f"Load average at the end: {load1:.1f} (on {os.cpu_count()} cores).")
