@@ -144,11 +144,14 @@ def test_sparse_gradient_matches_central_differences():
 
 def test_sparse_no_recompile_for_new_values(count_compiles):
     m, g = pinned_elastica(80, end_slope=1.0)
-    S.solve(m, g, stability=False, linear_solver="sparse").y.block_until_ready()
+
+    def with_force(F):  # the same eager ops every time (their own kernels compile once, below)
+        return eqx.tree_at(lambda mm: mm.scene.loads[0].force, m, jnp.stack([-jnp.asarray(F), jnp.asarray(0.0)]))
+
+    S.solve(with_force(9.5), g, stability=False, linear_solver="sparse").y.block_until_ready()
     with count_compiles() as c:
         for F in (10.0, 11.0, 12.5):
-            mm = eqx.tree_at(lambda mm: mm.scene.loads[0].force, m, jnp.stack([-jnp.asarray(F), jnp.asarray(0.0)]))
-            eq = S.solve(mm, g, stability=False, linear_solver="sparse")
+            eq = S.solve(with_force(F), g, stability=False, linear_solver="sparse")
             assert bool(eq.converged)
     assert c["n"] == 0
 
@@ -194,3 +197,33 @@ def test_continuation_sparse_equals_dense():
     s = S.continuation(models, g, linear_solver="sparse")
     assert bool(np.all(s.converged)) and bool(np.all(s.stable))
     np.testing.assert_allclose(np.asarray(s.y), np.asarray(d.y), rtol=0, atol=1e-10)
+
+
+def test_sparse_stability_verdict_matches_dense():
+    """Inertia verdict (no eigendecomposition) on the stable bent and unstable straight elastica."""
+    m, g = pinned_elastica(24, end_slope=1.0)
+    verdict = jax.jit(S.sparse_stability)
+    for y0 in (g, initial_guess(m)):
+        eq = S.solve(m, y0, linear_solver="dense")
+        assert bool(eq.converged)
+        assert float(verdict(m, eq.y)) == (1.0 if bool(eq.stable) else 0.0)
+    assert float(verdict(m, S.solve(m, g, linear_solver="dense").y)) == 1.0
+
+
+@pytest.mark.slow
+def test_richardson_beats_the_fine_resolution():
+    """Pinned elastica amplitude: extrapolating 16 and 32 segments is >= 10x closer to the
+    closed form than 32 segments alone."""
+    from jaxdeploy.rods.richardson import richardson
+    from jaxdeploy.rods.scenes import pinned_elastica_closed_form
+    from jaxdeploy.rods.scenes.elastica import elastica_guess
+
+    F, _, a = pinned_elastica_closed_form(1.0)
+    r = richardson(lambda m, eq: chord_amplitude(eq.nodes[0]), pinned_elastica_scene(F), 16, guess=elastica_guess,
+                   stability=False)
+    assert bool(r.converged)
+    err_fine, err_r = abs(float(r.fine) - a), abs(float(r.value) - a)
+    assert err_r < err_fine / 10
+    assert float(r.error_estimate) == pytest.approx(err_fine, rel=0.2)  # a posteriori estimate of the fine error
+    with pytest.raises(ValueError, match="n_segments must be an integer >= 2"):
+        richardson(lambda m, eq: 0.0, pinned_elastica_scene(F), 1)

@@ -47,7 +47,8 @@ from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
 from jaxdeploy.rods.sparse import SparseKLU
 
-__all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual", "stability"]
+__all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual",
+           "stability", "sparse_stability"]
 
 _FB_EPS = 1e-7
 
@@ -168,7 +169,9 @@ class Equilibrium(eqx.Module):
     optimistix result of the final Newton phase; ``iterations``: Newton steps of both
     phases; ``residual_norm``: max-norm of the dimensionless KKT residual; ``stable``;
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
-    coordinates (zero if stability was not computed).
+    coordinates (zero if stability was not computed). On the sparse path above
+    ``DENSE_STABILITY_MAX`` primal unknowns the verdict comes from the factorisation's inertia
+    (:func:`sparse_stability`): ``stable`` is set, ``min_eigenvalue`` is NaN, ``mode`` zero.
     """
 
     y: jnp.ndarray
@@ -228,6 +231,38 @@ def stability(model: R.Model, y):
     A = jnp.concatenate(rows)
     out = (jax.ShapeDtypeStruct((), H.dtype), jax.ShapeDtypeStruct((n,), H.dtype))
     return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
+
+
+#: On the sparse path, models with more primal unknowns than this get the stability verdict
+#: from the inertia of the KKT factorisation (:func:`sparse_stability`: no eigenpair, so
+#: ``min_eigenvalue`` is NaN and ``mode`` zero); smaller ones keep the dense eigenpair.
+DENSE_STABILITY_MAX = 400
+
+
+def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
+    """Stability verdict without an eigendecomposition: 1.0 stable, 0.0 unstable, NaN undecided.
+
+    ``Z^T (H + stability_tol I) Z`` (reduced Hessian of the Lagrangian on the null space of
+    the active constraints: equalities and taut ties) is positive definite iff the regularised
+    KKT matrix ``[[H + tol I, C^T], [C, -delta I]]`` has exactly ``m`` negative pivots in a
+    symmetric (unpivoted) sparse factorisation (Sylvester's law of inertia, Finsler's lemma;
+    see :func:`jaxdeploy.rods.sparse.inertia_verdict`). Same verdict as :func:`stability`'s
+    ``min_eigenvalue > -stability_tol``; cost one sparse factorisation (no gradient flows).
+    """
+    from jaxdeploy.rods.sparse import inertia_verdict, sparse_jacobian_values
+
+    y = jax.lax.stop_gradient(y)
+    model = jax.lax.stop_gradient(model)
+    pattern = kkt_pattern(model)
+    op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
+    vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
+    active = jnp.arange(model.n_y) >= model.n_q
+    if model.ties:
+        q, _, mu = R.split_state(model, y)
+        g = R.tie_gaps(model, q)
+        taut = (g > -1e-8) | (mu > 1e-8)
+        active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
+    return inertia_verdict(pattern, vals, model.n_q, active, stability_tol)
 
 
 def _tolerances(dtype, rtol, atol):
@@ -306,12 +341,17 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     converged = (sol.result == optx.RESULTS.successful) & (rnorm <= conv_tol) & jnp.all(jnp.isfinite(y)) & ok_B
     q = R.split_state(model, y)[0]
     nodes = R.node_positions(model, q)
-    if with_stability:
+    if with_stability and linear_solver == "sparse" and model.n_q > DENSE_STABILITY_MAX:
+        verdict = sparse_stability(model, y, stability_tol)
+        lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
+        stable = converged & (verdict == 1)
+    elif with_stability:
         lmin, mode = stability(model, y)
         mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
+        stable = converged & (lmin > -stability_tol)
     else:
         lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
-    stable = converged & (lmin > -stability_tol) if with_stability else jnp.asarray(False)
+        stable = jnp.asarray(False)
     iters = sol.stats["num_steps"]
     return Equilibrium(y, nodes, converged, sol.result, iters, rnorm, stable, lmin, mode)
 

@@ -45,7 +45,7 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 
-__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense"]
+__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict"]
 
 #: Rows with more entries than this are recovered by VJPs (see module doc).
 DENSE_ROW = 12
@@ -255,3 +255,51 @@ class SparseKLU(lx.AbstractLinearSolver):
 
     def assume_full_rank(self):
         return True
+
+
+def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
+    """Host verdict from the inertia of ``K = [[H + shift I, C^T], [C, -delta I]]``.
+
+    ``H``: the primal block of the Jacobian; ``C``: the constraint rows, read from the
+    Jacobian's primal-row / constraint-column entries (``C^T`` columns, exact for a KKT
+    Jacobian whatever the constraint rows look like). Symmetric ordering and no pivoting
+    (SuperLU, ``diag_pivot_thresh = 0``): then ``P K P^T = L D L^T`` up to scaling and the
+    signs of ``U``'s diagonal are ``K``'s inertia (Sylvester). ``K``'s Schur complement on the
+    ``-delta I`` block is ``H + shift + C^T C / delta``, positive definite for small ``delta``
+    iff ``Z^T (H + shift) Z`` is (Finsler's lemma): the verdict is ``#negative pivots == m``.
+    Returns 1.0 (stable), 0.0 (unstable) or NaN (factorisation interchanged rows or broke down).
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    vals = np.asarray(vals)
+    cons_cols = np.nonzero(np.asarray(active))[0]
+    m = cons_cols.size
+    prim = (rows < n_primal) & (cols < n_primal)
+    pos = np.full(n, -1)
+    pos[cons_cols] = np.arange(m)
+    ct = (rows < n_primal) & (pos[cols] >= 0)
+    H = sp.coo_matrix((vals[prim], (rows[prim], cols[prim])), shape=(n_primal, n_primal))
+    Ct = sp.coo_matrix((vals[ct], (rows[ct], pos[cols[ct]])), shape=(n_primal, m))
+    H = (H + H.T) * 0.5 + shift * sp.identity(n_primal)
+    K = sp.bmat([[H, Ct], [Ct.T, -delta * sp.identity(m)]], format="csc")
+    try:
+        lu = spl.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    except RuntimeError:
+        return np.asarray(np.nan, vals.dtype)
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        return np.asarray(np.nan, vals.dtype)
+    neg = int(np.sum(lu.U.diagonal() < 0))
+    return np.asarray(1.0 if neg == m else 0.0, vals.dtype)
+
+
+def inertia_verdict(pattern: Pattern, vals, n_primal: int, active, shift: float, delta: float = 1e-8):
+    """Stability verdict (1 stable, 0 unstable, NaN undecided) from the inertia of the
+    regularised KKT matrix (see :func:`_inertia_host`); ``active`` (n,) bool marks the
+    constraint (multiplier) columns that count. One sparse symmetric factorisation on the host
+    (``pure_callback``), no eigendecomposition."""
+    import functools
+
+    host = functools.partial(_inertia_host, pattern.rows, pattern.cols, pattern.n, int(n_primal),
+                             shift=float(shift), delta=float(delta))
+    return jax.pure_callback(host, jax.ShapeDtypeStruct((), vals.dtype), vals, active, vmap_method="sequential")
