@@ -15,6 +15,18 @@ solution) and ``optimistix.ImplicitAdjoint``: gradients of anything computed fro
 equilibrium cost one extra (transposed) LU solve with the KKT Jacobian. Continuation
 (:func:`continuation`) is the second globalisation, for loads far beyond a cold start's reach.
 
+Linear algebra (``linear_solver=``): ``"dense"`` forms the KKT Jacobian by ``jacfwd`` and
+factors it by a dense LU (``O(n^3)``); ``"sparse"`` assembles it from its stencil
+(:mod:`jaxdeploy.rods.kkt_pattern`) by a few coloured JVPs/VJPs and factors it with KLU
+inside ``jit`` (SuperLU on the host for large models), both through the lineax solver
+:class:`jaxdeploy.rods.sparse.SparseKLU`, which also serves the implicit adjoint (its
+transposed solve); ``"auto"`` (default) picks sparse from ``AUTO_SPARSE_MIN_UNKNOWNS``
+unknowns in float64. Measured costs: benchmarks/RESULTS_rods.md.
+
+Dispatch: :func:`solve` calls one ``jax.jit`` per topology and options with the model's
+array leaves only (see ``_dispatch``), so a warm call costs one ``tree_flatten`` plus the
+compiled work; inside a user's ``jit`` it is inlined.
+
 Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on the null
 space of the active constraint Jacobian (equalities and taut ties), in units of
 ``B_ref / L_ref`` per (dimensionless coordinate)^2. ``stable`` is ``min_eigenvalue > -stability_tol``.
