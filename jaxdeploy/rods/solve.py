@@ -418,8 +418,9 @@ def _prepare_guess(model, guess):
 
 
 #: ``linear_solver="auto"`` picks the sparse path from this many unknowns ``n_y`` on (float64
-#: only; KLU is double precision). Measured in benchmarks/bench_rods.py (section "dense vs
-#: sparse"): see _AUTO_NOTE there.
+#: only; KLU is double precision). Measured (pinned elastica, fastest warm public call, shared
+#: 2-core machine): dense 0.29 ms vs sparse 0.30 ms at 37 unknowns, 0.60 vs 0.30 ms at 65,
+#: 1.2 vs 0.42 ms at 105; benchmarks/RESULTS_rods.md has the table to 1e5 unknowns.
 AUTO_SPARSE_MIN_UNKNOWNS = 64
 
 _LINEAR_SOLVERS = ("auto", "dense", "sparse")
