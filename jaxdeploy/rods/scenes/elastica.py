@@ -10,6 +10,7 @@ scipy's ``ellipk(m)`` takes ``m = k^2``). Euler load ``pi^2 B / L^2``.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -80,6 +81,7 @@ def elastica_guess(model: Model):
     return jnp.concatenate([theta, jnp.zeros((model.n_y - n,), theta.dtype)])
 
 
+@jax.jit  # one compiled call instead of ~10 eager ops (~1 ms of dispatch per call)
 def chord_amplitude(nodes):
     """Largest distance (m) of the nodes (N+1, 2) from the chord through the end nodes.
 
