@@ -180,6 +180,28 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
 
 
 # -- parameters, scales and geometry (all traceable) ---------------------------------------
+def _stiffnesses(sc, supply_index, dtype):
+    """``B_e = law_e(P_supply(e))`` for every element, one ``vmap`` per law structure (a
+    per-element loop of law calls made the compiled graph grow with the element count)."""
+    import jax
+
+    P = jnp.stack([jnp.asarray(s.pressure, dtype) for s in sc.supplies])
+    groups: dict = {}
+    for i, e in enumerate(sc.elements):
+        groups.setdefault(jax.tree_util.tree_structure(e.law), []).append(i)
+    parts, order = [], []
+    for idx in groups.values():
+        laws = [sc.elements[i].law for i in idx]
+        stacked = jax.tree_util.tree_map(lambda *x: jnp.stack([jnp.asarray(v) for v in x]), *laws)
+        p = P[np.asarray([supply_index[i] for i in idx], int)]
+        parts.append(jnp.asarray(jax.vmap(lambda law, pp: law(pp))(stacked, p), dtype).reshape(-1))
+        order.extend(idx)
+    B = jnp.concatenate(parts)
+    inv = np.empty(len(order), int)
+    inv[np.asarray(order, int)] = np.arange(len(order))
+    return B[inv] if len(groups) > 1 else B
+
+
 class _Ctx:
     """Per-trace bundle of dimensionless arrays (plain Python object, never a PyTree leaf)."""
 
@@ -188,8 +210,7 @@ class _Ctx:
         E, n = model.n_elements, model.n
         self.model = model
         L = jnp.stack([e.length for e in sc.elements])
-        P = [s.pressure for s in sc.supplies]
-        B = jnp.stack([jnp.asarray(e.law(P[i]), L.dtype) for e, i in zip(sc.elements, model.supply_index)])
+        B = _stiffnesses(sc, model.supply_index, L.dtype)
         self.L_ref = jnp.mean(L)
         self.B_ref = jnp.mean(B)
         self.L = L / self.L_ref
@@ -229,17 +250,32 @@ class _Ctx:
         return jnp.sum(W * self.theta[e], axis=1)
 
     def targets(self, links):
-        """Target angles ``phi_target + alpha`` of angle links (springs or hard)."""
+        """Target angles ``phi_target + alpha`` of angle links (springs or hard).
+
+        Vectorised (one gather each for joint angles, offsets and support angles): a per-link
+        loop of scalar ops made the compiled graph grow with the link count (networks)."""
         sc = self.model.scene
-        out = []
-        for link in links:
-            target, ref = link[-2], link[-1]
-            if target[0] == "joint":
-                alpha = sc.joints[ref[1]].offsets[ref[2]]
-                out.append(self.phi[target[1]] + alpha)
-            else:
-                out.append(jnp.asarray(sc.supports[target[1]].angle, self.theta.dtype))
-        return jnp.stack(out)
+        dtype = self.theta.dtype
+        first, offs = {}, []
+        k = 0
+        for ji, j in enumerate(sc.joints):
+            if j.offsets is not None:
+                first[ji] = k
+                offs.append(jnp.reshape(jnp.asarray(j.offsets, dtype), (-1,)))
+                k += len(j.members)
+        is_joint = np.asarray([link[-2][0] == "joint" for link in links])
+        out = jnp.zeros((len(links),), dtype)
+        if is_joint.any():
+            jl = [link for link in links if link[-2][0] == "joint"]
+            phi_idx = np.asarray([link[-2][1] for link in jl], int)
+            off_idx = np.asarray([first[link[-1][1]] + link[-1][2] for link in jl], int)
+            val = self.phi[phi_idx] + jnp.concatenate(offs)[off_idx]
+            out = out.at[np.nonzero(is_joint)[0]].set(val)
+        if (~is_joint).any():
+            sl = [link for link in links if link[-2][0] != "joint"]
+            ang = jnp.stack([jnp.asarray(sc.supports[link[-2][1]].angle, dtype) for link in sl])
+            out = out.at[np.nonzero(~is_joint)[0]].set(ang)
+        return out
 
 
 def split_state(model: Model, y):
