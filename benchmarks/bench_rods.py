@@ -16,7 +16,13 @@ Solvers:
   until the largest node speed falls below ``--pe-vtol`` or the wall-time cap.
 - scipy ``solve_bvp`` on the elastica BVP ``(theta, m, x, y)`` with the unknown reaction ``n_y``.
 
-Run: ``python benchmarks/bench_rods.py [--quick]``; writes ``benchmarks/RESULTS_rods.md``.
+Scaling sections (issue 9): warm public call against unknowns (dense and sparse KKT Newton,
+``linear_solver=``) from 30 to 1e5 unknowns with the fitted exponent; a lattice of N x N square cells
+(rigid joints, left edge clamped, gravity) on the sparse path; Richardson extrapolation (n, 2n) error
+against time; the figure ``benchmarks/rods_scaling.png``.
+
+Run: ``python benchmarks/bench_rods.py [--quick] [--pe-cap S] [--lattice-max N] [--scaling-only]``;
+writes ``benchmarks/RESULTS_rods.md`` and ``benchmarks/rods_scaling.png``.
 Targets (reported, not asserted): >= 1000x faster than PyElastica, >= 10x faster than solve_bvp at
 equal accuracy, gradient <= 3 solves, warm solve <= 5 ms.
 """
