@@ -20,13 +20,20 @@ that no two columns of a group share a non-dense row). A tridiagonal-plus-arrow 
 costs ~5 JVPs and ~2 VJPs whatever ``N`` (Curtis-Powell-Reid colouring; Coleman & Verma 1998
 for the bidirectional partition).
 
-Why KLU (measured, this 2-core machine, float64, tridiagonal + two dense border rows): klujax
-0.5.3 with a cached symbolic analysis solves n = 1e3 in 0.12 ms and n = 1e5 in 22 ms inside
-``jit`` (linear in n); a dense LU of n = 1e3 already takes ~25 ms. ``sparsejac`` was not used:
-its column-only colouring needs ``O(N)`` colours on these arrow-shaped matrices (above).
+Why KLU, and why SuperLU too (measured, this shared 2-core machine, float64): klujax 0.5.3
+with a cached symbolic analysis solves a tridiagonal-plus-border matrix of n = 1e3 in 0.12 ms
+and n = 1e5 in 22 ms inside ``jit``, while the dense path's whole solve at 405 unknowns already
+takes ~170 ms. On a rod's KKT matrix, though, KLU's AMD ordering with threshold pivoting
+pivots onto the dense constraint rows (the angle block's rigid-rotation mode is held only by
+them) and fills in superlinearly (7 ms at 1,605 unknowns, 220 ms at 6,405), where SciPy's
+SuperLU with COLAMD stays at fill 1.4 (2.9 ms at 1,605, 85 ms at 1e5). So ``backend="klu"``
+(in jit, no host round trip) serves small models and ``backend="superlu"`` (``pure_callback``)
+large ones; the switch is ``jaxdeploy.rods.solve.KLU_MAX_UNKNOWNS``. ``sparsejac`` was not
+used: its column-only colouring needs ``O(N)`` colours on these arrow-shaped matrices (above).
 
 Limits: KLU runs in float64 only (``SparseKLU`` raises for other dtypes: use the dense path in
-float32); a numerically singular matrix makes KLU fail hard (a runtime error, not a NaN),
+float32); a numerically singular matrix makes KLU fail hard (a runtime error, not a NaN;
+SuperLU answers NaN instead),
 so ``shift`` (a tiny regularising diagonal) is offered for Newton steps, where it costs
 nothing at convergence (the residual is unchanged; only the step is perturbed by
 ``O(shift ||J^-1||)``), and non-finite Jacobian values are caught before factorisation and
