@@ -52,17 +52,18 @@ class RESULTS(eqx.Enumeration):
 #: Members that count as success (the regimes included).
 SUCCESSFUL = (RESULTS.successful, RESULTS.bulging, RESULTS.no_peak, RESULTS.no_propagation,
               RESULTS.shell_below_peak, RESULTS.shell_inactive, RESULTS.shell_active)
+assert sorted(int(m._value) for m in SUCCESSFUL) == list(range(len(SUCCESSFUL)))
 #: The bulging regimes in the order of :data:`jaxdeploy.physics.bulging.REGIMES`.
 REGIME_MEMBERS = (RESULTS.bulging, RESULTS.no_peak, RESULTS.no_propagation, RESULTS.shell_below_peak,
                   RESULTS.shell_inactive, RESULTS.shell_active)
 
 
 def is_successful(result) -> jnp.ndarray:
-    """Boolean array: ``result`` (a :class:`RESULTS` item, possibly batched) is a success."""
-    ok = jnp.zeros(jnp.shape(result._value), bool)
-    for member in SUCCESSFUL:
-        ok = ok | (result == member)
-    return ok
+    """Boolean array: ``result`` (a :class:`RESULTS` item, possibly batched) is a success.
+
+    One comparison: the successful members are declared first, so they hold the lowest codes
+    (checked at import below)."""
+    return result._value < len(SUCCESSFUL)
 
 
 def where(pred, a, b) -> RESULTS:

@@ -79,17 +79,35 @@ def test_gradient_matches_central_differences(frame, grads, name):
         assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-12) + 1e-9 * abs(fd) + 1e-12, (name, i, g[i], fd)
 
 
-def test_no_recompilation_when_values_change(frame):
-    S.solve(frame, stability=False)
-    before = S.TRACE_COUNT["solve"]
-    for P in (3e4, 6e4, 9e4):
+def test_no_recompilation_when_values_change(frame, count_compiles):
+    def new_values(P):
         m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, jnp.asarray(P))
-        m = eqx.tree_at(lambda m: m.scene.elements[0].length, m, jnp.asarray(0.15 + P * 1e-6))
-        eq = S.solve(m, stability=False)
-        assert bool(eq.converged)
-    assert S.TRACE_COUNT["solve"] == before
-    S.solve(assemble(frame_scene(), N + 2), stability=False)  # a new topology does compile
-    assert S.TRACE_COUNT["solve"] == before + 1
+        return eqx.tree_at(lambda m: m.scene.elements[0].length, m, jnp.asarray(0.15 + P * 1e-6))
+
+    assert bool(S.solve(new_values(1e4), stability=False).converged)  # compiles (and the eager ops above)
+    with count_compiles() as same:
+        for P in (3e4, 6e4, 9e4):
+            assert bool(S.solve(new_values(P), stability=False).converged)
+    assert same["n"] == 0
+    with count_compiles() as new:
+        S.solve(assemble(frame_scene(), N + 2), stability=False)  # a new topology does compile
+    assert new["n"] >= 1
+
+
+def test_implicit_adjoint_matches_optimistix_adjoint(frame):
+    """The two ``adjoint`` choices of ``solve`` give the same gradient (dense and sparse)."""
+    def tip(m, adjoint, linear_solver):
+        eq = S.solve(m, stability=False, adjoint=adjoint, linear_solver=linear_solver)
+        return eq.nodes[-1, -1, 1]
+
+    get = lambda m: m.scene.supplies[0].pressure  # noqa: E731
+    for ls in ("dense", "sparse"):
+        g = {a: jax.grad(lambda P: tip(eqx.tree_at(get, frame, P), a, ls))(jnp.asarray(5e4))
+             for a in ("optimistix", "implicit")}
+        assert np.isfinite(float(g["implicit"])) and float(g["implicit"]) != 0.0
+        np.testing.assert_allclose(g["implicit"], g["optimistix"], rtol=1e-9)
+    with pytest.raises(ValueError, match="adjoint"):
+        S.solve(frame, adjoint="unrolled")
 
 
 def test_vmap_over_pressures_equals_loop(frame):

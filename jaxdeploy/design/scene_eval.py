@@ -16,22 +16,17 @@ Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
 * ``amplitude/<element>``: largest distance of the element's nodes from its chord (m);
 * ``tip/<label>`` is not separate: a named point is read from ``points``.
 
-Gradients (``adjoint``): ``"implicit"`` (default) solves with :func:`jaxdeploy.rods.solve.solve` on
-gradient-stopped parameters and attaches the implicit-function-theorem derivative by a
-custom VJP: with the KKT residual ``r(y, p) = 0`` at the solution, ``A = dr/dy`` (one
-forward-mode Jacobian), ``A^T lam = ybar`` (one LU solve, lineax) and
-``pbar = -(dr/dp)^T lam`` (one VJP) -- the cost of about one Newton step, so a gradient
-costs about two warm-started solves. ``"optimistix"`` differentiates through the solver's own
-``ImplicitAdjoint`` instead (same values, slower reverse mode: it transposes the
-linearised solve). ``adjoint="unrolled"`` differentiates instead through ``unroll_steps`` plain Newton steps
+Gradients (``adjoint``): ``"implicit"`` (default) and ``"optimistix"`` are the two adjoints of
+:func:`jaxdeploy.rods.solve.solve` (``adjoint=``): the custom implicit VJP (one transposed
+solve with the solve's own dense or sparse linear solver and one VJP: about one Newton step,
+so a gradient costs about two warm-started solves) and optimistix's ``ImplicitAdjoint`` (same
+values, slower reverse mode: it transposes the linearised solve). ``adjoint="unrolled"`` differentiates instead through ``unroll_steps`` plain Newton steps
 (dense ``jnp.linalg.solve``) from the carry, with the gradient flowing through every step:
 the reference against which the implicit gradients are tested. It is for tests: cost and
 accuracy depend on how close the carry is.
 """
 
 from __future__ import annotations
-
-import functools
 
 import equinox as eqx
 import jax
@@ -57,33 +52,6 @@ def unrolled_newton(model, y0, steps: int):
     return y
 
 
-@functools.partial(jax.custom_vjp, nondiff_argnums=(0,))
-def _attach(static, dyn, y):
-    """Identity in ``y``; its VJP is the implicit derivative ``dy/dp`` of ``r(y, p) = 0``."""
-    return y
-
-
-def _attach_fwd(static, dyn, y):
-    return y, (dyn, y)
-
-
-def _attach_bwd(static, res, ybar):
-    import lineax as lx
-
-    from jaxdeploy.rods.solve import kkt_residual
-
-    dyn, y = res
-    model = eqx.combine(dyn, static)
-    A = jax.jacfwd(kkt_residual)(y, model)
-    lam = lx.linear_solve(lx.MatrixLinearOperator(A.T), ybar, lx.LU(), throw=False).value
-    _, vjp = jax.vjp(lambda d: kkt_residual(y, eqx.combine(d, static)), dyn)
-    (dbar,) = vjp(-lam)
-    return dbar, jnp.zeros_like(y)
-
-
-_attach.defvjp(_attach_fwd, _attach_bwd)
-
-
 def _solve_one(ev, model, y0):
     from jaxdeploy.rods.solve import kkt_residual, solve
     from jaxdeploy.rods.discrete import node_positions, split_state
@@ -94,15 +62,9 @@ def _solve_one(ev, model, y0):
         res = jnp.max(jnp.abs(jax.lax.stop_gradient(r)))
         nodes = node_positions(model, split_state(model, y)[0])
         return y, nodes, res < 1e-8, jnp.asarray(ev.unroll_steps), res
-    if ev.adjoint == "optimistix":
-        eq = solve(model, y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps, stability=False)
-        return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual_norm
-    eq = solve(jax.lax.stop_gradient(model), y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps,
-               stability=False)
-    dyn, static = eqx.partition(model, eqx.is_inexact_array)
-    y = _attach(static, dyn, jax.lax.stop_gradient(eq.y))
-    nodes = node_positions(model, split_state(model, y)[0])
-    return y, nodes, eq.converged, eq.iterations, eq.residual_norm
+    eq = solve(model, y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps, stability=False,
+               adjoint=ev.adjoint)
+    return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual_norm
 
 
 class SceneEvaluator(AbstractEvaluator):

@@ -46,6 +46,7 @@ warm-started from the previous converged state.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import equinox as eqx
@@ -55,6 +56,7 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 
+from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
 from jaxdeploy.rods.sparse import SparseKLU
@@ -177,8 +179,11 @@ class Equilibrium(eqx.Module):
     """An equilibrium (or the last iterate of a failed solve: check ``converged``).
 
     ``y``: flat dimensionless solver vector (warm start for the next solve); ``nodes``: node
-    positions (m), shape (n_elements, n_segments + 1, 2); ``converged``; ``result``: the
-    optimistix result of the final Newton phase; ``iterations``: Newton steps of both
+    positions (m), shape (n_elements, n_segments + 1, 2); ``result``: a
+    :class:`jaxdeploy.results.RESULTS` member (``successful``; or ``nonfinite``,
+    ``nonpositive_stiffness``, the Newton phase's own failure such as ``max_steps_reached`` or
+    ``singular``, or ``residual_too_large`` when it stopped above the convergence tolerance);
+    ``converged`` is derived from it; ``iterations``: Newton steps of both
     phases; ``residual_norm``: max-norm of the dimensionless KKT residual; ``stable``;
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
     coordinates (zero if stability was not computed). On the sparse path above
@@ -188,13 +193,17 @@ class Equilibrium(eqx.Module):
 
     y: jnp.ndarray
     nodes: jnp.ndarray
-    converged: jnp.ndarray
-    result: optx.RESULTS
+    result: RESULTS
     iterations: jnp.ndarray
     residual_norm: jnp.ndarray
     stable: jnp.ndarray
     min_eigenvalue: jnp.ndarray
     mode: jnp.ndarray
+
+    @property
+    def converged(self) -> jnp.ndarray:
+        """The solve succeeded (derived from ``result``; batched under :func:`continuation`)."""
+        return is_successful(self.result)
 
 
 def _host_reduced_min_eig(H, A):
@@ -284,8 +293,6 @@ def _tolerances(dtype, rtol, atol):
     return rtol, atol, (1e-8 if f64 else 1e-3)
 
 
-#: Number of times the solve has been traced (compiled); read by tests, never by the solver.
-TRACE_COUNT = {"solve": 0}
 
 
 def scale_loads(model: R.Model, factor) -> R.Model:
@@ -326,7 +333,6 @@ def _linear_solvers(model, kind, dtype):
 
 
 def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1, linear_solver="dense"):
-    TRACE_COUNT["solve"] += 1  # trace-time only: counts compilations, not calls
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
     newton_ls, adjoint_ls = _linear_solvers(model, linear_solver, dtype)
@@ -350,7 +356,11 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
     L_ref, B_ref = R.scales(model)
     ok_B = jnp.all(model.scene.stiffness() > 0)
-    converged = (sol.result == optx.RESULTS.successful) & (rnorm <= conv_tol) & jnp.all(jnp.isfinite(y)) & ok_B
+    result = where(rnorm <= conv_tol, from_optimistix(sol.result), RESULTS.residual_too_large)
+    result = where(sol.result == optx.RESULTS.successful, result, from_optimistix(sol.result))
+    result = where(ok_B, result, RESULTS.nonpositive_stiffness)
+    result = where(jnp.all(jnp.isfinite(y)), result, RESULTS.nonfinite)
+    converged = is_successful(result)
     q = R.split_state(model, y)[0]
     nodes = R.node_positions(model, q)
     if with_stability and linear_solver == "sparse" and model.n_q > DENSE_STABILITY_MAX:
@@ -365,10 +375,7 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
         lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
         stable = jnp.asarray(False)
     iters = sol.stats["num_steps"]
-    return Equilibrium(y, nodes, converged, sol.result, iters, rnorm, stable, lmin, mode)
-
-
-_solve_jit = eqx.filter_jit(_solve_impl)
+    return Equilibrium(y, nodes, result, iters, rnorm, stable, lmin, mode)
 
 
 _DISPATCH: dict = {}
@@ -438,9 +445,40 @@ def _pick_linear_solver(model, y0, linear_solver):
     return linear_solver
 
 
+@functools.partial(jax.custom_vjp, nondiff_argnums=(0, 1))
+def _attach(static, kind, dyn, y):
+    """Identity in ``y``; its VJP is the implicit derivative of ``kkt_residual(y, p) = 0``."""
+    return y
+
+
+def _attach_fwd(static, kind, dyn, y):
+    return y, (dyn, y)
+
+
+def _attach_bwd(static, kind, res, ybar):
+    """``pbar = -(dr/dp)^T lam`` with ``(dr/dy)^T lam = ybar``: one transposed solve with the
+    solve's own linear solver (dense LU, or the sparse factorisation) and one VJP."""
+    dyn, y = res
+    model = eqx.combine(dyn, static)
+    _, solver = _linear_solvers(model, kind, y.dtype)
+    op = lx.JacobianLinearOperator(kkt_residual, y, model)
+    state = solver.init(op, {})
+    tstate, topts = solver.transpose(state, {})
+    lam = solver.compute(tstate, ybar, topts)[0]
+    lam = jnp.where(jnp.isfinite(lam), lam, 0.0)
+    _, vjp = jax.vjp(lambda d: kkt_residual(y, eqx.combine(d, static)), dyn)
+    (dbar,) = vjp(-lam)
+    return dbar, jnp.zeros_like(y)
+
+
+_attach.defvjp(_attach_fwd, _attach_bwd)
+
+ADJOINTS = ("optimistix", "implicit")
+
+
 def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
           stability: bool = True, stability_tol: float = 1e-9, throw: bool = False,
-          load_steps: int = 1, linear_solver: str = "auto") -> Equilibrium:
+          load_steps: int = 1, linear_solver: str = "auto", adjoint: str = "optimistix") -> Equilibrium:
     """Static equilibrium of ``model`` (jitted; compiled once per topology and options).
 
     ``guess``: ``None`` (the scene layout), a previous :class:`Equilibrium` (warm start), or
@@ -457,7 +495,13 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     and networks; float64 only) or ``"auto"`` (sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS`
     unknowns on, in float64). Both give the same equilibrium and gradients (to round-off).
 
-    Differentiable (implicit function theorem) in every leaf of ``model.scene``.
+    Differentiable (implicit function theorem) in every leaf of ``model.scene``, by one of two
+    ``adjoint`` choices with the same values: ``"optimistix"`` (default): ``optimistix``'s
+    ``ImplicitAdjoint`` on the KKT residual, which also serves forward mode (``jvp``,
+    ``jacfwd``); ``"implicit"``: the solve runs on gradient-stopped parameters and a custom VJP
+    attaches ``dy/dp`` (``(dr/dy)^T lam = ybar`` by one transposed solve with the same linear
+    solver, then ``pbar = -(dr/dp)^T lam``): reverse mode only, about one Newton step per
+    gradient (the design layer's choice; ``docs/theory/rods.md#gradients``).
     """
     if not isinstance(model, R.Model):
         raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
@@ -465,11 +509,20 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     if not isinstance(load_steps, int) or load_steps < 1:
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
+    if adjoint not in ADJOINTS:
+        raise ValueError(f"adjoint must be one of {ADJOINTS}, got {adjoint!r}")
     y0 = _prepare_guess(model, guess)
     if getattr(y0, "weak_type", False):
         y0 = y0.astype(y0.dtype)
     kind = _pick_linear_solver(model, y0, linear_solver)
-    eq = _dispatch(model, y0, (rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind))
+    opts = (rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind)
+    if adjoint == "implicit":
+        eq = _dispatch(jax.lax.stop_gradient(model), y0, opts)
+        dyn, static = eqx.partition(model, eqx.is_inexact_array)
+        y = _attach(static, kind, dyn, jax.lax.stop_gradient(eq.y))
+        eq = eqx.tree_at(lambda e: (e.y, e.nodes), eq, (y, R.node_positions(model, R.split_state(model, y)[0])))
+    else:
+        eq = _dispatch(model, y0, opts)
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
     return eq
