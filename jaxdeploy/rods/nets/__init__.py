@@ -1,0 +1,31 @@
+"""Chebyshev nets on smooth surfaces by the compass method (PHYSICS.md section 6).
+
+``_surfaces``: target surfaces (built-ins and user height functions / parametrisations),
+Gauss curvature; ``_compass``: the construction (:func:`chebyshev_net`); ``_net``: the
+assembled net (joints, elements, grid lines, boundary attachments, flat pattern) and the
+per-cell Hazzidakis check.
+"""
+
+from jaxdeploy.rods.nets._compass import chebyshev_net, step_for_cells
+from jaxdeploy.rods.nets._net import ChebyshevNet, GridLine, cell_angle_defects, cell_curvature
+from jaxdeploy.rods.nets._surfaces import (
+    AbstractSurface,
+    Cylinder,
+    HeightSurface,
+    Paraboloid,
+    ParametricSurface,
+    StereographicCap,
+    area_element,
+    cylinder,
+    ellipsoid_cap,
+    gaussian_curvature,
+    hemisphere,
+    paraboloid,
+    spherical_cap,
+)
+
+__all__ = [
+    "chebyshev_net", "step_for_cells", "ChebyshevNet", "GridLine", "cell_angle_defects", "cell_curvature",
+    "AbstractSurface", "Cylinder", "HeightSurface", "Paraboloid", "ParametricSurface", "StereographicCap",
+    "area_element", "cylinder", "ellipsoid_cap", "gaussian_curvature", "hemisphere", "paraboloid", "spherical_cap",
+]
