@@ -1,0 +1,21 @@
+"""Spatial (3D) Kirchhoff rods: inextensible, unshearable, isotropic bending ``B``, twist ``C``
+(PHYSICS.md section 7), in reduced coordinates (edge frames as Cayley vectors, nodes
+reconstructed: exactly inextensible), networks with ball / scissor / rigid joints, clamped /
+pinned / roller supports, dead point loads, optional gravity and natural curvature.
+
+``_frames``: quaternions and the discrete Darboux vector; ``_model``: unknowns, energies and
+constraints over index arrays; ``_assemble``: index-based specifications -> model;
+``_solve``: KKT Newton (optimistix, lineax), stability, implicit gradients.
+"""
+
+from jaxdeploy.rods.spatial._assemble import TWIST_RATIO, Joint3, Load3, Rod3, Support3, assemble, initial_guess
+from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, frame_from_tangent, qmul, qrotate
+from jaxdeploy.rods.spatial._model import SpatialModel, axial_strain, constraints, energy, frames, nodes
+from jaxdeploy.rods.spatial._solve import Equilibrium3, kkt_residual, solve3, stability3
+
+__all__ = [
+    "TWIST_RATIO", "Joint3", "Load3", "Rod3", "Support3", "assemble", "initial_guess",
+    "cayley", "darboux", "directors", "frame_from_tangent", "qmul", "qrotate",
+    "SpatialModel", "axial_strain", "constraints", "energy", "frames", "nodes",
+    "Equilibrium3", "kkt_residual", "solve3", "stability3",
+]

@@ -1,0 +1,194 @@
+"""The discrete spatial rod network: unknowns, reconstruction, energies and constraints.
+
+Discretisation (reduced coordinates, exactly inextensible and unshearable). Rod ``r`` is a
+chain of straight edges ``e`` of fixed length ``h_e`` whose material frames ``q_e`` (unit
+quaternions) are the unknowns, as Cayley vectors ``phi_e`` relative to the layout frame:
+``q_e = cayley(phi_e) q_ref_e``. Its nodes are ``x_k = x_0 + sum_{e<k} h_e d3(q_e)`` with
+the start ``x_0`` a further unknown, so every edge keeps its length and every tangent is
+the frame's ``d3`` by construction (axial strain zero to rounding; reported).
+
+Elastic energy (PHYSICS.md section 7), a sum over *pairs* of frames ``(a, b)`` at dual length
+``l`` (consecutive edges of a rod, ``l = (h_a + h_b) / 2``; a clamp's fixed frame and its edge,
+``l = h / 2``): ``U = sum (1 / 2 l) [B (k1^2 + k2^2) + C k3^2]`` with ``k = darboux(q_a, q_b) -
+l kappa0`` (rad; ``kappa0`` the natural Darboux vector in material components, 1/m). Gravity
+(declared by a weight per length ``w``, N/m, along -z): ``sum_e w_e h_e z_mid,e``. Dead point
+loads ``F`` at nodes: ``-F . x``. Each term is a small pure function over index arrays.
+
+Constraints ``c(x) = 0`` (Lagrange multipliers in the solve): fixed node components
+(``n . x_k = n . p`` for the fixed directions ``n`` of a support), coinciding nodes (ball,
+scissor and rigid joints), shared normals (scissor: ``d1_A . t_B = d1_B . t_A = 0`` with the
+node's mean tangent ``t`` and mean ``d1`` over its two edges, so both rods' ``d1`` lie along
+the common normal ``t_A x t_B``) and a fixed relative frame (rigid joint: the Darboux
+vector between the two rods' edges keeps its layout value).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, qmul
+
+def ix(t):
+    """Index array from a static (hashable) tuple of ints."""
+    return np.asarray(t, dtype=int).reshape(-1)
+
+
+__all__ = ["SpatialModel", "pair_energy", "gravity_energy", "load_energy", "unpack", "frames", "nodes",
+           "energy", "constraints", "axial_strain"]
+
+
+class SpatialModel(eqx.Module):
+    """Assembled spatial rod network (see module docstring). Built by
+    :func:`jaxdeploy.rods.spatial.assemble`; every number is a leaf (lengths, stiffnesses,
+    loads, support positions: new values do not recompile), index arrays are static."""
+
+    n_rods: int = eqx.field(static=True)
+    n_edges: int = eqx.field(static=True)
+    h: jnp.ndarray  # (E,) edge lengths, m
+    q_ref: jnp.ndarray  # (E, 4) layout frames
+    x0_ref: jnp.ndarray  # (R, 3) layout starts, m
+    fixed_q: jnp.ndarray  # (F, 4) clamp frames
+    # node reconstruction: x_k = x0[rod] + C[hi] - C[lo], C = [0, cumsum(h d3)]
+    node_rod: tuple = eqx.field(static=True)
+    node_lo: tuple = eqx.field(static=True)
+    node_hi: tuple = eqx.field(static=True)
+    edge_lo: tuple = eqx.field(static=True)  # node ids at the two ends of every edge
+    edge_hi: tuple = eqx.field(static=True)
+    # bending / twist pairs over frames [edges; fixed]
+    pair_a: tuple = eqx.field(static=True)
+    pair_b: tuple = eqx.field(static=True)
+    pair_len: jnp.ndarray
+    pair_B: jnp.ndarray
+    pair_C: jnp.ndarray
+    pair_k0: jnp.ndarray | None
+    # effects
+    weight: jnp.ndarray | None  # (E,) N/m along -z; None: no gravity term
+    load_node: tuple = eqx.field(static=True)
+    load_force: jnp.ndarray | None = None
+    # constraints
+    fix_node: tuple = eqx.field(static=True, default=None)
+    fix_dir: jnp.ndarray | None = None
+    fix_val: jnp.ndarray | None = None
+    match_a: tuple = eqx.field(static=True, default=None)
+    match_b: tuple = eqx.field(static=True, default=None)
+    share_a: tuple = eqx.field(static=True, default=None)  # (edges before, edges after) of rod A's node
+    share_b: tuple = eqx.field(static=True, default=None)
+    rigid_a: tuple = eqx.field(static=True, default=None)
+    rigid_b: tuple = eqx.field(static=True, default=None)
+    rigid_k: jnp.ndarray | None = None
+
+    @property
+    def n_x(self) -> int:
+        return 3 * self.n_rods + 3 * self.n_edges
+
+    @property
+    def n_constraints(self) -> int:
+        return (len(self.fix_node) + 3 * len(self.match_a) + 2 * len(self.share_a[0]) + 3 * len(self.rigid_a))
+
+    @property
+    def effects(self) -> tuple:
+        """The declared effects compiled into the energy."""
+        out = ["bending", "twist"]
+        if self.pair_k0 is not None:
+            out.append("natural_curvature")
+        if self.weight is not None:
+            out.append("gravity")
+        if len(self.load_node):
+            out.append("point_loads")
+        return tuple(out)
+
+
+def unpack(model: SpatialModel, x):
+    """``(x0 (R, 3), phi (E, 3))`` from the unknown vector ``x`` (n_x,)."""
+    R = model.n_rods
+    return x[: 3 * R].reshape(R, 3), x[3 * R :].reshape(model.n_edges, 3)
+
+
+def frames(model: SpatialModel, x):
+    """Edge frames ``q (E, 4)``."""
+    _, phi = unpack(model, x)
+    return qmul(cayley(phi), model.q_ref)
+
+
+def nodes(model: SpatialModel, x, q=None):
+    """Node positions (n_nodes, 3), m."""
+    x0, _ = unpack(model, x)
+    if q is None:
+        q = frames(model, x)
+    t = directors(q)[2]
+    C = jnp.concatenate([jnp.zeros((1, 3), t.dtype), jnp.cumsum(model.h[:, None] * t, axis=0)])
+    return x0[ix(model.node_rod)] + C[ix(model.node_hi)] - C[ix(model.node_lo)]
+
+
+def pair_energy(qa, qb, length, B, C, k0=None):
+    """Bending and twist energy (J) of frame pairs (module docstring)."""
+    k = darboux(qa, qb)
+    if k0 is not None:
+        k = k - length[:, None] * k0
+    return jnp.sum((B * (k[:, 0] ** 2 + k[:, 1] ** 2) + C * k[:, 2] ** 2) / (2 * length))
+
+
+def gravity_energy(X, h, weight, node_lo_of_edge, node_hi_of_edge):
+    """``sum w h z_mid`` (J): weight per length ``w`` (N/m) along -z."""
+    zmid = 0.5 * (X[node_lo_of_edge, 2] + X[node_hi_of_edge, 2])
+    return jnp.sum(weight * h * zmid)
+
+
+def load_energy(X, node, force):
+    """Potential of dead point loads, ``-sum F . x`` (J)."""
+    return -jnp.sum(force * X[node])
+
+
+def energy(x, model: SpatialModel):
+    """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced."""
+    q = frames(model, x)
+    allq = jnp.concatenate([q, model.fixed_q])
+    U = pair_energy(allq[ix(model.pair_a)], allq[ix(model.pair_b)], model.pair_len, model.pair_B, model.pair_C,
+                    model.pair_k0)
+    if model.weight is not None or len(model.load_node):
+        X = nodes(model, x, q)
+        if model.weight is not None:
+            U = U + gravity_energy(X, model.h, model.weight, ix(model.edge_lo), ix(model.edge_hi))
+        if len(model.load_node):
+            U = U + load_energy(X, ix(model.load_node), model.load_force)
+    return U
+
+
+def _node_frame(d1, d3, before, after):
+    """Mean ``d1`` and tangent at nodes from the edges before/after (-1: none)."""
+    b = np.asarray(before)
+    a = np.asarray(after)
+    def pick(d, idx):
+        return jnp.where((idx >= 0)[:, None], d[np.maximum(idx, 0)], 0.0)
+    return pick(d1, b) + pick(d1, a), pick(d3, b) + pick(d3, a)
+
+
+def constraints(x, model: SpatialModel):
+    """Constraint residuals ``c(x)`` (m for positions, dimensionless for frames)."""
+    q = frames(model, x)
+    X = nodes(model, x, q)
+    parts = []
+    if len((model.fix_node)):
+        parts.append(jnp.sum(model.fix_dir * X[ix(model.fix_node)], axis=1) - model.fix_val)
+    if len((model.match_a)):
+        parts.append((X[ix(model.match_a)] - X[ix(model.match_b)]).ravel())
+    if len(model.share_a[0]):
+        d1, _, d3 = directors(q)
+        n_a, t_a = _node_frame(d1, d3, *(ix(v) for v in model.share_a))
+        n_b, t_b = _node_frame(d1, d3, *(ix(v) for v in model.share_b))
+        parts.append(jnp.sum(n_a * t_b, axis=1) / jnp.sqrt(jnp.sum(n_a**2, 1) * jnp.sum(t_b**2, 1)))
+        parts.append(jnp.sum(n_b * t_a, axis=1) / jnp.sqrt(jnp.sum(n_b**2, 1) * jnp.sum(t_a**2, 1)))
+    if len((model.rigid_a)):
+        parts.append((darboux(q[ix(model.rigid_a)], q[ix(model.rigid_b)]) - model.rigid_k).ravel())
+    if not parts:
+        return jnp.zeros((0,), x.dtype)
+    return jnp.concatenate(parts)
+
+
+def axial_strain(model: SpatialModel, x):
+    """Largest ``| |x_{k+1} - x_k| / h - 1 |`` over the edges (dimensionless; zero to rounding)."""
+    X = nodes(model, x)
+    return jnp.max(jnp.abs(jnp.linalg.norm(X[ix(model.edge_hi)] - X[ix(model.edge_lo)], axis=1) / model.h - 1.0))
