@@ -6,9 +6,10 @@ The residual (:func:`kkt_residual`) is kept apart from the solver so that a spar
 can replace the dense one: its stencil is the union of the energy pairs (two frames and the
 starts of their rods), the node gathers of the loads and constraints.
 
-The dense solve defaults to ``lineax.SVD()``: the Newton step is the minimum-norm solution,
-so exact symmetries of a scene (a rod pinned at both ends can spin about its chord, a
-torque-free isotropic rod can twist its frames uniformly) need no gauge fixing. Cost
+The dense solve defaults to ``lineax.LU()``. A scene with exact symmetries (a rod pinned at
+both ends can spin about its chord, a torque-free isotropic rod can twist its frames
+uniformly) has a singular KKT matrix: pass ``linear_solver=lineax.SVD()`` (minimum-norm
+Newton steps, no gauge fixing needed; several times slower). Cost
 ``O(n^3)`` per iteration for ``n`` unknowns plus multipliers: the dense path is for small
 networks (hundreds of unknowns).
 """
@@ -60,26 +61,19 @@ class Equilibrium3(eqx.Module):
 
 def stability3(model: SpatialModel, x, lam, tol=1e-8):
     """``(stable, min_eigenvalue)``: the Hessian of the Lagrangian reduced to the tangent space of
-    the constraints (null space of ``dc/dx`` by SVD). Exact symmetries give zero eigenvalues; the
+    the constraints, ``Z^T H Z`` with ``Z`` the last ``n - m`` columns of the complete QR of
+    ``(dc/dx)^T`` (assumes independent constraints). Exact symmetries give zero eigenvalues; the
     verdict is ``min_eigenvalue > -tol * max|eigenvalue|``."""
     H = jax.hessian(lagrangian)(x, lam, model)
     J = jax.jacfwd(constraints)(x, model)
-    nx = x.shape[0]
-    if J.shape[0] == 0:
-        Z = jnp.eye(nx, dtype=x.dtype)
+    m = J.shape[0]
+    if m == 0:
+        Hr = H
     else:
-        _, s, vt = jnp.linalg.svd(J, full_matrices=True)
-        rank = jnp.sum(s > 1e-10 * jnp.max(s))
-        # rows of vt beyond the rank span the null space; mask the others with a large shift
-        mask = jnp.arange(nx) >= rank
-        Z = vt.T
-    Hr = Z.T @ H @ Z
-    if J.shape[0] == 0:
-        ev = jnp.linalg.eigvalsh(Hr)
-    else:
-        big = jnp.max(jnp.abs(Hr)) * 10 + 1.0
-        Hr = jnp.where(mask[:, None] & mask[None, :], Hr, 0.0) + jnp.diag(jnp.where(mask, 0.0, big))
-        ev = jnp.linalg.eigvalsh(Hr)
+        Q, _ = jnp.linalg.qr(J.T, mode="complete")
+        Z = Q[:, m:]
+        Hr = Z.T @ H @ Z
+    ev = jnp.linalg.eigvalsh(0.5 * (Hr + Hr.T))
     lo = ev[0]
     scale = jnp.max(jnp.abs(ev))
     return lo > -tol * scale, lo
@@ -109,7 +103,8 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
 def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps=100,
            linear_solver=None, stability=False) -> Equilibrium3:
     """Equilibrium of ``model`` from ``guess`` (unknowns ``x``, or ``(x, multipliers)``;
-    default: the layout). Jitted; differentiable in every leaf of ``model`` through the implicit
+    default: the layout). ``linear_solver``: a lineax solver for the dense KKT step (default
+    ``LU``; ``SVD`` for scenes with exact symmetries). Jitted; differentiable in every leaf of ``model`` through the implicit
     function theorem. Never raises for non-convergence: read ``converged``."""
     if guess is None:
         guess = initial_guess(model)
@@ -118,5 +113,5 @@ def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps
     else:
         y0 = jnp.concatenate([guess, jnp.zeros(model.n_constraints, guess.dtype)])
     if linear_solver is None:
-        linear_solver = lx.SVD()
+        linear_solver = lx.LU()
     return _solve(model, y0, rtol, atol, max_steps, linear_solver, stability)

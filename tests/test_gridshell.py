@@ -1,0 +1,64 @@
+"""Gridshells from Chebyshev nets: bookkeeping of the builder, and (slow) the deployed
+hemisphere: converged, stable, attachments held, crossing angles near the net's, close to the
+target, no recompilation for new element lengths."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell, with_lengths
+from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells
+from jaxdeploy.rods.spatial import constraints, initial_guess
+
+R = 0.25
+
+
+@pytest.fixture(scope="module")
+def shell():
+    s = hemisphere(R)
+    net = chebyshev_net(s, step_for_cells(s, 3))
+    return s, net, gridshell(net, s, 0.01, segments=2)
+
+
+def test_builder_bookkeeping(shell):
+    s, net, sh = shell
+    m = sh.model
+    assert m.n_rods == net.n_rods and len(sh.joint_nodes) == net.n_joints
+    assert len(sh.element_edges) == net.n_elements
+    # element lengths: interior ones the step, boundary ones the attachment chords
+    np.testing.assert_allclose(np.sort(sh.element_lengths)[-len(net.edges) * 2 // 2 :], net.step, rtol=0, atol=1e-15)
+    assert np.all(sh.element_lengths <= net.step + 1e-15)
+    # the initial guess (the net itself) satisfies every position constraint exactly
+    c = np.asarray(constraints(initial_guess(m), m))
+    n_pos = len(m.fix_node) + 3 * len(m.match_a)
+    assert np.max(np.abs(c[:n_pos])) < 1e-14
+    # scissor normal constraints are only approximately met by the net (d1 = surface normal)
+    assert np.max(np.abs(c[n_pos:])) < 0.2
+    with pytest.raises(ValueError, match="stiffness"):
+        gridshell(net, s, -1.0)
+    with pytest.raises(ValueError, match="ends"):
+        gridshell(net, s, 1.0, ends="glued")
+
+
+@pytest.mark.slow
+def test_deployed_hemisphere(shell, count_compiles):
+    s, net, sh = shell
+    eq = deploy(sh)
+    out = compare_with_target(sh, eq, net, s)
+    assert out["converged"] and out["stable"]
+    assert out["max_attachment_error"] < 1e-12 and out["max_axial_strain"] <= 1e-8
+    assert out["max_crossing_angle_error"] < math.radians(6)
+    assert out["rms_distance"] < 0.03 * R and out["max_distance"] < 0.05 * R
+    assert abs(out["apex_height"] - R) < 0.02 * R
+    L = jnp.asarray(sh.element_lengths)
+    sh1 = with_lengths(sh, L * 1.001)
+    deploy(sh1)
+    with count_compiles() as c:
+        sh2 = with_lengths(sh, L * 0.999)
+        eq2 = deploy(sh2)
+    assert c["n"] == 0 and bool(eq2.converged)
+    # shorter elements pull the dome down (the boundary is fixed)
+    out2 = compare_with_target(sh2, eq2, net, s)
+    assert out2["apex_height"] < out["apex_height"]
