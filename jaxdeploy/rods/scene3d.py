@@ -1,0 +1,332 @@
+"""Spatial scenes: named rods with a 3D layout, supplies, joints, supports and point loads;
+strict JSON save/load; assembly into a :class:`~jaxdeploy.rods.spatial.SpatialModel`.
+
+Conventions (SI units; see :mod:`jaxdeploy.rods.scene` for the planar counterpart):
+
+* An element is a rod through the layout ``points`` (k+1, 3) m: ``k`` sub-elements, straight
+  in the layout, of deployed lengths ``lengths`` (default: the layout distances), all of the
+  element's ``supply`` and stiffness ``law`` (``B = law(P)``, twist ``C = (2/3) B``,
+  PHYSICS.md section 7). ``normal``: layout hint for the material ``d1``; ``curvature``:
+  natural Darboux vector (3,) in material components (1/m; None: not compiled); ``weight``
+  (N/m, along -z; None: no gravity compiled).
+* A point of an element is ``(element name, node)``, ``node`` the index of a layout point.
+* Joints: ``"ball"`` (positions coincide), ``"scissor"`` (two members: positions coincide and
+  the two rods share the joint's normal; only the crossing angle is free), ``"rigid"``
+  (positions coincide, relative frames keep their layout value).
+* Supports: ``"clamped"`` (position; frame with d3 = ``tangent``, d1 = ``normal``),
+  ``"pinned"`` (position), ``"roller"`` (position free along ``axis`` only).
+
+Validation (``ValueError`` before tracing): unique names, existing references, node indices
+in range, scissor joints with two members of different elements, every connected group of
+elements (through joints) holding at least one support.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import equinox as eqx
+import numpy as np
+
+from jaxdeploy import _validate as V
+from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, SpatialModel, Support3, assemble
+from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
+
+__all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d"]
+
+JOINT_KINDS = ("ball", "scissor", "rigid")
+SUPPORT_KINDS = ("clamped", "pinned", "roller")
+
+
+def _name(what, v):
+    if not isinstance(v, str) or not v:
+        raise ValueError(f"{what} must be a non-empty string, got {v!r}")
+    return v
+
+
+def _vec3(what, v, optional=False):
+    if v is None and optional:
+        return None
+    V.finite(what, v)
+    a = np.asarray(v, float)
+    if a.shape != (3,):
+        raise ValueError(f"{what} must be a 3-vector, got {a.tolist()}")
+    return a
+
+
+def _node(what, v):
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+        raise ValueError(f"{what} must be a non-negative integer, got {v!r}")
+    return int(v)
+
+
+class Element3(eqx.Module):
+    name: str = eqx.field(static=True)
+    points: np.ndarray
+    supply: str = eqx.field(static=True)
+    law: AbstractStiffnessLaw
+    lengths: np.ndarray | None
+    normal: np.ndarray
+    curvature: np.ndarray | None
+    weight: float | None
+
+    def __init__(self, name, points, supply, law, lengths=None, normal=(0.0, 0.0, 1.0), curvature=None, weight=None):
+        self.name = _name("Element3.name", name)
+        V.finite(f"element {name!r} points", points)
+        P = np.asarray(points, float)
+        if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
+            raise ValueError(f"element {name!r} points must have shape (k + 1, 3), k >= 1, got {list(P.shape)}")
+        if np.any(np.linalg.norm(np.diff(P, axis=0), axis=1) <= 0):
+            raise ValueError(f"element {name!r} points must be distinct")
+        self.points = P
+        self.supply = _name(f"element {name!r} supply", supply)
+        if not isinstance(law, AbstractStiffnessLaw):
+            raise ValueError(f"element {name!r} law must be a stiffness law, got {law!r}")
+        self.law = law
+        if lengths is not None:
+            V.positive(f"element {name!r} lengths", lengths)
+            lengths = np.broadcast_to(np.asarray(lengths, float), (P.shape[0] - 1,)).copy()
+        self.lengths = lengths
+        self.normal = _vec3(f"element {name!r} normal", normal)
+        self.curvature = _vec3(f"element {name!r} curvature", curvature, optional=True)
+        if weight is not None:
+            V.nonnegative(f"element {name!r} weight", weight)
+            weight = float(weight)
+        self.weight = weight
+
+
+class Supply3(eqx.Module):
+    name: str = eqx.field(static=True)
+    pressure: float
+
+    def __init__(self, name, pressure):
+        self.name = _name("Supply3.name", name)
+        V.finite(f"supply {name!r} pressure", pressure)
+        self.pressure = float(pressure)
+
+
+class JointSpec3(eqx.Module):
+    name: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    members: tuple = eqx.field(static=True)
+
+    def __init__(self, name, kind, members):
+        self.name = _name("joint name", name)
+        V.one_of(f"joint {name!r} kind", kind, JOINT_KINDS)
+        self.kind = kind
+        if not isinstance(members, (list, tuple)) or len(members) < 2:
+            raise ValueError(f"joint {name!r} members must list at least two (element, node) pairs, got {members!r}")
+        mem = []
+        for m in members:
+            if not isinstance(m, (list, tuple)) or len(m) != 2:
+                raise ValueError(f"joint {name!r} member must be (element, node), got {m!r}")
+            mem.append((_name(f"joint {name!r} member element", m[0]), _node(f"joint {name!r} member node", m[1])))
+        if kind == "scissor" and (len(mem) != 2 or mem[0][0] == mem[1][0]):
+            raise ValueError(f"joint {name!r} (scissor) members must be two points of different elements, got {mem}")
+        self.members = tuple(mem)
+
+
+class SupportSpec3(eqx.Module):
+    name: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    element: str = eqx.field(static=True)
+    node: int = eqx.field(static=True)
+    position: np.ndarray
+    tangent: np.ndarray | None
+    normal: np.ndarray | None
+    axis: np.ndarray | None
+
+    def __init__(self, name, kind, element, node, position, tangent=None, normal=None, axis=None):
+        self.name = _name("support name", name)
+        V.one_of(f"support {name!r} kind", kind, SUPPORT_KINDS)
+        self.kind = kind
+        self.element = _name(f"support {name!r} element", element)
+        self.node = _node(f"support {name!r} node", node)
+        self.position = _vec3(f"support {name!r} position", position)
+        self.tangent = _vec3(f"support {name!r} tangent", tangent, optional=True)
+        self.normal = _vec3(f"support {name!r} normal", normal, optional=True)
+        self.axis = _vec3(f"support {name!r} axis", axis, optional=True)
+        if kind == "clamped" and self.tangent is None:
+            raise ValueError(f"support {name!r} (clamped) needs a tangent")
+        if kind == "roller" and self.axis is None:
+            raise ValueError(f"support {name!r} (roller) needs an axis")
+
+
+class LoadSpec3(eqx.Module):
+    name: str = eqx.field(static=True)
+    element: str = eqx.field(static=True)
+    node: int = eqx.field(static=True)
+    force: np.ndarray
+
+    def __init__(self, name, element, node, force):
+        self.name = _name("load name", name)
+        self.element = _name(f"load {name!r} element", element)
+        self.node = _node(f"load {name!r} node", node)
+        self.force = _vec3(f"load {name!r} force", force)
+
+
+_FIELDS = {
+    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight")),
+    "supplies": (Supply3, ("name", "pressure"), ()),
+    "joints": (JointSpec3, ("name", "kind", "members"), ()),
+    "supports": (SupportSpec3, ("name", "kind", "element", "node", "position"), ("tangent", "normal", "axis")),
+    "loads": (LoadSpec3, ("name", "element", "node", "force"), ()),
+}
+
+
+class Scene3D(eqx.Module):
+    """A validated spatial scene (module docstring)."""
+
+    elements: tuple
+    supplies: tuple
+    joints: tuple
+    supports: tuple
+    loads: tuple
+
+    def __init__(self, elements, supplies, joints=(), supports=(), loads=()):
+        self.elements, self.supplies = tuple(elements), tuple(supplies)
+        self.joints, self.supports, self.loads = tuple(joints), tuple(supports), tuple(loads)
+        _check(self)
+
+    def to_dict(self) -> dict:
+        fl = lambda x: None if x is None else np.asarray(x, float).tolist()  # noqa: E731
+        els = []
+        for e in self.elements:
+            d = {"name": e.name, "points": fl(e.points), "supply": e.supply, "law": law_to_dict(e.law),
+                 "normal": fl(e.normal)}
+            for k in ("lengths", "curvature", "weight"):
+                if getattr(e, k) is not None:
+                    d[k] = fl(getattr(e, k))
+            els.append(d)
+        sup = []
+        for s in self.supports:
+            d = {"name": s.name, "kind": s.kind, "element": s.element, "node": s.node, "position": fl(s.position)}
+            for k in ("tangent", "normal", "axis"):
+                if getattr(s, k) is not None:
+                    d[k] = fl(getattr(s, k))
+            sup.append(d)
+        return {
+            "elements": els,
+            "supplies": [{"name": s.name, "pressure": s.pressure} for s in self.supplies],
+            "joints": [{"name": j.name, "kind": j.kind, "members": [list(m) for m in j.members]} for j in self.joints],
+            "supports": sup,
+            "loads": [{"name": ld.name, "element": ld.element, "node": ld.node, "force": fl(ld.force)}
+                      for ld in self.loads],
+        }
+
+    def save(self, path) -> None:
+        with open(path, "w") as fh:
+            json.dump(self.to_dict(), fh, indent=2, allow_nan=False)
+
+    @classmethod
+    def from_dict(cls, d) -> "Scene3D":
+        if not isinstance(d, dict):
+            raise ValueError(f"scene must be a JSON object, got {type(d).__name__}")
+        extra = set(d) - set(_FIELDS)
+        if extra:
+            raise ValueError(f"scene has unknown sections {sorted(extra)}; allowed {sorted(_FIELDS)}")
+        for req in ("elements", "supplies"):
+            if req not in d:
+                raise ValueError(f"scene is missing the section {req!r}")
+        built = {}
+        for section, (klass, required, optional) in _FIELDS.items():
+            items = d.get(section, [])
+            if not isinstance(items, list):
+                raise ValueError(f"scene section {section!r} must be a list, got {type(items).__name__}")
+            out = []
+            for i, it in enumerate(items):
+                where = f"{section}[{i}]"
+                if not isinstance(it, dict):
+                    raise ValueError(f"{where} must be an object, got {it!r}")
+                unknown = set(it) - set(required) - set(optional)
+                if unknown:
+                    raise ValueError(f"{where} has unknown fields {sorted(unknown)}; allowed {list(required + optional)}")
+                missing = [k for k in required if k not in it]
+                if missing:
+                    raise ValueError(f"{where} is missing fields {missing}")
+                kw = dict(it)
+                if section == "elements":
+                    kw["law"] = law_from_dict(kw["law"], f"{where}.law")
+                out.append(klass(**kw))
+            built[section] = out
+        return cls(**built)
+
+    @classmethod
+    def load(cls, path) -> "Scene3D":
+        if not os.path.exists(path):
+            raise ValueError(f"scene file {str(path)!r} does not exist")
+        with open(path) as fh:
+            text = fh.read()
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"scene file {str(path)!r} is not valid JSON: {err}") from err
+        return cls.from_dict(d)
+
+
+def _check(s: Scene3D) -> None:
+    for label, items in (("element", s.elements), ("supply", s.supplies), ("joint", s.joints),
+                         ("support", s.supports), ("load", s.loads)):
+        names = [it.name for it in items]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"duplicate {label} names {sorted(dup)}; names must be unique")
+    if not s.elements:
+        raise ValueError("scene must have at least one element")
+    els = {e.name: e for e in s.elements}
+    sups = {p.name for p in s.supplies}
+    for e in s.elements:
+        if e.supply not in sups:
+            raise ValueError(f"element {e.name!r} supply {e.supply!r} is not a supply of the scene ({sorted(sups)})")
+
+    def ref(where, el, node):
+        if el not in els:
+            raise ValueError(f"{where} refers to unknown element {el!r}; elements are {sorted(els)}")
+        k = els[el].points.shape[0] - 1
+        if node > k:
+            raise ValueError(f"{where} node {node} is out of range [0, {k}] of element {el!r}")
+
+    for j in s.joints:
+        for el, node in j.members:
+            ref(f"joint {j.name!r}", el, node)
+    for p in s.supports:
+        ref(f"support {p.name!r}", p.element, p.node)
+    for ld in s.loads:
+        ref(f"load {ld.name!r}", ld.element, ld.node)
+    # every connected group needs a support
+    parent = {n: n for n in els}
+
+    def find(n):
+        while parent[n] != n:
+            parent[n] = parent[parent[n]]
+            n = parent[n]
+        return n
+
+    for j in s.joints:
+        r = find(j.members[0][0])
+        for el, _ in j.members[1:]:
+            parent[find(el)] = r
+    held = {find(p.element) for p in s.supports}
+    free = sorted({n for n in els if find(n) not in held})
+    if free:
+        raise ValueError(f"elements {free} belong to a group with no support: add a support or a joint")
+
+
+def assemble_scene3d(scene: Scene3D, segments: int = 4) -> SpatialModel:
+    """The :class:`SpatialModel` of ``scene`` with ``segments`` edges per sub-element."""
+    if not isinstance(scene, Scene3D):
+        raise ValueError(f"scene must be a Scene3D, got {scene!r}")
+    idx = {e.name: i for i, e in enumerate(scene.elements)}
+    P = {p.name: p.pressure for p in scene.supplies}
+    rods = []
+    for e in scene.elements:
+        B = float(e.law(P[e.supply]))
+        V.positive(f"element {e.name!r} stiffness B(P)", B)
+        rods.append(Rod3(e.points, B, lengths=e.lengths, normal=e.normal, kappa0=e.curvature,
+                         weight=e.weight))
+    sup = [Support3(p.kind, idx[p.element], p.node, p.position, tangent=p.tangent, normal=p.normal, axis=p.axis)
+           for p in scene.supports]
+    jts = [Joint3(j.kind, tuple((idx[el], node) for el, node in j.members)) for j in scene.joints]
+    lds = [Load3(idx[ld.element], ld.node, ld.force) for ld in scene.loads]
+    return assemble(rods, sup, jts, lds, segments=segments)
