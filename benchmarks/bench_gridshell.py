@@ -1,0 +1,83 @@
+"""Gridshell benchmark: hemisphere (R = 0.25 m) Chebyshev-net gridshells, N net steps from the
+apex to the equator, 2 edges per element; the dense KKT Newton (LU) of jaxdeploy.rods.spatial.
+
+Prints, per N: unknowns (+ multipliers), first-call (compile + solve) and warm solve times,
+the gradient of the apex height with respect to all element lengths (implicit adjoint) in
+units of warm solves, and for small N the baseline a researcher would write: the same
+discrete energy and constraints minimised by ``scipy.optimize.minimize(method="SLSQP")``
+with jitted energy/constraint values and gradients, started from the same net.
+
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 4 6 8)
+
+Timings are wall clock on a shared machine: noisy.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxdeploy.rods.gridshell import deploy, gridshell, with_lengths  # noqa: E402
+from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells  # noqa: E402
+from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E402
+
+R = 0.25
+
+
+def _t(f, *a):
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(f(*a))
+    return out, time.perf_counter() - t0
+
+
+def scipy_baseline(shell):
+    from scipy.optimize import minimize
+
+    m = shell.model
+    E = jax.jit(lambda x: energy(x, m))
+    gE = jax.jit(jax.grad(lambda x: energy(x, m)))
+    c = jax.jit(lambda x: constraints(x, m))
+    jc = jax.jit(jax.jacfwd(lambda x: constraints(x, m)))
+    x0 = np.asarray(initial_guess(m))
+    E(x0), gE(x0), c(x0), jc(x0)  # compile outside the timing
+    t0 = time.perf_counter()
+    res = minimize(lambda x: float(E(x)), x0, jac=lambda x: np.asarray(gE(x)), method="SLSQP",
+                   constraints=[{"type": "eq", "fun": lambda x: np.asarray(c(x)), "jac": lambda x: np.asarray(jc(x))}],
+                   options={"maxiter": 500, "ftol": 1e-14})
+    return time.perf_counter() - t0, res.success, float(E(res.x))
+
+
+def main(Ns):
+    s = hemisphere(R)
+    print("N  unknowns  first_s  warm_s  grad_s  grad/solve  converged  scipy_SLSQP_s  ratio")
+    for N in Ns:
+        net = chebyshev_net(s, step_for_cells(s, N))
+        sh = gridshell(net, s, 0.01, segments=2)
+        n = sh.model.n_x + sh.model.n_constraints
+        eq, first = _t(lambda: deploy(sh, stability=False))
+        eq, warm = _t(lambda: deploy(sh, stability=False))
+        L = jnp.asarray(sh.element_lengths)
+        apex = sh.joint_nodes[[k for k, ij in enumerate(net.index) if ij[0] == 0 and ij[1] == 0][0]][0]
+
+        def apex_z(L):
+            return deploy(with_lengths(sh, L), stability=False).nodes[apex, 2]
+
+        g = jax.jit(jax.grad(apex_z))
+        _t(g, L)
+        _, gt = _t(g, L * 1.0)
+        line = f"{N:<3}{n:>9}{first:>9.2f}{warm:>8.3f}{gt:>8.3f}{gt / warm:>12.2f}{bool(eq.converged)!s:>11}"
+        if N <= 6:
+            st, ok, e = scipy_baseline(sh)
+            line += f"{st:>15.2f}{st / warm:>7.1f}  (SLSQP success={ok}, energy {e:.4g} vs {float(eq.energy):.4g} J)"
+        print(line, flush=True)
+
+
+if __name__ == "__main__":
+    main([int(a) for a in sys.argv[1:]] or [4, 6, 8])

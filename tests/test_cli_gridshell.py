@@ -1,0 +1,32 @@
+"""``jaxdeploy gridshell``: error paths (fast) and the JSON of the issue (slow)."""
+
+import json
+
+import pytest
+
+from jaxdeploy.apps.cli import main
+
+
+def test_rejects_bad_options(capsys):
+    assert main(["gridshell", "--cells", "1", "--no-plot"]) == 2
+    assert "cells" in capsys.readouterr().err
+    assert main(["gridshell", "--design", "--no-plot"]) == 2
+    assert "--design" in capsys.readouterr().err
+    assert main(["gridshell", "--radius", "-1", "--cells", "2", "--no-plot"]) == 2
+    assert "radius" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_json_output(capsys, tmp_path):
+    assert main(["gridshell", "--cells", "2", "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    net, dep = out["net"], out["deployed"]
+    for k in ("cells", "step", "n_rods", "n_joints", "n_elements", "axis_half_extent", "diagonal_half_extent",
+              "min_crossing_angle_deg", "max_crossing_angle_deg"):
+        assert k in net
+    for k in ("converged", "stable", "apex_height", "rms_distance", "max_distance", "max_axial_strain",
+              "solve_seconds"):
+        assert k in dep
+    assert dep["converged"] and dep["max_axial_strain"] <= 1e-8
+    assert abs(net["step"] - 3.141592653589793 * 0.25 / 4) < 1e-12
+    assert len(out["figures"]) == 3 and (tmp_path / "gridshell.json").exists()
