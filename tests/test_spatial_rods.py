@@ -71,6 +71,7 @@ def test_cantilever_matches_bisshopp_drucker(cant16, count_compiles):
     assert abs(float(eq1.nodes[-1, 0]) - x1) < 6e-4 and abs(-float(eq1.nodes[-1, 2]) - d1) < 6e-4
 
 
+@pytest.mark.slow
 def test_gradient_matches_finite_differences(cant16):
     def tip_drop(P, scale):
         m = _set_load(cant16, P)
