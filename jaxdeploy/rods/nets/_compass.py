@@ -178,21 +178,30 @@ def _check_smooth(surface, uv, where):
         )
 
 
-def _check_kinks(surface, uv_cells, h, tol=0.1):
-    """Central differences of half-width ``h`` (n, 2) at cell centres against autodiff."""
+def _check_kinks(surface, uv_cells, h, tol=0.05):
+    """Kink detector at cell centres: the central difference of half-width ``h`` (n, 2) against
+    autodiff. A smooth surface's error falls like ``h^2`` (a quarter at ``h / 2``); a kink inside
+    the stencil gives an error that does not fall. Flagged: error > ``tol`` (relative) at ``h``
+    and still more than half of it at ``h / 2``. A heuristic: a kink that sits between the
+    stencils of both widths at every sample escapes it."""
     c = jnp.asarray(uv_cells, float)
     h = jnp.asarray(h, float)
     J = np.asarray(tangents(surface, c)[1])
-    for k in range(2):
-        e = jnp.zeros_like(c).at[:, k].set(h[:, k])
-        fd = np.asarray((points(surface, c + e) - points(surface, c - e)) / (2 * h[:, k : k + 1]))
+
+    def err(k, w):
+        e = jnp.zeros_like(c).at[:, k].set(w[:, k])
+        fd = np.asarray((points(surface, c + e) - points(surface, c - e)) / (2 * w[:, k : k + 1]))
         ad = J[:, :, k]
-        err = np.linalg.norm(fd - ad, axis=1) / np.maximum(np.linalg.norm(ad, axis=1), 1e-300)
-        if np.any(~np.isfinite(err)) or np.any(err > tol):
-            i = int(np.argmax(np.where(np.isfinite(err), err, np.inf)))
+        return np.linalg.norm(fd - ad, axis=1) / np.maximum(np.linalg.norm(ad, axis=1), 1e-300)
+
+    for k in range(2):
+        e1, e2 = err(k, h), err(k, 0.5 * h)
+        bad = ~np.isfinite(e1) | ~np.isfinite(e2) | ((e1 > tol) & (e2 > 0.5 * e1))
+        if np.any(bad):
+            i = int(np.argmax(bad))
             raise ValueError(
                 f"surface is not smooth near uv = {np.asarray(c[i]).tolist()}: its derivative along parameter "
-                f"{'uv'[k]} jumps (central difference and autodiff differ by {100 * err[i]:.1f} %)"
+                f"{'uv'[k]} jumps (central difference and autodiff differ by {100 * e1[i]:.1f} %)"
             )
 
 
