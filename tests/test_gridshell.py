@@ -62,3 +62,16 @@ def test_deployed_hemisphere(shell, count_compiles):
     # shorter elements pull the dome down (the boundary is fixed)
     out2 = compare_with_target(sh2, eq2, net, s)
     assert out2["apex_height"] < out["apex_height"]
+
+
+def test_distance_to_surface_is_exact_on_the_sphere():
+    from jaxdeploy.rods.gridshell import distance_to_surface
+
+    s = hemisphere(R)
+    rng = np.random.default_rng(0)
+    uv = rng.uniform(-0.9, 0.9, (20, 2))
+    X = np.stack([np.asarray(s.point(jnp.asarray(u))) for u in uv])
+    P = X * (1 + rng.uniform(-0.05, 0.05, (20, 1)))  # radial offsets: distance = | |P| - R |
+    d, ok = distance_to_surface(s, jnp.asarray(P), jnp.asarray(uv + rng.uniform(-0.2, 0.2, (20, 2))))
+    assert bool(np.all(np.asarray(ok)))
+    np.testing.assert_allclose(np.asarray(d), np.abs(np.linalg.norm(P, axis=1) - R), atol=1e-14)

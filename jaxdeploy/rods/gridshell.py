@@ -133,21 +133,20 @@ def deploy(shell: Gridshell, *, stability=True, **kw):
     return solve3(shell.model, stability=stability, **kw)
 
 
-def _proj_residual(uv, args):
+def _offset(uv, args):
     surface, p = args
-    X = surface.point(uv)
-    J = jax.jacfwd(surface.point)(uv)
-    return J.T @ (X - p)
+    return surface.point(uv) - p
 
 
 @eqx.filter_jit
 def distance_to_surface(surface: AbstractSurface, points, uv_guess):
-    """Distance (m) of ``points`` (n, 3) to the surface: the closest-point condition
-    ``X_uv^T (X(uv) - p) = 0`` by Newton from ``uv_guess`` (n, 2). Returns ``(distance, ok)``."""
+    """Distance (m) of ``points`` (n, 3) to the surface: ``min_uv |X(uv) - p|`` by
+    Levenberg-Marquardt (optimistix, robust from a rough guess) from ``uv_guess`` (n, 2).
+    Returns ``(distance, ok)``; differentiable in ``points`` (implicit adjoint)."""
 
     def one(p, uv0):
-        sol = optx.root_find(_proj_residual, optx.Newton(rtol=1e-12, atol=1e-14), uv0, args=(surface, p),
-                             max_steps=50, throw=False)
+        sol = optx.least_squares(_offset, optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12), uv0, args=(surface, p),
+                                 max_steps=200, throw=False)
         d = jnp.linalg.norm(surface.point(sol.value) - p)
         return d, sol.result == optx.RESULTS.successful
 

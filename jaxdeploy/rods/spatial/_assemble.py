@@ -10,14 +10,12 @@ Points of a rod are named by their layout index ``node`` (element ends, 0 .. n_e
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.spatial._frames import darboux, frame_from_tangent, qmul
+from jaxdeploy.rods.spatial._frames import darboux, frame_from_tangent
 from jaxdeploy.rods.spatial._model import SpatialModel
 
 __all__ = ["Rod3", "Support3", "Joint3", "Load3", "assemble", "TWIST_RATIO"]
@@ -274,5 +272,3 @@ def initial_guess(model: SpatialModel):
     """The layout: starts at the first layout points, frames at the layout frames."""
     return jnp.concatenate([model.x0_ref.ravel(), jnp.zeros(3 * model.n_edges, model.h.dtype)])
 
-
-_ = (math, qmul)

@@ -25,7 +25,6 @@ vector between the two rods' edges keeps its layout value).
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
