@@ -37,8 +37,8 @@ class CorrectionResult(eqx.Module):
 def _objective(p, shell, surface, uv_guess, reg):
     L0 = jnp.asarray(shell.element_lengths)
     eq = deploy(with_lengths(shell, L0 * jnp.exp(p)), stability=False)
-    d, _ = distance_to_surface(surface, eq.nodes, uv_guess)
-    return jnp.mean(d**2) + reg * jnp.mean(p**2), (eq.converged, jnp.sqrt(jnp.mean(d**2)))
+    d2, _ = distance_to_surface(surface, eq.nodes, jax.lax.stop_gradient(uv_guess), squared=True)
+    return jnp.mean(d2) + reg * jnp.mean(p**2), (eq.converged, jnp.sqrt(jnp.mean(d2)))
 
 
 _value_and_grad = eqx.filter_jit(jax.value_and_grad(_objective, has_aux=True))

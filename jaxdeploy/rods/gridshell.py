@@ -139,16 +139,18 @@ def _offset(uv, args):
 
 
 @eqx.filter_jit
-def distance_to_surface(surface: AbstractSurface, points, uv_guess):
+def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: bool = False):
     """Distance (m) of ``points`` (n, 3) to the surface: ``min_uv |X(uv) - p|`` by
     Levenberg-Marquardt (optimistix, robust from a rough guess) from ``uv_guess`` (n, 2).
-    Returns ``(distance, ok)``; differentiable in ``points`` (implicit adjoint)."""
+    Returns ``(distance, ok)``, or the squared distance (m^2) with ``squared=True`` (the
+    form to differentiate: smooth where a point lies on the surface). Differentiable in
+    ``points`` (implicit adjoint)."""
 
     def one(p, uv0):
         sol = optx.least_squares(_offset, optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12), uv0, args=(surface, p),
                                  max_steps=200, throw=False)
-        d = jnp.linalg.norm(surface.point(sol.value) - p)
-        return d, sol.result == optx.RESULTS.successful
+        d2 = jnp.sum((surface.point(sol.value) - p) ** 2)
+        return (d2 if squared else jnp.sqrt(d2)), sol.result == optx.RESULTS.successful
 
     return jax.vmap(one)(points, uv_guess)
 
