@@ -10,8 +10,8 @@ from jaxdeploy.apps.cli import main
 def test_rejects_bad_options(capsys):
     assert main(["gridshell", "--cells", "1", "--no-plot"]) == 2
     assert "cells" in capsys.readouterr().err
-    assert main(["gridshell", "--design", "--no-plot"]) == 2
-    assert "--design" in capsys.readouterr().err
+    assert main(["gridshell", "--design", "--iterations", "0", "--no-plot"]) == 2
+    assert "iterations" in capsys.readouterr().err
     assert main(["gridshell", "--radius", "-1", "--cells", "2", "--no-plot"]) == 2
     assert "radius" in capsys.readouterr().err
 
@@ -30,3 +30,16 @@ def test_json_output(capsys, tmp_path):
     assert dep["converged"] and dep["max_axial_strain"] <= 1e-8
     assert abs(net["step"] - 3.141592653589793 * 0.25 / 4) < 1e-12
     assert len(out["figures"]) == 3 and (tmp_path / "gridshell.json").exists()
+
+
+@pytest.mark.slow
+def test_design_improves_on_the_chebyshev_lengths():
+    from jaxdeploy.design.gridshell import correct_lengths
+    from jaxdeploy.rods.gridshell import gridshell
+    from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells
+
+    s = hemisphere(0.25)
+    net = chebyshev_net(s, step_for_cells(s, 3))
+    r = correct_lengths(gridshell(net, s, 0.01), net, s, iterations=4)
+    assert r.converged and r.rms_distance_after < 0.8 * r.rms_distance_before
+    assert all(b < a for a, b in zip(r.history, r.history[1:]))

@@ -58,12 +58,25 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
 
 
 def _gridshell(args) -> int:
-    if args.design:
-        raise ValueError("--design (correction of the element lengths) is not implemented yet")
     if args.cells < 2:
         raise ValueError(f"cells must be an integer >= 2, got {args.cells}")
+    if args.iterations < 1:
+        raise ValueError(f"iterations must be an integer >= 1, got {args.iterations}")
     net, shell, eq, out = run_gridshell(args.surface, args.radius, args.cells, args.height, args.pressure,
                                         args.segments)
+    if args.design:
+        from jaxdeploy.design.gridshell import correct_lengths
+        from jaxdeploy.rods.nets import hemisphere, paraboloid, spherical_cap
+
+        s = {"hemisphere": lambda: hemisphere(args.radius),
+             "cap": lambda: spherical_cap(args.radius, args.radius if args.height is None else args.height),
+             "paraboloid": lambda: paraboloid(args.radius, 0.5 * args.radius if args.height is None else args.height),
+             }[args.surface]()
+        r = correct_lengths(shell, net, s, iterations=args.iterations)
+        out["design"] = {"rms_distance_before": r.rms_distance_before, "rms_distance_after": r.rms_distance_after,
+                         "iterations": r.iterations, "converged": r.converged,
+                         "seconds_per_iteration": r.seconds_per_iteration,
+                         "max_length_change": float(abs(r.lengths / shell.element_lengths - 1).max())}
     if not args.no_plot:
         from jaxdeploy.apps.plot.gridshell import plot_crossing_angles, plot_deployed, plot_flat_pattern
 
@@ -83,6 +96,10 @@ def _gridshell(args) -> int:
               f"crossing angles {n['min_crossing_angle_deg']:.1f}..{n['max_crossing_angle_deg']:.1f} deg")
         print(f"deployed: converged={d['converged']} stable={d['stable']} apex {d['apex_height']:.4g} m, "
               f"RMS distance {d['rms_distance']:.3g} m, max {d['max_distance']:.3g} m, solve {d['solve_seconds']:.2f} s")
+        if "design" in out:
+            g = out["design"]
+            print(f"design: RMS distance {g['rms_distance_before']:.3g} -> {g['rms_distance_after']:.3g} m "
+                  f"in {g['iterations']} iterations")
     return 0 if out["deployed"]["converged"] else 1
 
 
@@ -94,7 +111,8 @@ def register(subparsers) -> None:
     p.add_argument("--cells", type=int, default=8, help="net steps from the apex to the boundary along a generator")
     p.add_argument("--pressure", type=float, default=5e4, help="supply pressure, Pa (sets B_eq(P))")
     p.add_argument("--segments", type=int, default=2, help="edges per element (error ~ segments^-2)")
-    p.add_argument("--design", action="store_true", help="correction design of the element lengths (not yet)")
+    p.add_argument("--design", action="store_true", help="correct the element lengths towards the target (Adam)")
+    p.add_argument("--iterations", type=int, default=10, help="correction design iterations")
     p.add_argument("--out", default="out/gridshell", help="figure folder")
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print JSON")
