@@ -7,7 +7,7 @@ units of warm solves, and for small N the baseline a researcher would write: the
 discrete energy and constraints minimised by ``scipy.optimize.minimize(method="SLSQP")``
 with jitted energy/constraint values and gradients, started from the same net.
 
-    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 4 6 8)
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 2 3 4 6 8)
 
 Timings are wall clock on a shared machine: noisy.
 """
@@ -29,6 +29,7 @@ from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells  # noq
 from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E402
 
 R = 0.25
+SCIPY_MAX_N = 3  # SLSQP's dense QP on ~10^3 variables runs for many minutes beyond this
 
 
 def _t(f, *a):
@@ -50,7 +51,7 @@ def scipy_baseline(shell):
     t0 = time.perf_counter()
     res = minimize(lambda x: float(E(x)), x0, jac=lambda x: np.asarray(gE(x)), method="SLSQP",
                    constraints=[{"type": "eq", "fun": lambda x: np.asarray(c(x)), "jac": lambda x: np.asarray(jc(x))}],
-                   options={"maxiter": 500, "ftol": 1e-14})
+                   options={"maxiter": 300, "ftol": 1e-14})
     return time.perf_counter() - t0, res.success, float(E(res.x))
 
 
@@ -72,12 +73,12 @@ def main(Ns):
         g = jax.jit(jax.grad(apex_z))
         _t(g, L)
         _, gt = _t(g, L * 1.0)
-        line = f"{N:<3}{n:>9}{first:>9.2f}{warm:>8.3f}{gt:>8.3f}{gt / warm:>12.2f}{bool(eq.converged)!s:>11}"
-        if N <= 6:
+        print(f"{N:<3}{n:>9}{first:>9.2f}{warm:>8.3f}{gt:>8.3f}{gt / warm:>12.2f}{bool(eq.converged)!s:>11}", flush=True)
+        if N <= SCIPY_MAX_N:
             st, ok, e = scipy_baseline(sh)
-            line += f"{st:>15.2f}{st / warm:>7.1f}  (SLSQP success={ok}, energy {e:.4g} vs {float(eq.energy):.4g} J)"
-        print(line, flush=True)
+            print(f"   scipy SLSQP: {st:.2f} s = {st / warm:.1f} x the warm Newton solve (success={ok}, "
+                  f"energy {e:.6g} vs {float(eq.energy):.6g} J)", flush=True)
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [4, 6, 8])
+    main([int(a) for a in sys.argv[1:]] or [2, 3, 4, 6, 8])
