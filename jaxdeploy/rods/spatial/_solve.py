@@ -43,7 +43,7 @@ def kkt_residual(y, model: SpatialModel):
 class Equilibrium3(eqx.Module):
     """A solve's outcome: ``x`` (unknowns), ``multipliers``, ``nodes`` (n, 3) m, ``frames``
     (E, 4), ``energy`` J, ``converged`` (Newton succeeded and the residual is finite and small),
-    ``residual`` (max-norm), ``steps``, ``max_axial_strain``, and when asked ``stable`` and
+    ``residual`` (max-norm), ``steps`` (Newton plus any Levenberg-Marquardt fallback steps), ``max_axial_strain``, and when asked ``stable`` and
     ``min_eigenvalue`` (of the reduced Hessian, J per unit of the unknowns)."""
 
     x: jnp.ndarray
@@ -85,18 +85,32 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
         kkt_residual, optx.Newton(rtol=rtol, atol=atol, linear_solver=linear_solver), y0, args=model,
         max_steps=max_steps, throw=False,
     )
-    y = sol.value
+    newton_ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
+
+    # Fallback when Newton fails (an undamped step through a near-singular KKT matrix, e.g. at
+    # a symmetric configuration): Levenberg-Marquardt on |r|^2 from the same guess, damped and
+    # still quadratically convergent at a regular root. Runs only when needed (lax.cond).
+    def fallback(_):
+        lm = optx.least_squares(
+            kkt_residual, optx.LevenbergMarquardt(rtol=rtol, atol=atol), y0, args=model,
+            max_steps=4 * max_steps, throw=False,
+        )
+        return lm.value, lm.result == optx.RESULTS.successful, lm.stats["num_steps"]
+
+    y, lm_ok, lm_steps = jax.lax.cond(newton_ok, lambda _: (sol.value, jnp.array(True), sol.stats["num_steps"] * 0),
+                                      fallback, None)
     nx = model.n_x
     x, lam = y[:nx], y[nx:]
     r = kkt_residual(y, model)
     res = jnp.max(jnp.abs(r)) if r.size else jnp.zeros(())
     q = frames(model, x)
-    ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(y)) & jnp.isfinite(res)
+    tol = 1e3 * (atol + rtol * jnp.max(jnp.abs(y)))
+    ok = (newton_ok | (lm_ok & (res < tol))) & jnp.all(jnp.isfinite(y)) & jnp.isfinite(res)
     stable = lo = None
     if stability:
         stable, lo = stability3(model, jax.lax.stop_gradient(x), jax.lax.stop_gradient(lam))
     return Equilibrium3(x=x, multipliers=lam, nodes=nodes(model, x, q), frames=q, energy=energy(x, model),
-                        converged=ok, residual=res, steps=sol.stats["num_steps"],
+                        converged=ok, residual=res, steps=sol.stats["num_steps"] + lm_steps,
                         max_axial_strain=axial_strain(model, x), stable=stable, min_eigenvalue=lo)
 
 
