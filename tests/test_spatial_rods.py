@@ -11,6 +11,7 @@ Closed forms used:
 """
 
 import math
+import warnings
 
 import equinox as eqx
 import jax
@@ -18,7 +19,7 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 import pytest
-from scipy.integrate import quad
+from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
 from jaxdeploy.rods.scenes.elastica import pinned_elastica_closed_form
@@ -32,7 +33,9 @@ def _I(phi, fn):
         if phi - t > 1e-9:
             return fn(t) * math.sqrt((phi - t) / (math.sin(phi) - math.sin(t)))
         return fn(t) / math.sqrt(math.cos(phi))
-    return quad(g, 0, phi, weight="alg", wvar=(0, -0.5), epsabs=1e-13, epsrel=1e-12, limit=500)[0]
+    with warnings.catch_warnings():  # quadpack flags roundoff at the requested 1e-12: accurate anyway
+        warnings.simplefilter("ignore", IntegrationWarning)
+        return quad(g, 0, phi, weight="alg", wvar=(0, -0.5), epsabs=1e-13, epsrel=1e-12, limit=500)[0]
 
 
 def cantilever_closed_form(P):
