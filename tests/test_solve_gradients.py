@@ -84,7 +84,7 @@ def test_no_recompilation_when_values_change(frame, count_compiles):
         m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, jnp.asarray(P))
         return eqx.tree_at(lambda m: m.scene.elements[0].length, m, jnp.asarray(0.15 + P * 1e-6))
 
-    assert bool(S.solve(new_values(1e4), stability=False).converged)  # compiles (and the eager ops above)
+    assert bool(S.solve(new_values(8e4), stability=False).converged)  # compiles (and the eager ops above)
     with count_compiles() as same:
         for P in (3e4, 6e4, 9e4):
             assert bool(S.solve(new_values(P), stability=False).converged)
