@@ -90,6 +90,7 @@ nav:
       - Physics: api/physics.md
       - Inflation: api/inflation.md
       - Rods: api/rods.md
+      - Sparse core, 3D rods, gridshells: api/rods3d.md
       - Continuum reference solver: api/continuum.md
       - Paper scenes: api/scenes.md
       - Design: api/design.md
