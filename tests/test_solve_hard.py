@@ -24,7 +24,7 @@ def test_gravity_only_when_declared(monkeypatch):
     def boom(ctx):
         raise RuntimeError("gravity term traced")
 
-    monkeypatch.setattr(R, "_energy_gravity", boom)
+    monkeypatch.setitem(R._ENERGY_TERMS, "gravity", boom)
     plain = assemble(cantilever_scene((0.0, -1e-3)), 6)
     assert "gravity" not in plain.effects and plain.scene.elements[0].weight is None
     assert bool(solve(plain, stability=False).converged)  # compiles without touching gravity

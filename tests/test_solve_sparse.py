@@ -215,10 +215,11 @@ def test_richardson_beats_the_fine_resolution():
     """Pinned elastica amplitude: extrapolating 16 and 32 segments is >= 10x closer to the
     closed form than 32 segments alone."""
     from jaxdeploy.rods.richardson import richardson
-    from jaxdeploy.rods.scenes import pinned_elastica_closed_form
+    from jaxdeploy.rods.continuum import elastica_closed_form
     from jaxdeploy.rods.scenes.elastica import elastica_guess
 
-    F, _, a = pinned_elastica_closed_form(1.0)
+    cf = elastica_closed_form(1.0, 1.0, end_slope=1.0)
+    F, a = cf.force, cf.amplitude
     r = richardson(lambda m, eq: chord_amplitude(eq.nodes[0]), pinned_elastica_scene(F), 16, guess=elastica_guess,
                    stability=False)
     assert bool(r.converged)

@@ -5,7 +5,7 @@ Closed forms used:
   Math. 3, 272 (1945): with the tip slope phi, ``B theta'^2 / 2 = P (sin phi - sin theta)``,
   so ``L = sqrt(B / 2P) I[1]``, ``x_tip = sqrt(2 B sin(phi) / P)``,
   ``deflection = sqrt(B / 2P) I[sin]``, ``I[f] = int_0^phi f(t) / sqrt(sin phi - sin t) dt``;
-* the pinned elastica (PHYSICS.md section 5; ``pinned_elastica_closed_form``);
+* the pinned elastica (``docs/theory/rods.md#elastica-closed-forms``; ``elastica_closed_form``);
 * a clamped, unloaded rod of natural curvature kappa0 is a circular arc;
 * a cantilever under a small self weight w deflects by ``w L^4 / (8 B)``.
 """
@@ -22,7 +22,7 @@ import pytest
 from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
-from jaxdeploy.rods.scenes.elastica import pinned_elastica_closed_form
+from jaxdeploy.rods.continuum import elastica_closed_form
 from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, assemble, solve3
 
 B, L = 1.0, 1.0
@@ -92,7 +92,8 @@ def test_gradient_matches_finite_differences(cant16):
 
 
 def _elastica(n, theta0=1.0):
-    F, chord, amp = pinned_elastica_closed_form(theta0, L, B)
+    cf = elastica_closed_form(B, L, end_slope=theta0)
+    F, chord, amp = cf.force, cf.chord, cf.amplitude
     rod = Rod3(np.array([[0, 0, 0], [L / 2, 0, 0], [L, 0, 0.0]]), B, normal=(0, 0, 1))
     m = assemble([rod], [Support3("pinned", 0, 0, np.zeros(3)),
                          Support3("roller", 0, 2, np.array([L, 0, 0.0]), axis=np.array([1.0, 0, 0]))],

@@ -34,6 +34,8 @@ effect has no parameters (e.g. no weights, no gravity function call) in the comp
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -45,6 +47,69 @@ __all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "node_posit
            "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales"]
 
 _END_TOL = 1e-12
+
+
+# -- static topology records (hashable named tuples; the fields of Model below) -------------
+class Target(NamedTuple):
+    """What an imposed angle follows: ``("joint", k)`` (joint-angle unknown ``k``) or
+    ``("support", i)`` (the angle of support ``i``)."""
+
+    kind: str
+    index: int
+
+
+class JointRef(NamedTuple):
+    """Member ``member`` of joint ``joint`` (for its angle offset), or None for a support."""
+
+    kind: str
+    joint: int
+    member: int
+
+
+class PositionPair(NamedTuple):
+    """``x(element_a, fraction_a) - x(element_b, fraction_b) = 0``."""
+
+    element_a: int
+    fraction_a: float
+    element_b: int
+    fraction_b: float
+
+
+class SupportRow(NamedTuple):
+    """A position constraint of support ``support`` (``kind`` pinned, clamped or roller)."""
+
+    kind: str
+    element: int
+    fraction: float
+    support: int
+
+
+class AngleSpring(NamedTuple):
+    """An angle imposed at an element end through its half cell (``segment``, ``sign`` -1 at
+    the start, +1 at the end)."""
+
+    element: int
+    segment: int
+    sign: int
+    target: Target
+    ref: JointRef | None
+
+
+class AngleConstraint(NamedTuple):
+    """An angle imposed at an interior fraction (holonomic constraint)."""
+
+    element: int
+    fraction: float
+    target: Target
+    ref: JointRef | None
+
+
+class Slider(NamedTuple):
+    """A sliding contact with support ``support``; ``fraction`` is the contact's start value."""
+
+    element: int
+    fraction: float
+    support: int
 
 
 class Model(eqx.Module):
@@ -59,12 +124,12 @@ class Model(eqx.Module):
     n: int = eqx.field(static=True)
     effects: tuple = eqx.field(static=True)
     supply_index: tuple = eqx.field(static=True)
-    pos_pairs: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...): x_a - x_b = 0
-    sup_rows: tuple = eqx.field(static=True)  # ((kind, e, f, support index), ...)
-    springs: tuple = eqx.field(static=True)  # ((e, seg, sign, target, alpha_ref), ...)
-    hard: tuple = eqx.field(static=True)  # ((e, f, target, alpha_ref), ...)
+    pos_pairs: tuple = eqx.field(static=True)  # PositionPair, ...
+    sup_rows: tuple = eqx.field(static=True)  # SupportRow, ...
+    springs: tuple = eqx.field(static=True)  # AngleSpring, ...
+    hard: tuple = eqx.field(static=True)  # AngleConstraint, ...
     n_phi: int = eqx.field(static=True)  # joint-angle unknowns (one per rigid joint)
-    sliders: tuple = eqx.field(static=True)  # ((e, f0, support index), ...): contact fraction unknowns
+    sliders: tuple = eqx.field(static=True)  # Slider, ...: contact fraction unknowns
     phi_ref: tuple = eqx.field(static=True)  # (e, f) of each rigid joint's first member
     loads: tuple = eqx.field(static=True)  # ((e, f), ...)
     torques: tuple = eqx.field(static=True)
@@ -82,7 +147,7 @@ class Model(eqx.Module):
     @property
     def n_eq(self) -> int:
         """Number of equality constraints (multipliers)."""
-        nsup = sum(1 if r[0] == "roller" else 2 for r in self.sup_rows)
+        nsup = sum(1 if r.kind == "roller" else 2 for r in self.sup_rows)
         return 2 * len(self.pos_pairs) + nsup + len(self.hard) + 2 * len(self.sliders)
 
     @property
@@ -123,32 +188,32 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
     for ji, j in enumerate(scene.joints):
         m0 = j.members[0]
         for e, f in j.members[1:]:
-            pos_pairs.append((idx[m0[0]], m0[1], idx[e], f))
+            pos_pairs.append(PositionPair(idx[m0[0]], m0[1], idx[e], f))
         if j.kind == "rigid":
-            target = ("joint", n_phi)
+            target = Target("joint", n_phi)
             phi_ref.append((idx[m0[0]], m0[1]))
             for k, (e, f) in enumerate(j.members):
                 es = end_seg(f)
-                ref = ("joint", ji, k)
+                ref = JointRef("joint", ji, k)
                 if es is None:
-                    hard.append((idx[e], f, target, ref))
+                    hard.append(AngleConstraint(idx[e], f, target, ref))
                 else:
-                    springs.append((idx[e], es[0], es[1], target, ref))
+                    springs.append(AngleSpring(idx[e], es[0], es[1], target, ref))
             n_phi += 1
     sup_rows, sliders = [], []
     for si, s in enumerate(scene.supports):
         e = idx[s.element]
         if s.kind == "slider":
-            sliders.append((e, s.fraction, si))
+            sliders.append(Slider(e, s.fraction, si))
             continue
-        sup_rows.append((s.kind, e, s.fraction, si))
+        sup_rows.append(SupportRow(s.kind, e, s.fraction, si))
         if s.kind == "clamped":
             es = end_seg(s.fraction)
-            target = ("support", si)
+            target = Target("support", si)
             if es is None:
-                hard.append((e, s.fraction, target, None))
+                hard.append(AngleConstraint(e, s.fraction, target, None))
             else:
-                springs.append((e, es[0], es[1], target, None))
+                springs.append(AngleSpring(e, es[0], es[1], target, None))
     if any(el.curvature is not None for el in scene.elements):
         effects.append("natural_curvature")
     if any(el.weight is not None for el in scene.elements):
@@ -263,17 +328,17 @@ class _Ctx:
                 first[ji] = k
                 offs.append(jnp.reshape(jnp.asarray(j.offsets, dtype), (-1,)))
                 k += len(j.members)
-        is_joint = np.asarray([link[-2][0] == "joint" for link in links])
+        is_joint = np.asarray([link.target.kind == "joint" for link in links])
         out = jnp.zeros((len(links),), dtype)
         if is_joint.any():
-            jl = [link for link in links if link[-2][0] == "joint"]
-            phi_idx = np.asarray([link[-2][1] for link in jl], int)
-            off_idx = np.asarray([first[link[-1][1]] + link[-1][2] for link in jl], int)
+            jl = [link for link in links if link.target.kind == "joint"]
+            phi_idx = np.asarray([link.target.index for link in jl], int)
+            off_idx = np.asarray([first[link.ref.joint] + link.ref.member for link in jl], int)
             val = self.phi[phi_idx] + jnp.concatenate(offs)[off_idx]
             out = out.at[np.nonzero(is_joint)[0]].set(val)
         if (~is_joint).any():
-            sl = [link for link in links if link[-2][0] != "joint"]
-            ang = jnp.stack([jnp.asarray(sc.supports[link[-2][1]].angle, dtype) for link in sl])
+            sl = [link for link in links if link.target.kind != "joint"]
+            ang = jnp.stack([jnp.asarray(sc.supports[link.target.index].angle, dtype) for link in sl])
             out = out.at[np.nonzero(~is_joint)[0]].set(ang)
         return out
 
@@ -294,9 +359,9 @@ def _energy_bending(c: _Ctx):
 
 def _energy_angle_springs(c: _Ctx):
     sp = c.model.springs
-    e = np.asarray([s[0] for s in sp], int)
-    seg = np.asarray([s[1] for s in sp], int)
-    sign = np.asarray([s[2] for s in sp], float)
+    e = np.asarray([s.element for s in sp], int)
+    seg = np.asarray([s.segment for s in sp], int)
+    sign = np.asarray([s.sign for s in sp], float)
     ang = c.theta[e, seg]
     if c.kappa is not None:
         ang = ang + sign * c.kappa[e] * c.h[e] / 2
@@ -323,12 +388,13 @@ def _energy_torques(c: _Ctx):
     return -jnp.sum(T * c.angles(c.model.torques))
 
 
-_ENERGY_EFFECTS = ("bending", "angle_springs", "gravity", "point_loads", "torques")
+#: The energy term of each declared effect (effects without an energy are constraints).
+_ENERGY_TERMS = {"bending": _energy_bending, "angle_springs": _energy_angle_springs, "gravity": _energy_gravity,
+                 "point_loads": _energy_point_loads, "torques": _energy_torques}
 
 
 def _energy(c: _Ctx):
-    mod = globals()
-    return sum(mod[f"_energy_{name}"](c) for name in c.model.effects if name in _ENERGY_EFFECTS)
+    return sum(_ENERGY_TERMS[name](c) for name in c.model.effects if name in _ENERGY_TERMS)
 
 
 def energy(model: Model, q):
@@ -340,24 +406,24 @@ def _constraints(c: _Ctx):
     m = c.model
     rows = []
     if m.pos_pairs:
-        a = c.points([(p[0], p[1]) for p in m.pos_pairs])
-        b = c.points([(p[2], p[3]) for p in m.pos_pairs])
+        a = c.points([(p.element_a, p.fraction_a) for p in m.pos_pairs])
+        b = c.points([(p.element_b, p.fraction_b) for p in m.pos_pairs])
         rows.append((a - b).reshape(-1))
     if m.sup_rows:
-        x = c.points([(r[1], r[2]) for r in m.sup_rows])
+        x = c.points([(r.element, r.fraction) for r in m.sup_rows])
         sups = m.scene.supports
         for i, r in enumerate(m.sup_rows):
-            s = sups[r[3]]
+            s = sups[r.support]
             d = x[i] - s.position / c.L_ref
-            if r[0] == "roller":
+            if r.kind == "roller":
                 rows.append(jnp.stack([-jnp.sin(s.angle) * d[0] + jnp.cos(s.angle) * d[1]]))
             else:
                 rows.append(d)
     if m.hard:
-        rows.append(c.angles([(h[0], h[1]) for h in m.hard]) - c.targets(m.hard))
+        rows.append(c.angles([(h.element, h.fraction) for h in m.hard]) - c.targets(m.hard))
     if m.sliders:  # frictionless sliding contact: the rod passes through the support point
-        x = c.points_at([s[0] for s in m.sliders], c.sigma)
-        p = jnp.stack([m.scene.supports[s[2]].position for s in m.sliders]) / c.L_ref
+        x = c.points_at([s.element for s in m.sliders], c.sigma)
+        p = jnp.stack([m.scene.supports[s.support].position for s in m.sliders]) / c.L_ref
         rows.append((x - p).reshape(-1))
     if not rows:
         return jnp.zeros((0,), c.theta.dtype)
@@ -434,7 +500,7 @@ def initial_guess(model: Model):
     phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
     phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
     lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
-    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    sigma = jnp.asarray([s.fraction for s in model.sliders], c.L.dtype)
     return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
 
 
@@ -448,5 +514,5 @@ def state_from_shape(model: Model, theta, start, phi=None):
         c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_q - theta.size - start.size,))]))
         phi = c2.angles(model.phi_ref) if model.phi_ref else jnp.zeros((0,), c.L.dtype)
     lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
-    sigma = jnp.asarray([s[1] for s in model.sliders], c.L.dtype)
+    sigma = jnp.asarray([s.fraction for s in model.sliders], c.L.dtype)
     return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), sigma, lam])

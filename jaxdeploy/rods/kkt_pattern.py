@@ -79,8 +79,8 @@ def kkt_pattern(model: Model) -> Pattern:
     C.append(th[:, :-1].reshape(-1))
     # angle springs: end angle with its joint angle
     for e, seg, _sign, target, _ref in model.springs:
-        if target[0] == "joint":
-            sym([e * n + seg], [phi0 + target[1]])
+        if target.kind == "joint":
+            sym([e * n + seg], [phi0 + target.index])
     # constraint rows (same order as discrete._constraints)
     row = nq
     for ea, fa, eb, fb in model.pos_pairs:
@@ -95,8 +95,8 @@ def kkt_pattern(model: Model) -> Pattern:
             row += 1
     for e, f, target, _ref in model.hard:
         s = _angle_support(model, e, f)
-        if target[0] == "joint":
-            s = np.concatenate([s, [phi0 + target[1]]])
+        if target.kind == "joint":
+            s = np.concatenate([s, [phi0 + target.index]])
         sym([row], s)
         row += 1
     for i, (e, _f0, _si) in enumerate(model.sliders):
