@@ -84,6 +84,7 @@ nav:
       - Deployment sequence: theory/inflation.md
       - Deployed elements as rods: theory/rods.md
       - Inverse design: theory/design.md
+      - Gridshells and 3D rods: theory/gridshells.md
   - Reliability: reliability.md
   - API reference:
       - Overview: api/index.md

@@ -43,7 +43,7 @@ def test_free_phases_coexist_with_equal_g_and_equal_areas(free_and_shells):
     gu = _g(LATEX, lu, float(axial_stretch(LATEX, lu)), pp)
     gb = _g(LATEX, lb, float(axial_stretch(LATEX, lb)), pp)
     assert abs(gu - gb) < 1e-10
-    # Equal areas (seed Eq. 1), integrated independently with scipy's quad along the path.
+    # Equal areas (Jones et al. 2023, Eq. 1), integrated independently with scipy's quad along the path.
     dv = jax.jit(jax.grad(lambda x: volume(LATEX, x)))
     p_of = jax.jit(lambda x: pressure(LATEX, x))
     integrand = lambda x: (float(p_of(x)) - pp) * float(dv(x))
@@ -53,7 +53,7 @@ def test_free_phases_coexist_with_equal_g_and_equal_areas(free_and_shells):
 
 def test_latex_calibration_reproduces_the_paper(free_and_shells):
     free, shells = free_and_shells["sliding"]
-    # Free bulge hoop stretch ~5.8 (seed: the shell never acts for R_s/R >~ 5.8).
+    # Free bulge hoop stretch ~5.8 (Jones et al. 2023: the shell never acts for R_s/R >~ 5.8).
     assert float(free.lambda_bulge_hoop) == pytest.approx(5.8, abs=0.02)
     drop = np.asarray(shells.drop)
     active = np.asarray(shells.regime) == SHELL_ACTIVE

@@ -1,4 +1,4 @@
-"""Chebyshev nets by the compass method (PHYSICS.md section 6): edge lengths, symmetry, the
+"""Chebyshev nets by the compass method (``docs/theory/gridshells.md#chebyshev-nets``): edge lengths, symmetry, the
 cylinder's exact lattice, Hazzidakis' formula per cell, boundary attachments, bad input."""
 
 import math

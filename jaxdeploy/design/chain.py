@@ -1,7 +1,7 @@
 """One chain from shell radius to shape: the bulging layer feeding the rod layer.
 
 An element of a core-shell network deploys only when its supply pressure exceeds the
-propagation pressure ``P_p(R_s / R)`` of its shell (PHYSICS.md sections 2-3; seed Eq. 1): below
+propagation pressure ``P_p(R_s / R)`` of its shell (``docs/theory/bulging.md#maxwell``; Jones et al. 2023, Eq. 1): below
 it the bulge does not travel and the element is not a deployed rod. :class:`ChainEvaluator`
 runs, in one evaluation with one gradient,
 

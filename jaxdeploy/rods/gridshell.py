@@ -1,4 +1,4 @@
-"""Gridshells from Chebyshev nets (PHYSICS.md section 6; paper Fig. 4; Baek et al., PNAS 115,
+"""Gridshells from Chebyshev nets (``docs/theory/gridshells.md#chebyshev-nets``; paper Fig. 4; Baek et al., PNAS 115,
 75, 2018): one spatial rod per grid line, scissor joints at the crossings, ends attached to the
 boundary contour, each element at its net length ``L_s`` with the stiffness ``B_eq(P)`` of its
 supply; the deployed equilibrium and its deviation from the target surface.

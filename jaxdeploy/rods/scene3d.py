@@ -6,7 +6,7 @@ Conventions (SI units; see :mod:`jaxdeploy.rods.scene` for the planar counterpar
 * An element is a rod through the layout ``points`` (k+1, 3) m: ``k`` sub-elements, straight
   in the layout, of deployed lengths ``lengths`` (default: the layout distances), all of the
   element's ``supply`` and stiffness ``law`` (``B = law(P)``, twist ``C = (2/3) B``,
-  PHYSICS.md section 7). ``normal``: layout hint for the material ``d1``; ``curvature``:
+  ``docs/theory/gridshells.md#spatial-rods``). ``normal``: layout hint for the material ``d1``; ``curvature``:
   natural Darboux vector (3,) in material components (1/m; None: not compiled); ``weight``
   (N/m, along -z; None: no gravity compiled).
 * A point of an element is ``(element name, node)``, ``node`` the index of a layout point.

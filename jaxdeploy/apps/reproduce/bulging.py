@@ -3,7 +3,7 @@
 Everything is dimensionless (``p = P R / (mu H)``, ``v = l1^2 l2``; ``docs/theory/bulging.md``) and
 computed by :mod:`jaxdeploy.physics.bulging` for the latex Gent core (``Jm = 97.2``). The free
 construction is checked against an independent equal-area integration written here with SciPy
-(``brentq`` for the roots, ``quad`` for seed Eq. 1), which shares no code with the library.
+(``brentq`` for the roots, ``quad`` for Jones et al. 2023, Eq. 1), which shares no code with the library.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def _v(l1):
 
 
 def scipy_free_construction(jm=JM):
-    """``(p_peak, p_prop)`` of the free closed-end Gent tube by equal areas (seed Eq. 1):
+    """``(p_peak, p_prop)`` of the free closed-end Gent tube by equal areas (Jones et al. 2023, Eq. 1):
     ``int_{v_u}^{v_b} (p - p_p) dv = 0``, integrated in ``l1`` with ``dv = v'(l1) dl1``."""
     from scipy.integrate import IntegrationWarning, quad
     from scipy.optimize import brentq, minimize_scalar

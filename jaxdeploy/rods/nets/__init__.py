@@ -1,4 +1,4 @@
-"""Chebyshev nets on smooth surfaces by the compass method (PHYSICS.md section 6).
+"""Chebyshev nets on smooth surfaces by the compass method (``docs/theory/gridshells.md#chebyshev-nets``).
 
 ``_surfaces``: target surfaces (built-ins and user height functions / parametrisations),
 Gauss curvature; ``_compass``: the construction (:func:`chebyshev_net`); ``_net``: the

@@ -1,4 +1,4 @@
-"""The compass method: a discrete Chebyshev net of step ``a`` on a surface (PHYSICS.md section 6).
+"""The compass method: a discrete Chebyshev net of step ``a`` on a surface (``docs/theory/gridshells.md#chebyshev-nets``).
 
 Nodes are indexed ``(i, j)`` with the apex at ``(0, 0)``. The generators are the parameter
 lines through the apex, sampled at equal *chord* step ``a`` (each sample the point of the line

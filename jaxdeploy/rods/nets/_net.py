@@ -227,7 +227,7 @@ def cell_angle_defects(net: ChebyshevNet):
     between the grid lines (``w00, pi - w10, w11, pi - w01``).
 
     Hazzidakis' formula (J. N. Hazzidakis, J. reine angew. Math. 88, 68, 1880; see also
-    Baek et al., PNAS 115, 75, 2018, and PHYSICS.md section 6): on a Chebyshev net with
+    Baek et al., PNAS 115, 75, 2018, and ``docs/theory/gridshells.md#chebyshev-nets``): on a Chebyshev net with
     crossing angle ``w(u, v)`` the angle equation ``w_uv = -K sin w`` integrates over a
     parameter rectangle to ``int K dA = w(a,0) + w(0,b) - w(0,0) - w(a,b)``. Applied to one
     cell of the discrete net it holds to the net's discretisation error (the crossing angles

@@ -1,5 +1,5 @@
 """Spatial (3D) Kirchhoff rods: inextensible, unshearable, isotropic bending ``B``, twist ``C``
-(PHYSICS.md section 7), in reduced coordinates (edge frames as Cayley vectors, nodes
+(``docs/theory/gridshells.md#spatial-rods``), in reduced coordinates (edge frames as Cayley vectors, nodes
 reconstructed: exactly inextensible), networks with ball / scissor / rigid joints, clamped /
 pinned / roller supports, dead point loads, optional gravity and natural curvature.
 

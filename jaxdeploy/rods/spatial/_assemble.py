@@ -4,7 +4,7 @@
 A rod is a chain of elements between consecutive layout points; element ``e`` has the
 deployed length ``lengths[e]`` (m), bending stiffness ``B[e]`` (N m^2) and twist stiffness
 ``C[e]`` (default ``(2/3) B``: ``C/B = GJ/EI = 1/(1 + nu)`` for a thin tube, ``nu = 1/2`` for an
-incompressible wall; PHYSICS.md section 7) and is cut into ``segments`` straight edges.
+incompressible wall; ``docs/theory/gridshells.md#spatial-rods``) and is cut into ``segments`` straight edges.
 Points of a rod are named by their layout index ``node`` (element ends, 0 .. n_elements).
 """
 

@@ -7,7 +7,7 @@ quaternions) are the unknowns, as Cayley vectors ``phi_e`` relative to the layou
 the start ``x_0`` a further unknown, so every edge keeps its length and every tangent is
 the frame's ``d3`` by construction (axial strain zero to rounding; reported).
 
-Elastic energy (PHYSICS.md section 7), a sum over *pairs* of frames ``(a, b)`` at dual length
+Elastic energy (``docs/theory/gridshells.md#spatial-rods``), a sum over *pairs* of frames ``(a, b)`` at dual length
 ``l`` (consecutive edges of a rod, ``l = (h_a + h_b) / 2``; a clamp's fixed frame and its edge,
 ``l = h / 2``): ``U = sum (1 / 2 l) [B (k1^2 + k2^2) + C k3^2]`` with ``k = darboux(q_a, q_b) -
 l kappa0`` (rad; ``kappa0`` the natural Darboux vector in material components, 1/m). Gravity
