@@ -24,8 +24,8 @@ def test_registry_entries_and_missing_panels():
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys))
     missing = {s.key: s.missing for s in SECTIONS if not s.available}
-    assert missing == {"fig1-path": "deployment path: issue 12",
-                       "fig4": "3D gridshells: not yet in the library (issue 10)"}
+    assert missing == {"fig1-path": "deployment path: issue 12"}
+    assert {s.key: s.builder for s in SECTIONS if s.quick_skip} == {"fig4": "gridshells:fig4"}  # full run only
     for s in SECTIONS:
         if s.available:  # every builder resolves to a function of the package
             module, func = s.builder.split(":")
@@ -82,7 +82,7 @@ def test_one_small_section_writes_files_and_a_self_contained_report(tmp_path):
     html = (tmp_path / "report.html").read_text()
     # the missing panels are listed with their reason even when --only leaves them out
     for text in (md, html):
-        assert "3D gridshells: not yet in the library (issue 10)" in text and "deployment path: issue 12" in text
+        assert "deployment path: issue 12" in text
         assert "float64" in text and "jax" in text
     assert re.search(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/]{1000}', html)
     assert 'src="closed' not in html  # no external image

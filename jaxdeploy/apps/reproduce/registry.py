@@ -18,13 +18,15 @@ class Section:
     """``key``: name for ``--only``; ``title``; ``panels``: the paper's panels (text);
     ``builder``: ``"module:function"`` of this package, called as ``function(ctx)`` and returning
     a :class:`~jaxdeploy.apps.reproduce._common.SectionOutput`; ``missing``: why the section
-    cannot be built yet (then ``builder`` is None)."""
+    cannot be built yet (then ``builder`` is None); ``quick_skip``: why a ``--quick`` run leaves
+    it out (the report lists it with that reason; the full run builds it)."""
 
     key: str
     title: str
     panels: str
     builder: str | None = None
     missing: str | None = None
+    quick_skip: str | None = None
 
     def __post_init__(self):
         if (self.builder is None) == (self.missing is None):
@@ -54,8 +56,8 @@ SECTIONS = (
             "inflation:experiment"),
     Section("fig3ab", "Three-point bending and the B_eq(P) fit", "Fig. 3a-b", "rods:fig3ab"),
     Section("fig3cd", "Loop reconfiguration", "Fig. 3c-d", "rods:fig3cd"),
-    Section("fig4", "Chebyshev net, flat pattern and deployed gridshell", "Fig. 4a-b",
-            missing="3D gridshells: not yet in the library (issue 10)"),
+    Section("fig4", "Chebyshev net, flat pattern and deployed gridshell", "Fig. 4a-b", "gridshells:fig4",
+            quick_skip="left out of --quick: the 3D gridshell solve compiles for about 30 s; the full run builds it"),
 )
 
 

@@ -54,9 +54,10 @@ def reproduce(out, *, quick: bool = False, only=None, progress: bool | None = No
     bar = tqdm(sections, desc="reproduce", unit="section", disable=disable)
     for sec in bar:
         bar.set_postfix_str(sec.key)
+        skipped = sec.quick_skip if (quick and sec.available and sec.quick_skip) else None
         entry = dict(key=sec.key, title=sec.title, panels=sec.panels, seconds=0.0, files=[], rows=[], figures=[],
-                     text="", missing=sec.missing, error=None)
-        if sec.available:
+                     text="", missing=sec.missing or skipped, error=None)
+        if sec.available and not skipped:
             t0 = time.perf_counter()
             try:
                 res: SectionOutput = sec.build(ctx)
