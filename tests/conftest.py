@@ -10,6 +10,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# Strict dtype promotion, as optimistix's tests run: an implicit int/float or float32/float64
+# promotion inside the library is an error here, not a silent upcast. (optax is not strict-safe:
+# the design layer traces its updates under the standard rules.)
+jax.config.update("jax_numpy_dtype_promotion", "strict")
 
 import contextlib
 

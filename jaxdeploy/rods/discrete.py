@@ -303,7 +303,7 @@ class _Ctx:
         """Positions at traced fractions ``f`` (M,) of static elements ``e`` (M,)."""
         n = self.model.n
         e = np.asarray(e, int)
-        W = jnp.clip(f[:, None] * n - jnp.arange(n)[None, :], 0.0, 1.0)
+        W = jnp.clip(f[:, None] * n - jnp.arange(n, dtype=f.dtype)[None, :], 0.0, 1.0)
         return self.start[e] + self.h[e][:, None] * jnp.einsum("mk,mkd->md", W, self.t[e])
 
     def angles(self, ef):
@@ -494,7 +494,7 @@ def initial_guess(model: Model):
     c = _Ctx(model, jnp.zeros((model.n_q,)))
     n = model.n
     ang = jnp.stack([jnp.asarray(e.angle, c.L.dtype) for e in sc.elements])
-    s_mid = (jnp.arange(n) + 0.5)[None, :] * c.h[:, None]
+    s_mid = (jnp.arange(n, dtype=c.L.dtype) + 0.5)[None, :] * c.h[:, None]
     theta = ang[:, None] + (0.0 * s_mid if c.kappa is None else c.kappa[:, None] * s_mid)
     start = jnp.stack([e.start for e in sc.elements]) / c.L_ref
     phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]

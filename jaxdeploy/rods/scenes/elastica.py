@@ -65,7 +65,7 @@ def elastica_guess(model: Model):
     k = jnp.sqrt(jnp.clip(2 * (F * L**2 / (jnp.pi**2 * B) - 1), 1e-6, 0.81))
     theta0 = 2 * jnp.arcsin(k)
     n = model.n
-    s = (jnp.arange(n) + 0.5) / n
+    s = (jnp.arange(n, dtype=theta0.dtype) + 0.5) / n
     theta = theta0 * jnp.cos(jnp.pi * s)
     return jnp.concatenate([theta, jnp.zeros((model.n_y - n,), theta.dtype)])
 

@@ -49,7 +49,7 @@ def darboux(qa, qb):
     ``|kappa| ds`` it replaces is second-order accurate. Its components are the same in the
     frames of ``qa`` and ``qb`` (the axis of a rotation is fixed by it)."""
     q = qmul(qconj(qa), qb)
-    q = q * jnp.sign(q[..., :1] + (q[..., :1] == 0))  # q and -q are the same rotation: take w >= 0
+    q = q * jnp.sign(q[..., :1] + (q[..., :1] == 0).astype(q.dtype))  # q and -q are the same rotation: take w >= 0
     return 2.0 * q[..., 1:] / q[..., :1]
 
 
