@@ -3,7 +3,7 @@
 Scene: the post-buckled planar elastica, length ``L = 1 m``, stiffness ``B = 1 N m^2``, pinned at
 ``s = 0``, on a roller along ``y = 0`` at ``s = L``, pushed by the first-mode end force of end slope
 ``theta0 = pi/3`` (``k = sin(theta0/2) = 1/2``): ``F = (2K(k)/L)^2 B``, closed-form mid-span amplitude
-``a = k L / K(k)`` (PHYSICS.md section 5). Every solver starts from the same kind of rough first-mode
+``a = k L / K(k)`` (docs/theory/rods.md). Every solver starts from the same kind of rough first-mode
 guess, ``theta(s) = theta_g cos(pi s / L)`` with ``theta_g`` from ``F/F_c = 1 + k^2/2``.
 
 Solvers:
@@ -373,7 +373,7 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     # --- Richardson
     emit("## Accuracy knob: Richardson extrapolation across n and 2n segments")
     emit()
-    emit("`a_R = (4 a(2n) - a(n)) / 3` (the discretisation error is O(n^-2), PHYSICS.md section 5). Time = both "
+    emit("`a_R = (4 a(2n) - a(n)) / 3` (the discretisation error is O(n^-2), docs/theory/rods.md). Time = both "
          "warm solves (sparse path where auto picks it).")
     emit()
     emit("| n | error a(n) [m] | time a(n) | error a(2n) [m] | error a_R [m] | time a_R |")

@@ -19,7 +19,7 @@ def sweep():
 
 def test_stiff_outer_closes_into_the_drop_elastica(sweep):
     """B_o >> B_i: the outer element is the torque-free elastica of zero chord, 2E(k) = K(k),
-    whose |AM| is the amplitude k l_o / K(k) (PHYSICS.md section 5)."""
+    whose |AM| is the amplitude k l_o / K(k) (docs/theory/rods.md#elastica-closed-forms)."""
     k = brentq(lambda k: 2 * ellipe(k**2) - ellipk(k**2), 0.5, 0.99)
     am = k / ellipk(k**2)
     row = sweep[2]

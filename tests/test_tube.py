@@ -46,7 +46,7 @@ def test_zero_axial_force_and_fixed_stretch():
     assert float(stress_derivatives(mr.material, 1.7, axial_stretch(mr, 1.7))[1]) == pytest.approx(0.0, abs=1e-11)
     fixed = Tube(material=NeoHookean(), end_condition="fixed_stretch", axial_stretch=1.3)
     assert float(axial_stretch(fixed, 2.0)) == 1.3
-    # Monotone pressure under these end conditions (PHYSICS.md section 1): no bulging at all.
+    # Monotone pressure under these end conditions (docs/theory/materials-and-tubes.md): no bulging at all.
     for tube in (Tube(material=Gent(1.0, 97.2), end_condition="zero_axial_force"), fixed):
         e = extrema(tube)
         assert not bool(e.has_peak)
