@@ -248,7 +248,7 @@ def stability(model: R.Model, y):
     if model.ties:
         g = R.tie_gaps(model, q)
         active = (g > -1e-8) | (mu > 1e-8)
-        rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q) * active[:, None])
+        rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q) * active[:, None].astype(H.dtype))
     A = jnp.concatenate(rows)
     out = (jax.ShapeDtypeStruct((), H.dtype), jax.ShapeDtypeStruct((n,), H.dtype))
     return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
