@@ -307,7 +307,7 @@ def test_float32_defaults_converge():
     import sys
 
     code = (
-        "import jax; from jaxdeploy import continuum as c\n"
+        "import jax; from jaxdeploy.rods import continuum as c\n"
         "r = c.solve_elastica_chord(2.0, 1.5, 0.75)\n"
         "cf = c.elastica_closed_form(2.0, 1.5, chord=0.75)\n"
         "assert r.y.dtype == 'float32' and bool(r.converged)\n"

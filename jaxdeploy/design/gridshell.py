@@ -73,8 +73,9 @@ def correct_lengths(shell: Gridshell, net, surface, *, iterations=10, learning_r
         hist.append(float(rms))
         if float(rms) < best[0]:
             best = (float(rms), p)
-        upd, state = opt.update(g, state)
-        p = optax.apply_updates(p, upd)
+        with jax.numpy_dtype_promotion("standard"):  # optax is not strict-promotion safe (see design.optimize)
+            upd, state = opt.update(g, state)
+            p = optax.apply_updates(p, upd)
     return CorrectionResult(
         lengths=np.asarray(jnp.asarray(shell.element_lengths) * jnp.exp(best[1])),
         rms_distance_before=hist[0] if hist else float("nan"), rms_distance_after=best[0],
