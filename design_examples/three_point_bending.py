@@ -12,7 +12,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxdeploy.apps.cli.rods import run_three_point  # noqa: E402
+from jaxdeploy.apps.examples.beams import run_three_point  # noqa: E402
 from jaxdeploy.apps.plot.rods import plot_three_point  # noqa: E402
 
 

@@ -71,6 +71,19 @@ def _remove_stale_temporaries(path: pathlib.Path) -> None:
             tmp.unlink(missing_ok=True)
 
 
+def load_json_file(path, what: str = "file") -> Any:
+    """Read and strictly parse the JSON file ``path`` (see :func:`loads_strict`); a missing file
+    or a folder raises ``ValueError`` naming ``what`` and the path."""
+    label = f"{what} {str(path)!r}"
+    if not os.path.exists(path):
+        raise ValueError(f"{label} does not exist")
+    if os.path.isdir(path):
+        raise ValueError(f"{label} is a folder, not a JSON file")
+    with open(path) as fh:
+        text = fh.read()
+    return loads_strict(text, label)
+
+
 def write_atomic(path, data: str | bytes) -> pathlib.Path:
     """Write ``data`` to ``path`` atomically (parents created); returns the path. Temporary
     files left by a writer that was killed are removed on the next write."""

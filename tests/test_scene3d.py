@@ -81,3 +81,8 @@ def test_load_rejects_bad_files(tmp_path):
         Scene3D.load(p)
     with pytest.raises(ValueError, match="does not exist"):
         Scene3D.load(tmp_path / "missing.json")
+    with pytest.raises(ValueError, match="is a folder"):
+        Scene3D.load(tmp_path)
+    p.write_text(json.dumps(_scene().to_dict())[:-1] + ', "extra": NaN}')  # refused while parsing
+    with pytest.raises(ValueError, match="NaN is not allowed"):
+        Scene3D.load(p)

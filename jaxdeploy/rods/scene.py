@@ -32,14 +32,13 @@ mechanism (Gruebler count).
 from __future__ import annotations
 
 import json
-import os
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.jsonio import loads_strict, write_atomic
+from jaxdeploy.jsonio import load_json_file, write_atomic
 from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
 
 __all__ = [
@@ -354,13 +353,7 @@ class Scene(eqx.Module):
     @classmethod
     def load(cls, path) -> "Scene":
         """Read and validate a JSON scene; malformed files raise ``ValueError``."""
-        if not os.path.exists(path):
-            raise ValueError(f"scene file {str(path)!r} does not exist")
-        if os.path.isdir(path):
-            raise ValueError(f"scene file {str(path)!r} is a folder, not a JSON file")
-        with open(path) as fh:
-            text = fh.read()
-        return _scene_from_dict(loads_strict(text, f"scene file {str(path)!r}"))
+        return _scene_from_dict(load_json_file(path, "scene file"))
 
 
 _ITEM_FIELDS = {

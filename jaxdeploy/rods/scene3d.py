@@ -24,12 +24,12 @@ elements (through joints) holding at least one support.
 from __future__ import annotations
 
 import json
-import os
 
 import equinox as eqx
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy.jsonio import load_json_file, write_atomic
 from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, SpatialModel, Support3, assemble
 from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
 
@@ -216,8 +216,8 @@ class Scene3D(eqx.Module):
         }
 
     def save(self, path) -> None:
-        with open(path, "w") as fh:
-            json.dump(self.to_dict(), fh, indent=2, allow_nan=False)
+        """Write the scene as strict JSON to ``path`` (atomically)."""
+        write_atomic(path, json.dumps(self.to_dict(), indent=2, allow_nan=False))
 
     @classmethod
     def from_dict(cls, d) -> "Scene3D":
@@ -254,15 +254,8 @@ class Scene3D(eqx.Module):
 
     @classmethod
     def load(cls, path) -> "Scene3D":
-        if not os.path.exists(path):
-            raise ValueError(f"scene file {str(path)!r} does not exist")
-        with open(path) as fh:
-            text = fh.read()
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise ValueError(f"scene file {str(path)!r} is not valid JSON: {err}") from err
-        return cls.from_dict(d)
+        """Read and validate a JSON 3D scene (strict: NaN/Infinity literals refused)."""
+        return cls.from_dict(load_json_file(path, "scene file"))
 
 
 def _check(s: Scene3D) -> None:

@@ -3,58 +3,10 @@ its deviation from the target; JSON and figures (paper Fig. 4 analogue)."""
 
 from __future__ import annotations
 
-import math
 import os
-import time
 
+from jaxdeploy.apps.examples.gridshell import run_gridshell
 from jaxdeploy.jsonio import dump_json
-
-
-def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, pressure=5e4, segments=2, stability=True):
-    """``(net, shell, eq, summary dict)`` for the CLI's options (SI units)."""
-    import jax
-
-    from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
-    from jaxdeploy.rods.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
-    from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
-
-    if surface == "hemisphere":
-        s = hemisphere(radius)
-    elif surface == "cap":
-        s = spherical_cap(radius, radius if height is None else height)
-    elif surface == "paraboloid":
-        s = paraboloid(radius, 0.5 * radius if height is None else height)
-    else:
-        raise ValueError(f"surface must be one of ('hemisphere', 'cap', 'paraboloid'), got {surface!r}")
-    a = step_for_cells(s, cells)
-    net = chebyshev_net(s, a)
-    shell = gridshell(net, s, DEFAULT_LAW, pressure=pressure, segments=segments)
-    t0 = time.perf_counter()
-    eq = jax.block_until_ready(deploy(shell, stability=stability))
-    compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    eq = jax.block_until_ready(deploy(shell, stability=stability))
-    solve_s = time.perf_counter() - t0
-    cmp = compare_with_target(shell, eq, net, s)
-    summary = {
-        "net": {
-            "surface": surface, "cells": cells, "step": a, "n_rods": net.n_rods, "n_joints": net.n_joints,
-            "n_elements": net.n_elements, "axis_half_extent": net.axis_half_extent,
-            "diagonal_half_extent": net.diagonal_half_extent,
-            "min_crossing_angle_deg": math.degrees(net.min_crossing_angle),
-            "max_crossing_angle_deg": math.degrees(net.max_crossing_angle),
-        },
-        "deployed": {
-            "converged": cmp["converged"], "stable": cmp["stable"], "apex_height": cmp["apex_height"],
-            "rms_distance": cmp["rms_distance"], "max_distance": cmp["max_distance"],
-            "max_axial_strain": cmp["max_axial_strain"],
-            "max_crossing_angle_error_deg": math.degrees(cmp["max_crossing_angle_error"]),
-            "max_attachment_error": cmp["max_attachment_error"], "solve_seconds": solve_s,
-            "first_solve_seconds": compile_s, "unknowns": shell.model.n_x + shell.model.n_constraints,
-            "segments_per_element": segments, "pressure": pressure,
-        },
-    }
-    return net, shell, eq, summary
 
 
 def _gridshell(args) -> int:

@@ -16,7 +16,7 @@ _FIG3 = "Jones et al. 2023, Fig. 3 and its text"
 
 
 def fig3ab(ctx: Context) -> SectionOutput:
-    from jaxdeploy.apps.cli.rods import run_three_point
+    from jaxdeploy.apps.examples.beams import run_three_point
     from jaxdeploy.apps.plot.rods import plot_three_point
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
