@@ -136,7 +136,8 @@ def main(argv=None):
 
 def _spec_and_starts(args, per_it_api):
     from jaxdeploy.apps.examples.design import WING_SPEC
-    from jaxdeploy.design.spec import load_spec, run_spec
+    from jaxdeploy.design.spec import load_spec
+    from jaxdeploy.design.spec_run import run_spec
     from jaxdeploy.design.starts import multistart
 
     t_build_spec = _median_time(lambda: load_spec(WING_SPEC).problem(), max(3, args.repeats // 4))

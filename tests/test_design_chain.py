@@ -12,7 +12,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _design_reference import cantilever_scene  # noqa: E402
 
 from jaxdeploy.design.optimize import _value_and_grad, optimize  # noqa: E402
-from jaxdeploy.design.spec import parse_spec, run_spec  # noqa: E402
+from jaxdeploy.design.spec import parse_spec  # noqa: E402
+from jaxdeploy.design.spec_run import run_spec  # noqa: E402
 from jaxdeploy.physics.bulging import bulge  # noqa: E402
 from jaxdeploy.physics.tube import pressure_scale  # noqa: E402
 

@@ -14,7 +14,8 @@ from _design_reference import cantilever_outline, cantilever_scene  # noqa: E402
 
 from jaxdeploy.apps.cli import main  # noqa: E402
 from jaxdeploy.design import objectives as O  # noqa: E402
-from jaxdeploy.design.spec import load_spec, parse_spec, run_spec  # noqa: E402
+from jaxdeploy.design.spec import load_spec, parse_spec  # noqa: E402
+from jaxdeploy.design.spec_run import run_spec  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WING = os.path.join(ROOT, "design_examples", "wing.json")

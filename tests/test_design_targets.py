@@ -12,7 +12,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _design_reference import cantilever_outline, cantilever_scene  # noqa: E402
 
 from jaxdeploy.design import objectives as O  # noqa: E402
-from jaxdeploy.design.spec import parse_spec, run_spec  # noqa: E402
+from jaxdeploy.design.spec import parse_spec  # noqa: E402
+from jaxdeploy.design.spec_run import run_spec  # noqa: E402
 from jaxdeploy.design.targets import PX_IN_M, load_csv, load_svg, load_target  # noqa: E402
 
 TARGET = cantilever_outline(0.1, 1e-4 + 1e-8 * 5e4, 0.12)

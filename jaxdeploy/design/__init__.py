@@ -19,6 +19,7 @@ from jaxdeploy.design.params import DesignSpace, Param, apply_to_scene, length_p
 from jaxdeploy.design.problem import AbstractEvaluator, BulgeEvaluator, FunctionEvaluator, Problem
 from jaxdeploy.design.result import DesignResult
 from jaxdeploy.design.chain import ChainEvaluator
-from jaxdeploy.design.spec import DesignSpec, load_spec, parse_spec, run_spec
+from jaxdeploy.design.spec import DesignSpec, load_spec, parse_spec
+from jaxdeploy.design.spec_run import run_spec
 from jaxdeploy.design.starts import latin_hypercube, multistart, screen_starts
 from jaxdeploy.design.targets import load_csv, load_svg, load_target

@@ -212,7 +212,8 @@ def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None,
     ``annotate(report)``: adds fields to the report before it is written. ``checkpoint``: the
     spec's (True), none (False) or a path (resumed when it exists; see :func:`run_spec`).
     Returns ``(report, paths)``."""
-    from jaxdeploy.design.spec import load_spec, run_spec
+    from jaxdeploy.design.spec import load_spec
+    from jaxdeploy.design.spec_run import run_spec
 
     spec = load_spec(path)
     if starts is not None:
