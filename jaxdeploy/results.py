@@ -46,13 +46,11 @@ class RESULTS(eqx.Enumeration):
     nonpositive_stiffness = "A bending stiffness is not positive at the given pressure."
     bracket_failed = "A root was not bracketed (no sign change in the search interval)."
     not_converged = "The iterative solve did not converge (see the iteration count and residual)."
-    stopped = "The run stopped before reaching its tolerance (step budget or rejected steps)."
 
 
 #: Members that count as success (the regimes included).
 SUCCESSFUL = (RESULTS.successful, RESULTS.bulging, RESULTS.no_peak, RESULTS.no_propagation,
               RESULTS.shell_below_peak, RESULTS.shell_inactive, RESULTS.shell_active)
-assert sorted(int(m._value) for m in SUCCESSFUL) == list(range(len(SUCCESSFUL)))
 #: The bulging regimes in the order of :data:`jaxdeploy.physics.bulging.REGIMES`.
 REGIME_MEMBERS = (RESULTS.bulging, RESULTS.no_peak, RESULTS.no_propagation, RESULTS.shell_below_peak,
                   RESULTS.shell_inactive, RESULTS.shell_active)
@@ -62,7 +60,7 @@ def is_successful(result) -> jnp.ndarray:
     """Boolean array: ``result`` (a :class:`RESULTS` item, possibly batched) is a success.
 
     One comparison: the successful members are declared first, so they hold the lowest codes
-    (checked at import below)."""
+    (``tests/test_results.py`` checks it)."""
     return result._value < len(SUCCESSFUL)
 
 

@@ -11,6 +11,13 @@ from jaxdeploy.design.result import DesignResult
 from jaxdeploy.physics.bulging import REGIMES
 
 
+def test_successful_members_hold_the_lowest_codes():
+    """``is_successful`` is one comparison because the successes are declared first."""
+    assert sorted(int(m._value) for m in R.SUCCESSFUL) == list(range(len(R.SUCCESSFUL)))
+    failures = [item for key, item in R.RESULTS._name_to_item.items() if item not in R.SUCCESSFUL]
+    assert failures and not bool(jnp.any(jnp.stack([R.is_successful(f) for f in failures])))
+
+
 def test_regimes_are_members_in_order_and_successful():
     assert [R.name(m) for m in R.REGIME_MEMBERS] == [r.lower() for r in REGIMES]
     codes = R.from_regime(jnp.arange(len(REGIMES)), True)
