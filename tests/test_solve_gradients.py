@@ -94,18 +94,18 @@ def test_no_recompilation_when_values_change(frame, count_compiles):
     assert new["n"] >= 1
 
 
-def test_implicit_adjoint_matches_optimistix_adjoint(frame):
-    """The two ``adjoint`` choices of ``solve`` give the same gradient (dense and sparse)."""
-    def tip(m, adjoint, linear_solver):
+@pytest.mark.parametrize("linear_solver", ["dense", pytest.param("sparse", marks=pytest.mark.slow)])
+def test_implicit_adjoint_matches_optimistix_adjoint(frame, linear_solver):
+    """The two ``adjoint`` choices of ``solve`` give the same gradient (dense, and sparse in the
+    slow run: the custom VJP's transposed solve uses the solve's own linear solver)."""
+    def tip(P, adjoint):
+        m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, P)
         eq = S.solve(m, stability=False, adjoint=adjoint, linear_solver=linear_solver)
         return eq.nodes[-1, -1, 1]
 
-    get = lambda m: m.scene.supplies[0].pressure  # noqa: E731
-    for ls in ("dense", "sparse"):
-        g = {a: jax.grad(lambda P: tip(eqx.tree_at(get, frame, P), a, ls))(jnp.asarray(5e4))
-             for a in ("optimistix", "implicit")}
-        assert np.isfinite(float(g["implicit"])) and float(g["implicit"]) != 0.0
-        np.testing.assert_allclose(g["implicit"], g["optimistix"], rtol=1e-9)
+    g = {a: jax.grad(tip)(jnp.asarray(5e4), a) for a in ("optimistix", "implicit")}
+    assert np.isfinite(float(g["implicit"])) and float(g["implicit"]) != 0.0
+    np.testing.assert_allclose(g["implicit"], g["optimistix"], rtol=1e-9)
     with pytest.raises(ValueError, match="adjoint"):
         S.solve(frame, adjoint="unrolled")
 
