@@ -7,11 +7,15 @@ recede, nothing is NaN, and the run reports ``ok``. Invalid input: ``ValueError`
 """
 
 import os
+import sys
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _invalid_inputs import assert_named_value_error  # noqa: E402
 
 from jaxdeploy.physics import inflation as I
 from jaxdeploy.physics.inflation.paper import paper_tube
@@ -98,6 +102,4 @@ def test_at_least_thirty_invalid_classes():
 
 @pytest.mark.parametrize("name,make,field", INVALID, ids=[c[0] for c in INVALID])
 def test_invalid_input_is_a_named_value_error(name, make, field):
-    with pytest.raises(ValueError) as err:
-        make()
-    assert field in str(err.value), f"{name}: message {str(err.value)!r} does not name {field!r}"
+    assert_named_value_error(name, make, field)

@@ -10,12 +10,16 @@ the peak). Invalid input: a ``ValueError`` naming the field, before any tracing.
 
 import math
 import os
+import sys
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _invalid_inputs import assert_named_value_error  # noqa: E402
 
 import jaxdeploy as jd
 from jaxdeploy.physics import bulging as B
@@ -147,6 +151,4 @@ def test_at_least_thirty_invalid_classes():
 
 @pytest.mark.parametrize("name,make,field", INVALID, ids=[c[0] for c in INVALID])
 def test_invalid_input_is_a_named_value_error(name, make, field):
-    with pytest.raises(ValueError) as err:
-        make()
-    assert field in str(err.value), f"{name}: message {str(err.value)!r} does not name {field!r}"
+    assert_named_value_error(name, make, field)

@@ -367,17 +367,21 @@ _ITEM_FIELDS = {
 }
 
 
-def _scene_from_dict(d) -> Scene:
+def sections_from_dict(d, fields) -> dict:
+    """Validate a scene's JSON object against ``fields`` (``{section: (class, required fields,
+    optional fields)}``) and build each item; ``ValueError`` naming the section, item and field.
+    Shared by the planar and the 3D scenes (``elements`` and ``supplies`` are required; an
+    element's ``law`` is a stiffness-law dict)."""
     if not isinstance(d, dict):
         raise ValueError(f"scene must be a JSON object, got {type(d).__name__}")
-    extra = set(d) - set(_ITEM_FIELDS)
+    extra = set(d) - set(fields)
     if extra:
-        raise ValueError(f"scene has unknown sections {sorted(extra)}; allowed {sorted(_ITEM_FIELDS)}")
+        raise ValueError(f"scene has unknown sections {sorted(extra)}; allowed {sorted(fields)}")
     for req in ("elements", "supplies"):
         if req not in d:
             raise ValueError(f"scene is missing the section {req!r}")
     built = {}
-    for section, (cls, required, optional) in _ITEM_FIELDS.items():
+    for section, (cls, required, optional) in fields.items():
         items = d.get(section, [])
         if not isinstance(items, list):
             raise ValueError(f"scene section {section!r} must be a list, got {type(items).__name__}")
@@ -400,7 +404,11 @@ def _scene_from_dict(d) -> Scene:
             except TypeError as err:
                 raise ValueError(f"{where} is malformed: {err}") from err
         built[section] = out
-    return Scene(**built)
+    return built
+
+
+def _scene_from_dict(d) -> Scene:
+    return Scene(**sections_from_dict(d, _ITEM_FIELDS))
 
 
 # -- structural checks ---------------------------------------------------------------------

@@ -31,7 +31,8 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import load_json_file, write_atomic
 from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, SpatialModel, Support3, assemble
-from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
+from jaxdeploy.rods.scene import sections_from_dict
+from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_to_dict
 
 __all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d"]
 
@@ -221,36 +222,8 @@ class Scene3D(eqx.Module):
 
     @classmethod
     def from_dict(cls, d) -> "Scene3D":
-        if not isinstance(d, dict):
-            raise ValueError(f"scene must be a JSON object, got {type(d).__name__}")
-        extra = set(d) - set(_FIELDS)
-        if extra:
-            raise ValueError(f"scene has unknown sections {sorted(extra)}; allowed {sorted(_FIELDS)}")
-        for req in ("elements", "supplies"):
-            if req not in d:
-                raise ValueError(f"scene is missing the section {req!r}")
-        built = {}
-        for section, (klass, required, optional) in _FIELDS.items():
-            items = d.get(section, [])
-            if not isinstance(items, list):
-                raise ValueError(f"scene section {section!r} must be a list, got {type(items).__name__}")
-            out = []
-            for i, it in enumerate(items):
-                where = f"{section}[{i}]"
-                if not isinstance(it, dict):
-                    raise ValueError(f"{where} must be an object, got {it!r}")
-                unknown = set(it) - set(required) - set(optional)
-                if unknown:
-                    raise ValueError(f"{where} has unknown fields {sorted(unknown)}; allowed {list(required + optional)}")
-                missing = [k for k in required if k not in it]
-                if missing:
-                    raise ValueError(f"{where} is missing fields {missing}")
-                kw = dict(it)
-                if section == "elements":
-                    kw["law"] = law_from_dict(kw["law"], f"{where}.law")
-                out.append(klass(**kw))
-            built[section] = out
-        return cls(**built)
+        """Build and validate a 3D scene from its JSON object (the planar scenes' rules)."""
+        return cls(**sections_from_dict(d, _FIELDS))
 
     @classmethod
     def load(cls, path) -> "Scene3D":
