@@ -29,6 +29,25 @@ def test_deploy_json_shelled_with_fluctuations_and_figure(capsys, tmp_path):
     assert len(out["order"]) == 4 and out["synchrony"] > 0.9
     np.testing.assert_allclose(out["final_lengths"], 0.175, atol=1e-12)
     assert png.exists() and png.stat().st_size > 10_000
+    from PIL import Image
+
+    width, height = Image.open(png).size
+    assert width > 1.2 * height  # two columns: core-shell beside the bare companion (Fig. 2d)
+
+
+def test_side_by_side_figure_draws_bare_and_shelled(tmp_path):
+    from jaxdeploy.apps.plot.inflation import deployment_figure
+    from jaxdeploy.physics.inflation import deployment_model, full_deployment_volume, linear_injection, simulate
+    from jaxdeploy.physics.inflation.paper import RADIUS, SHELL_RADIUS, paper_network
+
+    shelled = deployment_model(paper_network(3, SHELL_RADIUS / RADIUS, 0.0))
+    inj = linear_injection(1.02 * float(full_deployment_volume(shelled)[0]), 600)
+    seqs = {"core-shell": simulate(shelled, inj), "balloon": simulate(deployment_model(paper_network(3, None, 0.0)), inj)}
+    _, data = deployment_figure(seqs, tmp_path / "f.png", side_by_side=True)
+    assert set(data) == {"core-shell", "balloon"}
+    # bare tubes: one balloon takes all the volume; core-shell: every tube reaches its shell length
+    assert np.count_nonzero(data["balloon"]["per_tube_cm"][-1] > 1.0) == 1
+    assert np.all(data["core-shell"]["per_tube_cm"][-1] > 1.0)
 
 
 def test_deploy_rejects_bad_input(capsys):

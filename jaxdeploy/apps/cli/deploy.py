@@ -5,7 +5,8 @@
 ``mu = 0.54 MPa``) on one supply; with ``--shell-ratio`` each in a shell ``R_s = X R``,
 ``L_s = 17.5 cm``; ``F``: plateau fluctuation (fraction of ``P_p``). Injection runs to 1.02
 times the volume at which the shelled network (``R_s = X R``, or 9.1 mm when no ratio is
-given) is fully deployed.
+given) is fully deployed. The figure (``--out``) sets the requested network beside its companion
+(bare beside core-shell, same fluctuation and seed), as the paper's Fig. 2d does.
 """
 
 from __future__ import annotations
@@ -47,8 +48,16 @@ def _run(args) -> int:
     if args.out:
         from jaxdeploy.apps.plot.inflation import deployment_figure
 
-        label = "core-shell" if ratio is not None else "balloon"
-        path, _ = deployment_figure({label: seq}, args.out, title=f"{args.tubes} tubes, F = {args.fluctuation:g}")
+        # The paper's Fig. 2d sets the bare and the core-shell network side by side: draw the
+        # requested network next to its companion (same tubes, fluctuation and seed; bare if a
+        # shell was asked for, shelled at the reference ratio otherwise).
+        companion_ratio = None if ratio is not None else ref_ratio
+        companion = simulate(deployment_model(paper_network(args.tubes, companion_ratio, args.fluctuation, args.seed)),
+                             linear_injection(v_end, args.steps))
+        shelled, bare = (seq, companion) if ratio is not None else (companion, seq)
+        panels = {f"core-shell, R_s/R = {ref_ratio:.3g}": shelled, "balloon (bare tubes)": bare}
+        path, _ = deployment_figure(panels, args.out, title=f"{args.tubes} tubes, F = {args.fluctuation:g}",
+                                    side_by_side=True)
         out["figure"] = str(path)
     if args.json:
         print(dump_json(out))
