@@ -134,6 +134,9 @@ class Model(eqx.Module):
     loads: tuple = eqx.field(static=True)  # ((e, f), ...)
     torques: tuple = eqx.field(static=True)
     ties: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...)
+    #: Effect ``"stiffness_profile"`` (None unless assembled with ``stiffness_profile=True``):
+    #: per-segment factor (E, N) on the element's ``B_e``, > 0 (a partially deployed element).
+    profile: jnp.ndarray | None = None
 
     @property
     def n_elements(self) -> int:
@@ -159,8 +162,14 @@ class Model(eqx.Module):
         return eqx.tree_at(lambda m: m.scene, self, scene)
 
 
-def assemble(scene: Scene, n_segments: int = 32) -> Model:
+def assemble(scene: Scene, n_segments: int = 32, *, stiffness_profile: bool = False) -> Model:
     """Assemble ``scene`` into a :class:`Model` with ``n_segments`` segments per element.
+
+    ``stiffness_profile``: declare the effect ``"stiffness_profile"``: ``Model.profile``, a
+    per-segment factor ``w_ek > 0`` (shape ``(E, N)``, assembled as ones) on the element's
+    ``B_e``; segment ``k`` of element ``e`` then has stiffness ``w_ek B_e``, a hinge between
+    segments the series (harmonic) mean of its two segments, an end half cell its segment's
+    (:mod:`jaxdeploy.rods.path` sets it frame by frame). Without it no profile is traced.
 
     Cost: unknowns ``n_elements (n_segments + 2) + n_rigid_joints`` plus one multiplier per
     constraint row; dense linear algebra, so a Newton step is ``O(n^3)`` in that count.
@@ -234,6 +243,10 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
         effects.append("angle_constraints")
     if scene.ties:
         effects.append("ties")
+    profile = None
+    if stiffness_profile:
+        effects.append("stiffness_profile")
+        profile = jnp.ones((len(scene.elements), n), dtype=float)
     return Model(
         scene=scene, n=n, effects=tuple(effects), supply_index=supply_index, pos_pairs=tuple(pos_pairs),
         sup_rows=tuple(sup_rows), springs=tuple(springs), hard=tuple(hard), n_phi=n_phi, phi_ref=tuple(phi_ref),
@@ -241,6 +254,7 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
         loads=tuple((idx[l.element], l.fraction) for l in scene.loads),
         torques=tuple((idx[t.element], t.fraction) for t in scene.torques),
         ties=tuple((idx[t.a[0]], t.a[1], idx[t.b[0]], t.b[1]) for t in scene.ties),
+        profile=profile,
     )
 
 
@@ -354,6 +368,10 @@ def _energy_bending(c: _Ctx):
     d = jnp.diff(c.theta, axis=1)
     if c.kappa is not None:
         d = d - (c.h * c.kappa)[:, None]
+    if c.model.profile is not None:  # hinge k+1/2: series mean of segments k and k+1
+        w = jnp.asarray(c.model.profile, c.theta.dtype)
+        hinge = 2 * w[:, 1:] * w[:, :-1] / (w[:, 1:] + w[:, :-1])
+        return jnp.sum((c.B / (2 * c.h))[:, None] * hinge * d**2)
     return jnp.sum(c.B / (2 * c.h) * jnp.sum(d**2, axis=1))
 
 
@@ -365,7 +383,10 @@ def _energy_angle_springs(c: _Ctx):
     ang = c.theta[e, seg]
     if c.kappa is not None:
         ang = ang + sign * c.kappa[e] * c.h[e] / 2
-    return jnp.sum(c.B[e] / c.h[e] * (ang - c.targets(sp)) ** 2)
+    B = c.B[e]
+    if c.model.profile is not None:
+        B = B * jnp.asarray(c.model.profile, c.theta.dtype)[e, seg]
+    return jnp.sum(B / c.h[e] * (ang - c.targets(sp)) ** 2)
 
 
 def _energy_gravity(c: _Ctx):
