@@ -24,7 +24,7 @@ def test_registry_entries_and_missing_panels():
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys))
     missing = {s.key: s.missing for s in SECTIONS if not s.available}
-    assert missing == {"fig1-path": "deployment path: issue 12"}
+    assert missing == {}
     assert {s.key: s.builder for s in SECTIONS if s.quick_skip} == {"fig4": "gridshells:fig4"}  # full run only
     for s in SECTIONS:
         if s.available:  # every builder resolves to a function of the package
@@ -80,9 +80,7 @@ def test_one_small_section_writes_files_and_a_self_contained_report(tmp_path):
     assert rep["rows"] and all(r.verdict == "pass" for r in rep["rows"])
     md = (tmp_path / "report.md").read_text()
     html = (tmp_path / "report.html").read_text()
-    # the missing panels are listed with their reason even when --only leaves them out
     for text in (md, html):
-        assert "deployment path: issue 12" in text
         assert "float64" in text and "jax" in text
     assert re.search(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/]{1000}', html)
     assert 'src="closed' not in html  # no external image
@@ -116,7 +114,7 @@ def test_quick_run_passes_or_explains_every_row(tmp_path):
     expected = {"report.md", "report.html", "report.json"}
     for stem in ("closed_end_tube", "elastica", "fig1_wing", "fig2a_pv_shell_ratios", "fig2b_equal_areas",
                  "fig2c_master_curve", "fig2c_virtual_experiment", "fig2d_deployment", "fig3ab_three_point",
-                 "fig3c_loop_shapes", "fig3d_loop_amplitude"):
+                 "fig3c_loop_shapes", "fig3d_loop_amplitude", "fig1_path_frames"):
         expected |= {f"{stem}.png", f"{stem}.svg", f"{stem}.csv"}
     assert expected <= {f for e in rep["sections"] for f in e["files"]} | {"report.md", "report.html", "report.json"}
     for f in expected:
@@ -124,6 +122,6 @@ def test_quick_run_passes_or_explains_every_row(tmp_path):
     claims = " ".join(r["claim"] for r in rep["rows"])
     for needle in ("hoop stretch about 5.8", "about zero near R_s/R = 2", "about 100 kPa", "only one bare tube",
                    "all shelled tubes deploy", "B_eq linear in P", "longer inner element", "Euler load",
-                   "closed-end tube", "independent equal-area"):
+                   "closed-end tube", "independent equal-area", "Euler load located on a path"):
         assert needle in claims, needle
     assert "validation: " in proc.stdout and "missing: Fig. 4a-b" in proc.stdout

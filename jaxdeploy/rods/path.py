@@ -289,6 +289,13 @@ def _first_guess(pm: PathModel, m):
     return y2 if res(y2) < res(y) else y
 
 
+def _snap_cause(nucleated) -> str:
+    if nucleated:
+        return (f"nucleation of {', '.join(nucleated)}: the tubes' own snap (the pressure falls from P_m to the "
+                "plateau at fixed volume and the bulged fractions jump)")
+    return "fold of the rod network"
+
+
 def _mode_summary(model, eq, names):
     th = np.asarray(eq.mode)[: model.n_elements * model.n].reshape(model.n_elements, model.n)
     amp = np.max(np.abs(th), axis=1)
@@ -423,8 +430,15 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
             dv = float(states.volume[1] - states.volume[0])
             nuc = [names[i] for i, x in enumerate(np.asarray(seq.nucleation_volume))
                    if va - dv <= x <= vb + dv]
-            cause = (f"nucleation of {', '.join(nuc)}: the tubes' own snap (the pressure falls from P_m to the "
-                     "plateau at fixed volume and the bulged fractions jump)") if nuc else "fold of the rod network"
+            last = snaps[-1] if snaps else None
+            if last is not None and last["frames"] == [frame - 1, frame] and last["volume_interval"][1] >= va:
+                # adjacent sub-steps of one event: one report
+                last["volume_interval"][1] = vb
+                last["jump_m"] = max(last["jump_m"], jump)
+                last["nucleated"] = [n for n in names if n in set(last["nucleated"]) | set(nuc)]
+                last["cause"] = _snap_cause(last["nucleated"])
+                return eb, mb
+            cause = _snap_cause(nuc)
             snaps.append({"volume_interval": [va, vb], "cause": cause, "nucleated": nuc,
                           "pressure": float(np.interp(vb, states.volume, states.supply_pressure[:, 0])),
                           "jump_m": jump, "frames": [frame - 1, frame],
