@@ -148,6 +148,12 @@ def test_wing_path_bookkeeping_matches_inflation_layer(wing_path):
     sc, pr = wing_path
     _bookkeeping(sc, pr, 100)
     assert pr.ok and pr.stable.all()
+    # the first nucleation (one tube alone, the pressure falling from P_m to the plateau) is a snap
+    assert pr.snaps and "nucleation of s1" in pr.snaps[0]["cause"]
+    v_nuc = float(np.asarray(pr.sequence.nucleation_volume)[0])
+    lo, hi = pr.snaps[0]["volume_interval"]
+    dv = float(pr.states.volume[1])
+    assert lo - dv <= v_nuc <= hi + dv
 
 
 @pytest.mark.slow

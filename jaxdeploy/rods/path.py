@@ -27,7 +27,10 @@ Theory and choices: ``docs/theory/path.md``. In short:
   eigenvalue changes sign the path parameter is **bisected** to the bifurcation, which is
   reported with its critical mode; the structure then follows the branch reached from the
   unstable state perturbed along that mode (:func:`jaxdeploy.rods.solve.perturb`, sign
-  ``+`` first, then ``-``, amplitudes growing from ``branch_amplitude``).
+  ``+`` first, then ``-``, amplitudes growing from ``branch_amplitude``). Models solved on the
+  sparse path with more than :data:`jaxdeploy.rods.solve.DENSE_STABILITY_MAX` primal unknowns
+  get the verdict from the factorisation's inertia without an eigenpair: the bifurcation is
+  still located, but without a mode its branch cannot be followed (reported ``branch: None``).
 """
 
 from __future__ import annotations
