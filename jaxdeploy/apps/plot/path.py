@@ -83,20 +83,24 @@ def path_animation(path_result, path, *, fps: int = 6, title: str = "deployment 
     path.parent.mkdir(parents=True, exist_ok=True)
     lo, hi = _bounds(pr.nodes)
     fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    _draw(ax, pr.nodes[0], "0.8", "-", 0.8)
+    lines = [ax.plot([], [], "-", color="tab:blue", lw=1.4)[0] for _ in pr.element_names]
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    head = ax.set_title("", fontsize=8)
 
-    def draw(i):
-        ax.clear()
-        _draw(ax, pr.nodes[0], "0.8", "-", 0.8)
+    def draw(i):  # update the artists in place (no redraw of the axes)
         ok = bool(pr.converged[i]) and bool(pr.stable[i])
-        _draw(ax, pr.nodes[i], "tab:blue" if ok else "tab:red", "-" if ok else "--")
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-        ax.set_title(f"{title}: V = {pr.volume[i] * 1e6:.2f} mL, P = {pr.pressure[i, 0] / 1e3:.1f} kPa"
-                     + ("" if ok else " (unstable)"), fontsize=8)
-        return []
+        for line, el in zip(lines, pr.nodes[i]):
+            line.set_data(1e3 * el[:, 0], 1e3 * el[:, 1])
+            line.set_color("tab:blue" if ok else "tab:red")
+            line.set_linestyle("-" if ok else "--")
+        head.set_text(f"{title}: V = {pr.volume[i] * 1e6:.2f} mL, P = {pr.pressure[i, 0] / 1e3:.1f} kPa"
+                      + ("" if ok else " (unstable)"))
+        return lines + [head]
 
     anim = animation.FuncAnimation(fig, draw, frames=len(pr.volume), blit=False)
     written = []
