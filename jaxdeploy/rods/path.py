@@ -23,7 +23,9 @@ Theory and choices: ``docs/theory/path.md``. In short:
   topology for every frame (the model's lengths, pressures and profile are array leaves).
   A step that does not converge, or whose nodes move by more than ``snap_tol`` mean element
   lengths, is halved (up to ``max_refine`` times); a sub-step that still jumps at the finest
-  level is a **snap** (a fold of the path) and is reported, not hidden. Where the smallest
+  level is a **snap** (a fold of the path) and is reported, not hidden. A jump across a
+  nucleation of the inflation sequence is the tubes' own snap (located by the inflation layer
+  to one volume step): it is accepted without refinement and reported with that cause. Where the smallest
   eigenvalue changes sign the path parameter is **bisected** to the bifurcation, which is
   reported with its critical mode; the structure then follows the branch reached from the
   unstable state perturbed along that mode (:func:`jaxdeploy.rods.solve.perturb`, sign
@@ -58,7 +60,7 @@ from jaxdeploy.physics.inflation import paper as _paper
 from jaxdeploy.results import name as result_name
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.scene import Scene
-from jaxdeploy.rods.solve import perturb, solve
+from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, perturb, solve, stability
 
 __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "ElementStates", "element_states",
            "segment_profile", "PathModel", "DeploymentPath", "deployment_path"]
@@ -292,6 +294,20 @@ def _first_guess(pm: PathModel, m):
     return y2 if res(y2) < res(y) else y
 
 
+@eqx.filter_jit
+def _verdict(model, y, tol):
+    lmin, mode = stability(model, y)
+    return lmin, jnp.where(jnp.isfinite(mode), mode, 0.0), lmin > -tol
+
+
+def _with_verdict(model, eq, tol):
+    """``eq`` with the reduced-Hessian verdict of :func:`jaxdeploy.rods.solve.stability` (as
+    ``solve(..., stability=True)`` computes it), compiled once per topology."""
+    lmin, mode, ok = _verdict(model, eq.y, float(tol))
+    stable = jnp.logical_and(eq.converged, ok)
+    return eqx.tree_at(lambda e: (e.stable, e.min_eigenvalue, e.mode), eq, (stable, lmin, mode))
+
+
 def _snap_cause(nucleated) -> str:
     if nucleated:
         return (f"nucleation of {', '.join(nucleated)}: the tubes' own snap (the pressure falls from P_m to the "
@@ -365,13 +381,18 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     v_frames = states.volume[frame_idx]
     kw = dict(stability_tol=stability_tol, linear_solver=linear_solver, max_steps=max_steps)
 
-    def run(m, y):
-        return solve(m, y, **kw)
+    def run(m, y, verdict=True):
+        """Solve; the stability verdict only when asked (a rejected probe does not need it)."""
+        if m.n_q > DENSE_STABILITY_MAX:  # the sparse inertia verdict lives inside the solve
+            return solve(m, y, stability=verdict, **kw)
+        eq = solve(m, y, stability=False, **kw)
+        return _with_verdict(m, eq, stability_tol) if verdict else eq
 
     def disp(a, b):
         return float(np.max(np.linalg.norm(np.asarray(a.nodes) - np.asarray(b.nodes), axis=-1)))
 
     bifurcations, snaps = [], []
+    v_nucleation = np.asarray(seq.nucleation_volume)
     counters = {"solves": 0}
 
     def locate(va, ea, ma, vb, eb, mb, frame):
@@ -419,20 +440,25 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     def advance(va, ea, ma, vb, depth, frame):
         """Solve at ``vb`` from the accepted state ``ea`` at ``va``, halving on trouble."""
         mb = pm.at(vb)
-        eb = run(mb, _rescale(ea.y, ma, mb))
+        eb = run(mb, _rescale(ea.y, ma, mb), verdict=False)
         counters["solves"] += 1
         ok = bool(eb.converged)
         jump = disp(ea, eb) if ok else np.inf
-        if (not ok or jump > snap_tol * _lref(mb)) and depth < max_refine:
+        dv = float(states.volume[1] - states.volume[0])
+        nuc = [names[i] for i, x in enumerate(v_nucleation) if va - dv <= x <= vb + dv]
+        # a jump across a nucleation is the inflation layer's own (located by it to one volume
+        # step): accept it; any other jump is refined until it shrinks or proves to be a snap
+        if (not ok or (jump > snap_tol * _lref(mb) and not nuc)) and depth < max_refine:
             vm = 0.5 * (va + vb)
             em, mm = advance(va, ea, ma, vm, depth + 1, frame)
             if not bool(em.converged):
                 return em, mm
             return advance(vm, em, mm, vb, depth + 1, frame)
+        if mb.n_q <= DENSE_STABILITY_MAX:
+            eb = _with_verdict(mb, eb, stability_tol)
+        else:
+            eb = run(mb, eb.y)
         if ok and jump > snap_tol * _lref(mb):
-            dv = float(states.volume[1] - states.volume[0])
-            nuc = [names[i] for i, x in enumerate(np.asarray(seq.nucleation_volume))
-                   if va - dv <= x <= vb + dv]
             last = snaps[-1] if snaps else None
             if last is not None and last["frames"] == [frame - 1, frame] and last["volume_interval"][1] >= va:
                 # adjacent sub-steps of one event: one report
@@ -440,9 +466,11 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
                 last["jump_m"] = max(last["jump_m"], jump)
                 last["nucleated"] = [n for n in names if n in set(last["nucleated"]) | set(nuc)]
                 last["cause"] = _snap_cause(last["nucleated"])
+                last["nucleation_volumes"] = {n: float(v_nucleation[names.index(n)]) for n in last["nucleated"]}
                 return eb, mb
             cause = _snap_cause(nuc)
             snaps.append({"volume_interval": [va, vb], "cause": cause, "nucleated": nuc,
+                          "nucleation_volumes": {n: float(v_nucleation[names.index(n)]) for n in nuc},
                           "pressure": float(np.interp(vb, states.volume, states.supply_pressure[:, 0])),
                           "jump_m": jump, "frames": [frame - 1, frame],
                           "min_eigenvalue_before": float(ea.min_eigenvalue)})
