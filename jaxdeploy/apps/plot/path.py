@@ -60,12 +60,14 @@ def path_figure(path_result, path, *, n_shown: int = 6, title: str = "deployment
         cx.plot(v, pr.states.stiff_share[:, k], "-", lw=0.8, alpha=0.8)
     cx.set_ylabel("stiff share of each element (s / s_cap)")
     cx.set_ylim(-0.02, 1.05)
-    for b in pr.bifurcations:
+    for k, b in enumerate(pr.bifurcations):
         bx.plot(1e6 * b["volume"], 1e-3 * b["pressure"], "D", color="tab:red", ms=6,
-                label=f"bifurcation ({b['mode']['dominant_element']})")
-    for s in pr.snaps:
-        bx.plot(1e6 * s["volume_interval"][1], 1e-3 * s["pressure"], "x", color="tab:orange", ms=8, mew=2,
-                label="snap")
+                label="bifurcation" if k == 0 else None)
+    for k, s in enumerate(pr.snaps):
+        # at the nucleation that caused it when there is one, else at the end of its interval
+        vs = min(s["nucleation_volumes"].values()) if s.get("nucleation_volumes") else s["volume_interval"][1]
+        ps = np.interp(vs, pr.states.volume, pr.states.supply_pressure[:, 0])
+        bx.plot(1e6 * vs, 1e-3 * ps, "x", color="tab:orange", ms=8, mew=2, label="snap" if k == 0 else None)
     bx.plot(1e6 * pr.volume, 1e-3 * pr.pressure[:, 0], "o", color="0.4", ms=2.5, label="frames")
     bx.legend(fontsize=6, loc="lower right")
     bx.set_title("inflation sequence along the path", fontsize=9)
