@@ -92,7 +92,10 @@ def fig1_path(ctx: Context) -> SectionOutput:
     out.rows.append(check("the wing expands as it inflates (spar tip moves outward at every frame)", _FIG1,
                           f"spar tip x from {tip[0] * 1e3:.0f} to {tip[-1] * 1e3:.0f} mm (L_s/L = 1.75)", grows,
                           "non-decreasing"))
-    snaps = "; ".join(f"{s['volume_interval'][1] * 1e6:.1f} mL: {s['cause']}" for s in pr.snaps) or "none"
+    def at(s):
+        return min(s["nucleation_volumes"].values()) if s.get("nucleation_volumes") else s["volume_interval"][1]
+
+    snaps = "; ".join(f"{at(s) * 1e6:.1f} mL: {s['cause']}" for s in pr.snaps) or "none"
     out.rows.append(check("snaps of the path are reported with their cause (never hidden by a jump)",
                           "docs/theory/path.md", snaps, all("cause" in s for s in pr.snaps),
                           "each jump above snap_tol reported",
