@@ -52,7 +52,7 @@ import jax.numpy as jnp  # noqa: E402
 from scipy.integrate import solve_bvp  # noqa: E402
 from scipy.special import ellipk  # noqa: E402
 
-from jaxdeploy import continuum  # noqa: E402
+from jaxdeploy.rods import continuum  # noqa: E402
 
 L, B, THETA0 = 1.0, 1.0, np.pi / 3
 K_MOD = np.sin(THETA0 / 2)

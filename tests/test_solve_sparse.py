@@ -228,3 +228,20 @@ def test_richardson_beats_the_fine_resolution():
     assert float(r.error_estimate) == pytest.approx(err_fine, rel=0.2)  # a posteriori estimate of the fine error
     with pytest.raises(ValueError, match="n_segments must be an integer >= 2"):
         richardson(lambda m, eq: 0.0, pinned_elastica_scene(F), 1)
+
+
+def test_inertia_path_eigenvalue_matches_dense():
+    """Above DENSE_STABILITY_MAX primal unknowns the sparse path's min_eigenvalue and mode
+    (shift-invert Lanczos) equal the dense reduced-Hessian eigenpair: bent (stable) and
+    straight at 10 F_c (three negative modes, F_k = k^2 F_c); never NaN."""
+    m, g = pinned_elastica(S.DENSE_STABILITY_MAX + 2, end_slope=1.0)
+    assert m.n_q > S.DENSE_STABILITY_MAX
+    F_c = float(np.pi**2)
+    straight = eqx.tree_at(lambda mm: mm.scene.loads[0].force, m, jnp.asarray([-10 * F_c, 0.0]))
+    for model, y0, stable in ((m, g, True), (straight, initial_guess(m), False)):
+        eq = S.solve(model, y0, linear_solver="sparse")
+        assert bool(eq.converged) and bool(eq.stable) == stable
+        lmin, mode = S.stability(model, eq.y)
+        assert np.isfinite(float(eq.min_eigenvalue))
+        assert float(eq.min_eigenvalue) == pytest.approx(float(lmin), rel=1e-8, abs=1e-10)
+        assert abs(float(jnp.dot(eq.mode, mode))) == pytest.approx(1.0, abs=1e-8)

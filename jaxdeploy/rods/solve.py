@@ -59,10 +59,10 @@ import optimistix as optx
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
-from jaxdeploy.rods.sparse import SparseKLU
+from jaxdeploy.rods.sparse import SparseKLU, inertia_min_eig, inertia_verdict, sparse_jacobian_values
 
 __all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual",
-           "stability", "sparse_stability"]
+           "stability", "sparse_stability", "sparse_min_eig"]
 
 _FB_EPS = 1e-7
 
@@ -188,7 +188,7 @@ class Equilibrium(eqx.Module):
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
     coordinates (zero if stability was not computed). On the sparse path above
     ``DENSE_STABILITY_MAX`` primal unknowns the verdict comes from the factorisation's inertia
-    (:func:`sparse_stability`): ``stable`` is set, ``min_eigenvalue`` is NaN, ``mode`` zero.
+    and ``min_eigenvalue``, ``mode`` from shift-invert Lanczos (:func:`sparse_min_eig`).
     """
 
     y: jnp.ndarray
@@ -255,9 +255,26 @@ def stability(model: R.Model, y):
 
 
 #: On the sparse path, models with more primal unknowns than this get the stability verdict
-#: from the inertia of the KKT factorisation (:func:`sparse_stability`: no eigenpair, so
-#: ``min_eigenvalue`` is NaN and ``mode`` zero); smaller ones keep the dense eigenpair.
+#: from the inertia of the KKT factorisation and the eigenpair from shift-invert Lanczos
+#: (:func:`sparse_min_eig`); smaller ones keep the dense eigenpair.
 DENSE_STABILITY_MAX = 400
+
+
+def _sparse_stability_inputs(model: R.Model, y):
+    """``(pattern, values, active)`` of the KKT Jacobian at ``y`` for the inertia path:
+    ``active`` marks the multiplier columns that count (equalities and taut ties)."""
+    y = jax.lax.stop_gradient(y)
+    model = jax.lax.stop_gradient(model)
+    pattern = kkt_pattern(model)
+    op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
+    vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
+    active = jnp.arange(model.n_y) >= model.n_q
+    if model.ties:
+        q, _, mu = R.split_state(model, y)
+        g = R.tie_gaps(model, q)
+        taut = (g > -1e-8) | (mu > 1e-8)
+        active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
+    return pattern, vals, active
 
 
 def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
@@ -270,20 +287,20 @@ def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
     see :func:`jaxdeploy.rods.sparse.inertia_verdict`). Same verdict as :func:`stability`'s
     ``min_eigenvalue > -stability_tol``; cost one sparse factorisation (no gradient flows).
     """
-    from jaxdeploy.rods.sparse import inertia_verdict, sparse_jacobian_values
-
-    y = jax.lax.stop_gradient(y)
-    model = jax.lax.stop_gradient(model)
-    pattern = kkt_pattern(model)
-    op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
-    vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
-    active = jnp.arange(model.n_y) >= model.n_q
-    if model.ties:
-        q, _, mu = R.split_state(model, y)
-        g = R.tie_gaps(model, q)
-        taut = (g > -1e-8) | (mu > 1e-8)
-        active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
+    pattern, vals, active = _sparse_stability_inputs(model, y)
     return inertia_verdict(pattern, vals, model.n_q, active, stability_tol)
+
+
+def sparse_min_eig(model: R.Model, y, stability_tol: float = 1e-9):
+    """``(verdict, min_eigenvalue, mode)`` on the sparse path (no dense eigendecomposition):
+    the inertia verdict of :func:`sparse_stability` (1.0 stable, 0.0 unstable), then the
+    smallest eigenvalue of the reduced Hessian (same units as :func:`stability`) and its unit
+    eigenvector in primal coordinates by shift-invert Lanczos on one sparse factorisation
+    (:func:`jaxdeploy.rods.sparse.inertia_min_eig`). Finite, never NaN (``-inf`` only for a
+    non-finite Hessian); with more than ``MAX_NEGATIVE_MODES`` negative directions the value
+    is the most negative of those resolved (an upper bound; the verdict stays exact)."""
+    pattern, vals, active = _sparse_stability_inputs(model, y)
+    return inertia_min_eig(pattern, vals, model.n_q, active, stability_tol)
 
 
 def _tolerances(dtype, rtol, atol):
@@ -364,8 +381,7 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     q = R.split_state(model, y)[0]
     nodes = R.node_positions(model, q)
     if with_stability and linear_solver == "sparse" and model.n_q > DENSE_STABILITY_MAX:
-        verdict = sparse_stability(model, y, stability_tol)
-        lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
+        verdict, lmin, mode = sparse_min_eig(model, y, stability_tol)
         stable = converged & (verdict == 1)
     elif with_stability:
         lmin, mode = stability(model, y)

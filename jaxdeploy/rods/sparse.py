@@ -52,7 +52,8 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 
-__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict"]
+__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict",
+           "inertia_min_eig"]
 
 #: Rows with more entries than this are recovered by VJPs (see module doc).
 DENSE_ROW = 12
@@ -264,6 +265,42 @@ class SparseKLU(lx.AbstractLinearSolver):
         return True
 
 
+def _kkt_blocks(rows, cols, n, n_primal, vals, active):
+    """``(H, C^T)`` (SciPy sparse) of a KKT Jacobian: ``H`` the symmetrised primal block,
+    ``C^T`` the primal-row / active-constraint-column entries (exact for a KKT Jacobian
+    whatever the constraint rows look like)."""
+    import scipy.sparse as sp
+
+    vals = np.asarray(vals)
+    cons_cols = np.nonzero(np.asarray(active))[0]
+    m = cons_cols.size
+    prim = (rows < n_primal) & (cols < n_primal)
+    pos = np.full(n, -1)
+    pos[cons_cols] = np.arange(m)
+    ct = (rows < n_primal) & (pos[cols] >= 0)
+    H = sp.coo_matrix((vals[prim], (rows[prim], cols[prim])), shape=(n_primal, n_primal))
+    Ct = sp.coo_matrix((vals[ct], (rows[ct], pos[cols[ct]])), shape=(n_primal, m))
+    return ((H + H.T) * 0.5).tocsc(), Ct.tocsc()
+
+
+def _inertia(H, Ct, shift, delta):
+    """Verdict 1.0 / 0.0 / NaN from the inertia of ``[[H + shift I, C^T], [C, -delta I]]``,
+    and the number of negative pivots (-1 when undecided)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    n_primal, m = Ct.shape
+    K = sp.bmat([[H + shift * sp.identity(n_primal), Ct], [Ct.T, -delta * sp.identity(m)]], format="csc")
+    try:
+        lu = spl.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    except RuntimeError:
+        return np.nan, -1
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        return np.nan, -1
+    neg = int(np.sum(lu.U.diagonal() < 0))
+    return (1.0 if neg == m else 0.0), neg - m
+
+
 def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
     """Host verdict from the inertia of ``K = [[H + shift I, C^T], [C, -delta I]]``.
 
@@ -276,28 +313,75 @@ def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
     iff ``Z^T (H + shift) Z`` is (Finsler's lemma): the verdict is ``#negative pivots == m``.
     Returns 1.0 (stable), 0.0 (unstable) or NaN (factorisation interchanged rows or broke down).
     """
+    H, Ct = _kkt_blocks(rows, cols, n, n_primal, vals, active)
+    return np.asarray(_inertia(H, Ct, shift, delta)[0], np.asarray(vals).dtype)
+
+
+#: Negative directions resolved by the shift-invert Lanczos of :func:`inertia_min_eig`; with
+#: more (a state far from any stable one) it reports the most negative of these.
+MAX_NEGATIVE_MODES = 6
+
+
+def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
+    """Verdict, smallest eigenvalue and its mode of ``Z^T H Z`` by shift-invert Lanczos.
+
+    The saddle matrix ``S = [[H + shift I, C^T], [C, 0]]`` is factored once (SuperLU, COLAMD,
+    partial pivoting); ``x -> u``, the primal part of ``S^{-1} [x; 0]``, is ``Z M^{-1} Z^T x``
+    with ``M = Z^T (H + shift I) Z`` (``Z`` an orthonormal null-space basis of ``C``): a
+    symmetric operator whose nonzero eigenvalues are ``1 / (mu_i + shift)`` for the
+    eigenvalues ``mu_i`` of the reduced Hessian, with eigenvectors ``Z v_i`` (the constraint
+    directions are its null space). ARPACK (``scipy.sparse.linalg.eigsh``) on it: when the
+    inertia says no ``mu_i < -shift`` (stable), the largest eigenvalue gives ``mu_min``; when
+    it counts ``k`` of them (``k <= MAX_NEGATIVE_MODES``), the ``k`` most negative give every
+    ``mu_i < -shift`` and ``mu_min`` is their least. Exact (no penalty) and a few dozen sparse
+    triangular solves. Returns ``(verdict, mu_min, mode)``: verdict 1/0, ``mu_min`` finite
+    (``-inf`` for a non-finite Hessian, ``inf`` when nothing is free), ``mode`` unit norm.
+    """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spl
 
     vals = np.asarray(vals)
-    cons_cols = np.nonzero(np.asarray(active))[0]
-    m = cons_cols.size
-    prim = (rows < n_primal) & (cols < n_primal)
-    pos = np.full(n, -1)
-    pos[cons_cols] = np.arange(m)
-    ct = (rows < n_primal) & (pos[cols] >= 0)
-    H = sp.coo_matrix((vals[prim], (rows[prim], cols[prim])), shape=(n_primal, n_primal))
-    Ct = sp.coo_matrix((vals[ct], (rows[ct], pos[cols[ct]])), shape=(n_primal, m))
-    H = (H + H.T) * 0.5 + shift * sp.identity(n_primal)
-    K = sp.bmat([[H, Ct], [Ct.T, -delta * sp.identity(m)]], format="csc")
+    dt = vals.dtype
+    zero = np.zeros(n_primal, dt)
+    if not np.all(np.isfinite(vals)):
+        return np.asarray(0.0, dt), np.asarray(-np.inf, dt), zero
+    H, Ct = _kkt_blocks(rows, cols, n, n_primal, vals, active)
+    m = Ct.shape[1]
+    if m >= n_primal:
+        return np.asarray(1.0, dt), np.asarray(np.inf, dt), zero
+    verdict, k_neg = _inertia(H, Ct, shift, delta)
+    S = sp.bmat([[H + shift * sp.identity(n_primal), Ct], [Ct.T, None]], format="csc")
     try:
-        lu = spl.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-    except RuntimeError:
-        return np.asarray(np.nan, vals.dtype)
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        return np.asarray(np.nan, vals.dtype)
-    neg = int(np.sum(lu.U.diagonal() < 0))
-    return np.asarray(1.0 if neg == m else 0.0, vals.dtype)
+        lu = spl.splu(S, permc_spec="COLAMD")
+    except RuntimeError:  # exactly singular: mu = -shift is an eigenvalue (critical)
+        lu = spl.splu(S + sp.diags(np.r_[np.full(n_primal, 1e-12), np.zeros(m)]).tocsc(), permc_spec="COLAMD")
+    pad = np.zeros(m, dt)
+
+    def apply(x):
+        return lu.solve(np.concatenate([np.asarray(x, dt).ravel(), pad]))[:n_primal]
+
+    op = spl.LinearOperator((n_primal, n_primal), matvec=apply, dtype=dt)
+    v0 = np.ones(n_primal, dt)
+    ncv = min(n_primal - 1, 40)
+    try:
+        if np.isnan(verdict):  # no inertia: the sign of the most negative eigenvalue decides
+            w, v = spl.eigsh(op, k=1, which="SA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
+            verdict, k_neg = (0.0, 1) if w[0] < 0 else (1.0, 0)
+        if k_neg == 0:
+            w, v = spl.eigsh(op, k=1, which="LA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
+            i = 0
+        else:
+            k = min(k_neg, MAX_NEGATIVE_MODES)
+            w, v = spl.eigsh(op, k=k, which="SA", v0=v0, ncv=max(ncv, 2 * k + 1), tol=1e-10, maxiter=2000)
+            w = np.where(w < 0, w, -np.inf)  # only the negative ones are mu < -shift
+            i = int(np.argmax(w))  # least negative 1/(mu + shift): the most negative mu
+    except spl.ArpackNoConvergence as err:  # keep what converged; else the verdict alone
+        if len(err.eigenvalues) == 0:
+            return np.asarray(verdict, dt), np.asarray(-np.inf if verdict == 0 else np.inf, dt), zero
+        w, v, i = err.eigenvalues, err.eigenvectors, 0
+    mu = 1.0 / w[i] - shift
+    mode = v[:, i] / np.linalg.norm(v[:, i])
+    return np.asarray(verdict, dt), np.asarray(mu, dt), mode.astype(dt)
 
 
 def inertia_verdict(pattern: Pattern, vals, n_primal: int, active, shift: float, delta: float = 1e-8):
@@ -310,3 +394,18 @@ def inertia_verdict(pattern: Pattern, vals, n_primal: int, active, shift: float,
     host = functools.partial(_inertia_host, pattern.rows, pattern.cols, pattern.n, int(n_primal),
                              shift=float(shift), delta=float(delta))
     return jax.pure_callback(host, jax.ShapeDtypeStruct((), vals.dtype), vals, active, vmap_method="sequential")
+
+
+def inertia_min_eig(pattern: Pattern, vals, n_primal: int, active, shift: float, delta: float = 1e-8):
+    """``(verdict, min_eigenvalue, mode)`` of the reduced Hessian of a KKT Jacobian without a
+    dense eigendecomposition: the verdict of :func:`inertia_verdict` (1 stable, 0 unstable),
+    then shift-invert Lanczos with one sparse factorisation of the saddle matrix for the
+    smallest eigenvalue and its unit eigenvector (see :func:`_reduced_min_eig_host`). Host
+    side (``pure_callback``); nothing returned is NaN."""
+    import functools
+
+    host = functools.partial(_reduced_min_eig_host, pattern.rows, pattern.cols, pattern.n, int(n_primal),
+                             shift=float(shift), delta=float(delta))
+    out = (jax.ShapeDtypeStruct((), vals.dtype), jax.ShapeDtypeStruct((), vals.dtype),
+           jax.ShapeDtypeStruct((int(n_primal),), vals.dtype))
+    return jax.pure_callback(host, out, vals, active, vmap_method="sequential")
