@@ -306,6 +306,25 @@ def bench_scaling_rod(n, kind, repeats):
                 warm=t_med, warm_min=t_min, compile=t_first - t_med)
 
 
+def bench_stability_cost(n, repeats):
+    """Pinned elastica (bent, stable) at ``n`` segments, sparse: warm public call with and
+    without the stability verdict and eigenpair."""
+    from jaxdeploy.rods.scenes import pinned_elastica
+    from jaxdeploy.rods.solve import solve
+
+    model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
+    out = dict(n=n, n_q=model.n_q)
+    for stab in (False, True):
+        def run():
+            return solve(model, guess, stability=stab, linear_solver="sparse")
+
+        eq, _ = first_call(run)
+        out["stab" if stab else "plain"] = timed(run, repeats)[1]
+        if stab:
+            out.update(stable=bool(eq.stable), lmin=float(eq.min_eigenvalue))
+    return out
+
+
 def bench_lattice(N, kind, repeats, n_seg=4):
     from jaxdeploy.rods.discrete import assemble
     from jaxdeploy.rods.solve import solve
@@ -317,10 +336,38 @@ def bench_lattice(N, kind, repeats, n_seg=4):
     def run():
         return solve(model, stability=False, linear_solver=kind)
 
+    c0 = time.process_time()
     eq, t_first = first_call(run)
+    cpu_first = time.process_time() - c0
     t_med, t_min = timed(run, repeats)
     return dict(N=N, E=model.n_elements, n_y=model.n_y, converged=bool(eq.converged), iters=int(eq.iterations),
-                sag=-float(jnp.min(eq.nodes[..., 1])), warm=t_med, warm_min=t_min, compile=t_first - t_med, assemble=t_asm)
+                sag=-float(jnp.min(eq.nodes[..., 1])), warm=t_med, warm_min=t_min, compile=t_first - t_med,
+                compile_cpu=cpu_first, assemble=t_asm)
+
+
+def bench_wing(n, kind, repeats, membrane=True, pressure=1e5):
+    """The paper's wing network (``jaxdeploy.rods.scenes.wing``: 8 elements, 3 rigid and 3
+    pinned joints, two closed loops, gravity, membrane ties) at ``n`` segments per element:
+    warm public call without and with the stability verdict."""
+    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.scenes.wing import wing_scene
+    from jaxdeploy.rods.solve import solve
+
+    model = assemble(wing_scene(pressures=pressure, membrane=membrane), n)
+    out = dict(n=n, n_y=model.n_y, kind=kind)
+    for stab in (False, True):
+        def run():
+            return solve(model, stability=stab, linear_solver=kind)
+
+        eq, t_first = first_call(run)
+        t_med, t_min = timed(run, repeats)
+        key = "stab_" if stab else ""
+        out.update({f"{key}warm": t_med, f"{key}warm_min": t_min, f"{key}compile": t_first - t_med})
+        if stab:
+            out.update(stable=bool(eq.stable), lmin=float(eq.min_eigenvalue))
+        else:
+            out.update(converged=bool(eq.converged), iters=int(eq.iterations), tip=float(eq.nodes[7, -1, 1]))
+    return out
 
 
 def fit_exponent(xs, ts):
@@ -352,23 +399,60 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     emit(f"Fitted exponent (time ~ unknowns^p, fastest warm calls, unknowns >= 100): sparse p = {e_sp:.2f} "
          f"({sp[0]['n_y']} to {sp[-1]['n_y']} unknowns), dense p = {e_dn:.2f} (up to {dn[-1]['n_y'] if dn else 0}).")
     emit()
+    # --- stability cost
+    emit("## Stability verdict and smallest eigenvalue: cost against the solve (pinned elastica, sparse)")
+    emit()
+    emit("Above 400 primal unknowns: inertia of one symmetric sparse factorisation, then shift-invert "
+         "Lanczos (ARPACK) on one sparse LU of the saddle matrix.")
+    emit()
+    emit("| segments | primal unknowns | solve (min) | solve + stability (min) | ratio | stable | min eigenvalue |")
+    emit("|---:|---:|---:|---:|---:|---|---:|")
+    stab = []
+    for n in ([600, 1600] if quick else [600, 1600, 6400]):
+        r = bench_stability_cost(n, reps)
+        stab.append(r)
+        emit(f"| {n} | {r['n_q']} | {fmt_t(r['plain'])} | {fmt_t(r['stab'])} | {r['stab'] / r['plain']:.2f} | "
+             f"{'yes' if r['stable'] else 'no'} | {r['lmin']:.4e} |")
+    emit()
     # --- lattice
     emit("## Lattice network: N x N square cells, rigid joints, left edge clamped, gravity (sparse, 4 segments per element)")
     emit()
-    emit("| N | elements | unknowns | Newton steps | largest sag [m] | warm (median) | (min) | compile | assemble |")
-    emit("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    emit("| N | elements | unknowns | Newton steps | largest sag [m] | warm (median) | (min) | compile | first call CPU | assemble |")
+    emit("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     lat = []
     N = 2
     while N <= lattice_max:
         r = bench_lattice(N, "sparse", 3 if N <= 8 else 1)
         lat.append(r)
         emit(f"| {N} | {r['E']} | {r['n_y']} | {r['iters']} | {r['sag']:.4e} | {fmt_t(r['warm'])} | "
-             f"{fmt_t(r['warm_min'])} | {fmt_t(r['compile'])} | {fmt_t(r['assemble'])} |"
+             f"{fmt_t(r['warm_min'])} | {fmt_t(r['compile'])} | {fmt_t(r['compile_cpu'])} | {fmt_t(r['assemble'])} |"
              + ("" if r["converged"] else " **not converged**"))
         N *= 2
     e_lat = fit_exponent([r["n_y"] for r in lat[1:]], [r["warm_min"] for r in lat[1:]]) if len(lat) > 2 else float("nan")
     emit()
     emit(f"Fitted exponent (lattice, N >= 4): p = {e_lat:.2f}.")
+    emit()
+    # --- wing
+    emit("## The paper's wing network (Fig. 1 analogue: 8 elements, rigid and pinned joints, two loops, "
+         "gravity, membrane ties; P = 1e5 Pa)")
+    emit()
+    emit("`jaxdeploy.rods.scenes.wing.wing_scene(pressures=1e5, membrane=True)`; warm public call of `solve`, "
+         "without and with the stability verdict (dense eigenpair up to 400 primal unknowns, inertia and "
+         "shift-invert Lanczos above).")
+    emit()
+    emit("| segments/element | unknowns | solver | Newton steps | trailing tip y [m] | warm (min) | compile "
+         "| with stability (min) | stable | min eigenvalue |")
+    emit("|---:|---:|---|---:|---:|---:|---:|---:|---|---:|")
+    wing = []
+    for n in ([16, 64] if quick else [16, 64, 256]):
+        for kind in ("dense", "sparse"):
+            if kind == "dense" and n > 64:
+                continue
+            r = bench_wing(n, kind, reps)
+            wing.append(r)
+            emit(f"| {n} | {r['n_y']} | {kind} | {r['iters']} | {r['tip']:+.6e} | {fmt_t(r['warm_min'])} | "
+                 f"{fmt_t(r['compile'])} | {fmt_t(r['stab_warm_min'])} | {'yes' if r['stable'] else 'no'} | "
+                 f"{r['lmin']:.4e} |" + ("" if r["converged"] else " **not converged**"))
     emit()
     # --- Richardson
     emit("## Accuracy knob: Richardson extrapolation across n and 2n segments")
@@ -417,7 +501,7 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     except Exception as err:  # noqa: BLE001
         emit(f"(figure not written: {type(err).__name__}: {err})")
         emit()
-    return dict(e_sparse=e_sp, e_dense=e_dn, e_lattice=e_lat, lattice=lat, rich=rich, rod=res)
+    return dict(e_sparse=e_sp, e_dense=e_dn, e_lattice=e_lat, lattice=lat, rich=rich, rod=res, wing=wing, stab=stab)
 
 
 def fmt_t(t):
@@ -593,7 +677,13 @@ def main(argv=None):
         big = sc["lattice"][-1] if sc["lattice"] else None
         if big is not None:
             emit(f"| 32 x 32 lattice: warm <= 2 s, compile <= 30 s | N = {big['N']}: {fmt_t(big['warm_min'])}, compile "
-                 f"{fmt_t(big['compile'])} | {'yes' if big['N'] >= 32 and big['warm_min'] <= 2 and big['compile'] <= 30 else 'no'} |")
+                 f"{fmt_t(big['compile'])} (first call CPU {fmt_t(big['compile_cpu'])}) | "
+                 f"{'yes' if big['N'] >= 32 and big['warm_min'] <= 2 and big['compile'] <= 30 else 'no'} |")
+        st = [r for r in sc["stab"] if r["n"] == 600]
+        if st:
+            ratio = st[0]["stab"] / st[0]["plain"]
+            emit(f"| stability verdict and eigenvalue <= 2x the solve (600 segments) | {ratio:.2f} | "
+                 f"{'yes' if ratio <= 2 else 'no'} |")
     emit()
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     emit(f"Load average at the end: {load1:.1f} (on {os.cpu_count()} cores).")

@@ -148,7 +148,7 @@ def test_sparse_no_recompile_for_new_values(count_compiles):
     def with_force(F):  # the same eager ops every time (their own kernels compile once, below)
         return eqx.tree_at(lambda mm: mm.scene.loads[0].force, m, jnp.stack([-jnp.asarray(F), jnp.asarray(0.0)]))
 
-    S.solve(with_force(9.5), g, stability=False, linear_solver="sparse").y.block_until_ready()
+    assert bool(S.solve(with_force(9.5), g, stability=False, linear_solver="sparse").converged)  # warms `converged`
     with count_compiles() as c:
         for F in (10.0, 11.0, 12.5):
             eq = S.solve(with_force(F), g, stability=False, linear_solver="sparse")
@@ -245,3 +245,18 @@ def test_inertia_path_eigenvalue_matches_dense():
         assert np.isfinite(float(eq.min_eigenvalue))
         assert float(eq.min_eigenvalue) == pytest.approx(float(lmin), rel=1e-8, abs=1e-10)
         assert abs(float(jnp.dot(eq.mode, mode))) == pytest.approx(1.0, abs=1e-8)
+
+
+@pytest.mark.slow
+def test_host_packed_solve_equals_traced(monkeypatch):
+    """A concrete model above PACK_MIN_LEAVES leaves enters the compiled solve as host-stacked
+    arrays (scene leaves as empty placeholders): same equilibrium and load ramp as the traced
+    stacking, on a scene with every packed parameter kind (curvatures, weights, joint
+    offsets, supports, loads, torques, a tie)."""
+    m = assemble(random_scene(3), 6)
+    traced = S.solve(m, linear_solver="sparse", load_steps=2, stability=False)
+    monkeypatch.setattr(S, "PACK_MIN_LEAVES", 4)
+    packed = S.solve(m, linear_solver="sparse", load_steps=2, stability=False)
+    assert bool(traced.converged) and bool(packed.converged)
+    assert any(k[-1] for k in S._DISPATCH)  # the packed variant was compiled
+    np.testing.assert_allclose(np.asarray(packed.y), np.asarray(traced.y), rtol=0, atol=1e-12)

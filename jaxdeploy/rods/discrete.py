@@ -43,7 +43,7 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.scene import Scene
 
-__all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "node_positions", "point_positions",
+__all__ = ["Model", "assemble", "with_arrays", "energy", "constraints", "tie_gaps", "node_positions", "point_positions",
            "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales"]
 
 _END_TOL = 1e-12
@@ -134,6 +134,10 @@ class Model(eqx.Module):
     loads: tuple = eqx.field(static=True)  # ((e, f), ...)
     torques: tuple = eqx.field(static=True)
     ties: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...)
+    #: ``None``, or the scene's parameters stacked into arrays once (:func:`with_arrays`): set
+    #: only inside a solve's trace, so that every energy and constraint evaluation there reads
+    #: the same stacked arrays instead of restacking one scalar leaf per element.
+    arrays: dict | None = None
 
     @property
     def n_elements(self) -> int:
@@ -155,8 +159,9 @@ class Model(eqx.Module):
         return self.n_q + self.n_eq + len(self.ties)
 
     def with_scene(self, scene: Scene) -> "Model":
-        """Same topology, new parameter values (no re-assembly, no recompilation)."""
-        return eqx.tree_at(lambda m: m.scene, self, scene)
+        """Same topology, new parameter values (no re-assembly, no recompilation); drops
+        :attr:`arrays` (they would be stale)."""
+        return eqx.tree_at(lambda m: (m.scene, m.arrays), self, (scene, None), is_leaf=lambda x: x is None)
 
 
 def assemble(scene: Scene, n_segments: int = 32) -> Model:
@@ -245,19 +250,20 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
 
 
 # -- parameters, scales and geometry (all traceable) ---------------------------------------
-def _stiffnesses(sc, supply_index, dtype):
+def _stiffnesses(sc, supply_index, dtype, xp=jnp):
     """``B_e = law_e(P_supply(e))`` for every element, one ``vmap`` per law structure (a
-    per-element loop of law calls made the compiled graph grow with the element count)."""
+    per-element loop of law calls made the compiled graph grow with the element count).
+    ``xp``: the array module that stacks the leaves (``numpy`` for concrete scenes on the host)."""
     import jax
 
-    P = jnp.stack([jnp.asarray(s.pressure, dtype) for s in sc.supplies])
+    P = xp.stack([xp.asarray(s.pressure, dtype) for s in sc.supplies])
     groups: dict = {}
     for i, e in enumerate(sc.elements):
         groups.setdefault(jax.tree_util.tree_structure(e.law), []).append(i)
     parts, order = [], []
     for idx in groups.values():
         laws = [sc.elements[i].law for i in idx]
-        stacked = jax.tree_util.tree_map(lambda *x: jnp.stack([jnp.asarray(v) for v in x]), *laws)
+        stacked = jax.tree_util.tree_map(lambda *x: xp.stack([xp.asarray(v) for v in x]), *laws)
         p = P[np.asarray([supply_index[i] for i in idx], int)]
         parts.append(jnp.asarray(jax.vmap(lambda law, pp: law(pp))(stacked, p), dtype).reshape(-1))
         order.extend(idx)
@@ -267,15 +273,52 @@ def _stiffnesses(sc, supply_index, dtype):
     return B[inv] if len(groups) > 1 else B
 
 
+def _scene_arrays(model: Model, xp=jnp) -> dict:
+    """The scene's parameters as stacked arrays (SI units), only those of declared effects:
+    ``L``, ``B`` (E,); ``kappa``, ``weight`` (E,); ``offsets`` (joint angle offsets,
+    concatenated); ``support_angle`` (S,), ``support_position`` (S, 2); ``force`` (loads, 2);
+    ``torque``; ``tie_length``. Why: a network's scene has a scalar leaf per element and
+    parameter, and every stack is one op per element in the compiled graph. ``xp``: the
+    array module that stacks (``numpy`` for a concrete scene, on the host: see
+    ``jaxdeploy.rods.solve._dispatch``)."""
+    sc = model.scene
+    L = xp.stack([xp.asarray(e.length) for e in sc.elements])
+    dtype = L.dtype
+    out = {"L": L, "B": _stiffnesses(sc, model.supply_index, dtype, xp)}
+    if "natural_curvature" in model.effects:
+        out["kappa"] = xp.stack([xp.asarray(0.0 if e.curvature is None else e.curvature, dtype) for e in sc.elements])
+    if "gravity" in model.effects:
+        out["weight"] = xp.stack([xp.asarray(0.0 if e.weight is None else e.weight, dtype) for e in sc.elements])
+    offs = [xp.reshape(xp.asarray(j.offsets, dtype), (-1,)) for j in sc.joints if j.offsets is not None]
+    if offs:
+        out["offsets"] = xp.concatenate(offs)
+    if sc.supports:
+        out["support_angle"] = xp.stack([xp.asarray(s.angle, dtype) for s in sc.supports])
+        out["support_position"] = xp.stack([xp.asarray(s.position, dtype) for s in sc.supports])
+    if sc.loads:
+        out["force"] = xp.stack([xp.asarray(l.force) for l in sc.loads])
+    if sc.torques:
+        out["torque"] = xp.stack([xp.asarray(t.torque) for t in sc.torques])
+    if sc.ties:
+        out["tie_length"] = xp.stack([xp.asarray(t.length) for t in sc.ties])
+    return out
+
+
+def with_arrays(model: Model) -> Model:
+    """``model`` with :attr:`Model.arrays` set (stack once per trace; see there)."""
+    if model.arrays is not None:
+        return model
+    return eqx.tree_at(lambda m: m.arrays, model, _scene_arrays(model), is_leaf=lambda x: x is None)
+
+
 class _Ctx:
     """Per-trace bundle of dimensionless arrays (plain Python object, never a PyTree leaf)."""
 
     def __init__(self, model: Model, q):
-        sc = model.scene
         E, n = model.n_elements, model.n
         self.model = model
-        L = jnp.stack([e.length for e in sc.elements])
-        B = _stiffnesses(sc, model.supply_index, L.dtype)
+        self.a = a = model.arrays if model.arrays is not None else _scene_arrays(model)
+        L, B = a["L"], a["B"]
         self.L_ref = jnp.mean(L)
         self.B_ref = jnp.mean(B)
         self.L = L / self.L_ref
@@ -286,10 +329,7 @@ class _Ctx:
         self.phi = q[E * n + 2 * E: E * n + 2 * E + model.n_phi]
         self.sigma = q[E * n + 2 * E + model.n_phi:]  # slider contact fractions
         self.t = jnp.stack([jnp.cos(self.theta), jnp.sin(self.theta)], axis=-1)
-        self.kappa = None
-        if "natural_curvature" in model.effects:
-            self.kappa = jnp.stack([jnp.asarray(0.0 if e.curvature is None else e.curvature, L.dtype)
-                                    for e in sc.elements]) * self.L_ref
+        self.kappa = a["kappa"] * self.L_ref if "natural_curvature" in model.effects else None
 
     def points(self, ef):
         """Positions (dimensionless) of points ``((e, f), ...)``, shape (M, 2)."""
@@ -321,12 +361,11 @@ class _Ctx:
         loop of scalar ops made the compiled graph grow with the link count (networks)."""
         sc = self.model.scene
         dtype = self.theta.dtype
-        first, offs = {}, []
+        first = {}
         k = 0
         for ji, j in enumerate(sc.joints):
             if j.offsets is not None:
                 first[ji] = k
-                offs.append(jnp.reshape(jnp.asarray(j.offsets, dtype), (-1,)))
                 k += len(j.members)
         is_joint = np.asarray([link.target.kind == "joint" for link in links])
         out = jnp.zeros((len(links),), dtype)
@@ -334,11 +373,11 @@ class _Ctx:
             jl = [link for link in links if link.target.kind == "joint"]
             phi_idx = np.asarray([link.target.index for link in jl], int)
             off_idx = np.asarray([first[link.ref.joint] + link.ref.member for link in jl], int)
-            val = self.phi[phi_idx] + jnp.concatenate(offs)[off_idx]
+            val = self.phi[phi_idx] + self.a["offsets"][off_idx]
             out = out.at[np.nonzero(is_joint)[0]].set(val)
         if (~is_joint).any():
             sl = [link for link in links if link.target.kind != "joint"]
-            ang = jnp.stack([jnp.asarray(sc.supports[link.target.index].angle, dtype) for link in sl])
+            ang = self.a["support_angle"][np.asarray([link.target.index for link in sl], int)]
             out = out.at[np.nonzero(~is_joint)[0]].set(ang)
         return out
 
@@ -369,9 +408,7 @@ def _energy_angle_springs(c: _Ctx):
 
 
 def _energy_gravity(c: _Ctx):
-    sc = c.model.scene
-    w = jnp.stack([jnp.asarray(0.0 if e.weight is None else e.weight, c.theta.dtype) for e in sc.elements])
-    w = w * c.L_ref**3 / c.B_ref
+    w = c.a["weight"] * c.L_ref**3 / c.B_ref
     y0 = c.start[:, 1:2]
     ys = c.h[:, None] * jnp.cumsum(c.t[..., 1], axis=1)
     ymid = y0 + ys - c.h[:, None] * c.t[..., 1] / 2  # midpoint rule: second order
@@ -379,12 +416,12 @@ def _energy_gravity(c: _Ctx):
 
 
 def _energy_point_loads(c: _Ctx):
-    F = jnp.stack([l.force for l in c.model.scene.loads]) * c.L_ref**2 / c.B_ref
+    F = c.a["force"] * c.L_ref**2 / c.B_ref
     return -jnp.sum(F * c.points(c.model.loads))
 
 
 def _energy_torques(c: _Ctx):
-    T = jnp.stack([t.torque for t in c.model.scene.torques]) * c.L_ref / c.B_ref
+    T = c.a["torque"] * c.L_ref / c.B_ref
     return -jnp.sum(T * c.angles(c.model.torques))
 
 
@@ -409,21 +446,22 @@ def _constraints(c: _Ctx):
         a = c.points([(p.element_a, p.fraction_a) for p in m.pos_pairs])
         b = c.points([(p.element_b, p.fraction_b) for p in m.pos_pairs])
         rows.append((a - b).reshape(-1))
-    if m.sup_rows:
+    if m.sup_rows:  # vectorised: a per-row loop made the graph grow with the support count
         x = c.points([(r.element, r.fraction) for r in m.sup_rows])
-        sups = m.scene.supports
+        si = np.asarray([r.support for r in m.sup_rows], int)
+        d = x - c.a["support_position"][si] / c.L_ref
+        ang = c.a["support_angle"][si]
+        roll = -jnp.sin(ang) * d[:, 0] + jnp.cos(ang) * d[:, 1]
+        allrows = jnp.concatenate([d.reshape(-1), roll])  # (2 M + M,): x0, y0, x1, ... then rollers
+        pick = []
         for i, r in enumerate(m.sup_rows):
-            s = sups[r.support]
-            d = x[i] - s.position / c.L_ref
-            if r.kind == "roller":
-                rows.append(jnp.stack([-jnp.sin(s.angle) * d[0] + jnp.cos(s.angle) * d[1]]))
-            else:
-                rows.append(d)
+            pick.extend([2 * len(m.sup_rows) + i] if r.kind == "roller" else [2 * i, 2 * i + 1])
+        rows.append(allrows[np.asarray(pick, int)])
     if m.hard:
         rows.append(c.angles([(h.element, h.fraction) for h in m.hard]) - c.targets(m.hard))
     if m.sliders:  # frictionless sliding contact: the rod passes through the support point
         x = c.points_at([s.element for s in m.sliders], c.sigma)
-        p = jnp.stack([m.scene.supports[s.support].position for s in m.sliders]) / c.L_ref
+        p = c.a["support_position"][np.asarray([s.support for s in m.sliders], int)] / c.L_ref
         rows.append((x - p).reshape(-1))
     if not rows:
         return jnp.zeros((0,), c.theta.dtype)
@@ -441,7 +479,7 @@ def _tie_gaps(c: _Ctx):
         return jnp.zeros((0,), c.theta.dtype)
     a = c.points([(t[0], t[1]) for t in m.ties])
     b = c.points([(t[2], t[3]) for t in m.ties])
-    ell = jnp.stack([t.length for t in m.scene.ties]) / c.L_ref
+    ell = c.a["tie_length"] / c.L_ref
     d2 = jnp.sum((a - b) ** 2, axis=1)
     return (d2 - ell**2) / (2 * ell)  # <= 0 when slack; smooth at d = 0 (no norm)
 

@@ -25,7 +25,11 @@ unknowns in float64. Measured costs: benchmarks/RESULTS_rods.md.
 
 Dispatch: :func:`solve` calls one ``jax.jit`` per topology and options with the model's
 array leaves only (see ``_dispatch``), so a warm call costs one ``tree_flatten`` plus the
-compiled work; inside a user's ``jit`` it is inlined.
+compiled work; inside a user's ``jit`` it is inlined. Inside the trace the scene's
+parameters are stacked once (:func:`jaxdeploy.rods.discrete.with_arrays`); a concrete model
+with more than ``PACK_MIN_LEAVES`` array leaves (a network) is stacked by NumPy on the host
+instead and enters the compiled solve as those few arrays (compile time independent of the
+element count).
 
 Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on the null
 space of the active constraint Jacobian (equalities and taut ties), in units of
@@ -266,8 +270,9 @@ def _sparse_stability_inputs(model: R.Model, y):
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
     pattern = kkt_pattern(model)
-    op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
-    vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
+    _, mv = jax.linearize(lambda z: kkt_residual(z, model), y)
+    tr = jax.linear_transpose(mv, y)
+    vals = sparse_jacobian_values(mv, lambda u: tr(u)[0], pattern, y.dtype)
     active = jnp.arange(model.n_y) >= model.n_q
     if model.ties:
         q, _, mu = R.split_state(model, y)
@@ -314,6 +319,9 @@ def _tolerances(dtype, rtol, atol):
 
 def scale_loads(model: R.Model, factor) -> R.Model:
     """The model with every declared load (point forces, torques, weights) times ``factor``."""
+    if model.arrays is not None:  # packed: scale the arrays (the scene's leaves may be placeholders)
+        a = {k: (factor * v if k in ("force", "torque", "weight") else v) for k, v in model.arrays.items()}
+        return eqx.tree_at(lambda m: m.arrays, model, a)
     sc = model.scene
     nl, nt = len(sc.loads), len(sc.torques)
     heavy = [i for i, e in enumerate(sc.elements) if e.weight is not None]
@@ -352,6 +360,7 @@ def _linear_solvers(model, kind, dtype):
 def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1, linear_solver="dense"):
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
+    model = R.with_arrays(model)  # stack the scene's parameters once for every trace below
     newton_ls, adjoint_ls = _linear_solvers(model, linear_solver, dtype)
     y0 = jax.lax.stop_gradient(y0)
     if load_steps > 1:  # load continuation from the guess (no gradient flows through it)
@@ -372,7 +381,7 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     r = jax.lax.stop_gradient(kkt_residual(y, model))
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
     L_ref, B_ref = R.scales(model)
-    ok_B = jnp.all(model.scene.stiffness() > 0)
+    ok_B = jnp.all(model.arrays["B"] > 0)
     result = where(rnorm <= conv_tol, from_optimistix(sol.result), RESULTS.residual_too_large)
     result = where(sol.result == optx.RESULTS.successful, result, from_optimistix(sol.result))
     result = where(ok_B, result, RESULTS.nonpositive_stiffness)
@@ -396,6 +405,22 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
 
 _DISPATCH: dict = {}
 
+#: Concrete models with more array leaves than this (networks: a few scalars per element) are
+#: packed on the host (:func:`_host_arrays`) before the compiled solve. Why (measured, 32 x 32
+#: lattice, 2,080 elements, ~8,000 scalar leaves): stacking the leaves inside XLA made a
+#: single residual take 26 s to compile (a 2,080-operand concatenate per parameter and a
+#: reduction split per operand), the whole solve ~100 s; packed, the compiled graph is the
+#: same size for every N.
+PACK_MIN_LEAVES = 256
+
+
+def _host_arrays(model):
+    """``model``'s :func:`~jaxdeploy.rods.discrete.with_arrays` arrays, stacked by NumPy on
+    the host (a concrete model only: nothing to differentiate)."""
+    host = jax.tree_util.tree_map(np.asarray, model.scene)
+    arrays = R._scene_arrays(eqx.tree_at(lambda m: m.scene, model, host), np)
+    return {k: jnp.asarray(v) for k, v in arrays.items()}
+
 
 def _dispatch(model, y0, opts):
     """Call the compiled solve for ``model``'s topology and ``opts`` with the model's array
@@ -410,17 +435,26 @@ def _dispatch(model, y0, opts):
     mask = tuple(isinstance(x, (jax.Array, np.ndarray)) for x in leaves)
     statics = tuple(x for x, a in zip(leaves, mask) if not a)
     arrays = [x.astype(x.dtype) if getattr(x, "weak_type", False) else x for x, a in zip(leaves, mask) if a]
-    key = (treedef, mask, statics, opts)
+    packed = (len(arrays) > PACK_MIN_LEAVES and model.arrays is None
+              and not any(isinstance(x, jax.core.Tracer) for x in arrays))
+    key = (treedef, mask, statics, opts, packed)
     fn = _DISPATCH.get(key)
     if fn is None:
+        if packed:  # the scene's array leaves enter as empty tuples (no leaves: nothing to trace,
+            # and any use of one raises): only the packed arrays are read
+            holders = [()] * len(arrays)
+
         def run(arrays, y0):
-            it = iter(arrays)
+            it = iter(holders if packed else arrays)
             st = iter(statics)
             full = [next(it) if a else next(st) for a in mask]
-            return _solve_impl(jax.tree_util.tree_unflatten(treedef, full), y0, *opts)
+            m = jax.tree_util.tree_unflatten(treedef, full)
+            if packed:
+                m = eqx.tree_at(lambda mm: mm.arrays, m, arrays, is_leaf=lambda x: x is None)
+            return _solve_impl(m, y0, *opts)
 
         fn = _DISPATCH[key] = jax.jit(run)
-    return fn(arrays, y0)
+    return fn(_host_arrays(model) if packed else arrays, y0)
 
 
 def _strong(tree):
@@ -475,14 +509,14 @@ def _attach_bwd(static, kind, res, ybar):
     """``pbar = -(dr/dp)^T lam`` with ``(dr/dy)^T lam = ybar``: one transposed solve with the
     solve's own linear solver (dense LU, or the sparse factorisation) and one VJP."""
     dyn, y = res
-    model = eqx.combine(dyn, static)
+    model = R.with_arrays(eqx.combine(dyn, static))
     _, solver = _linear_solvers(model, kind, y.dtype)
     op = lx.JacobianLinearOperator(kkt_residual, y, model)
     state = solver.init(op, {})
     tstate, topts = solver.transpose(state, {})
     lam = solver.compute(tstate, ybar, topts)[0]
     lam = jnp.where(jnp.isfinite(lam), lam, 0.0)
-    _, vjp = jax.vjp(lambda d: kkt_residual(y, eqx.combine(d, static)), dyn)
+    _, vjp = jax.vjp(lambda d: kkt_residual(y, R.with_arrays(eqx.combine(d, static))), dyn)
     (dbar,) = vjp(-lam)
     return dbar, jnp.zeros_like(y)
 

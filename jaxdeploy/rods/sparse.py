@@ -53,10 +53,13 @@ import lineax as lx
 import numpy as np
 
 __all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict",
-           "inertia_min_eig"]
+           "inertia_min_eig", "linearised_products"]
 
 #: Rows with more entries than this are recovered by VJPs (see module doc).
 DENSE_ROW = 12
+
+#: Patterns larger than this hide their seed matrices from XLA's constant folding.
+BARRIER_MIN_UNKNOWNS = 2000
 
 
 class Pattern:
@@ -168,14 +171,39 @@ def make_pattern(rows, cols, n, dense_row=DENSE_ROW) -> Pattern:
 def sparse_jacobian_values(matvec, rmatvec, pattern: Pattern, dtype):
     """Values (nnz,) of the Jacobian at the pattern's entries from ``n_jvp`` products
     ``matvec(v) = J v`` and ``n_vjp`` products ``rmatvec(u) = J^T u`` (batched by ``vmap``)."""
+    # Large seed matrices pass an optimisation barrier: as XLA constants they made it
+    # constant-fold the products' constant parts (> 1 s per scatter on a 2,000-element network).
+    opaque = jax.lax.optimization_barrier if pattern.n > BARRIER_MIN_UNKNOWNS else (lambda x: x)
     vals = jnp.zeros((pattern.nnz,), dtype)
     if pattern.n_jvp:
-        JS = jax.vmap(matvec)(jnp.asarray(pattern.col_seeds, dtype))  # (n_jvp, n): rows of (J S)^T
+        JS = jax.vmap(matvec)(opaque(jnp.asarray(pattern.col_seeds, dtype)))  # (n_jvp, n): rows of (J S)^T
         vals = JS[pattern.color, pattern.rows]
     if pattern.n_vjp:
-        UJ = jax.vmap(rmatvec)(jnp.asarray(pattern.row_seeds, dtype))  # (n_vjp, n)
+        UJ = jax.vmap(rmatvec)(opaque(jnp.asarray(pattern.row_seeds, dtype)))  # (n_vjp, n)
         vals = jnp.where(pattern.from_row, UJ[pattern.color, pattern.cols], vals)
     return vals
+
+
+def linearised_products(operator):
+    """``(mv, rmv)``: ``v -> J v`` and ``u -> J^T u`` of a square lineax operator, its primal
+    computation linearised once.
+
+    For a ``JacobianLinearOperator`` this linearises a plain Python function rather than
+    ``lx.linearise`` (which hands JAX an ``equinox.Module`` as the function: JAX's debug info
+    then takes its ``str``, a pretty-print of the whole model and the closure-converted
+    residual, seconds per trace on a 2,000-element network)."""
+    if isinstance(operator, lx.JacobianLinearOperator) and operator.jac in (None, "fwd"):
+        fn, args = operator.fn, operator.args
+
+        def residual(z):
+            return fn(z, args)
+
+        x = operator.x
+        _, mv = jax.linearize(residual, x)
+        tr = jax.linear_transpose(mv, x)
+        return mv, lambda u: tr(u)[0]
+    lin = lx.linearise(operator)
+    return lin.mv, lin.transpose().mv
 
 
 def to_dense(pattern: Pattern, vals):
@@ -236,9 +264,8 @@ class SparseKLU(lx.AbstractLinearSolver):
         if jnp.dtype(dtype) != jnp.float64:
             raise ValueError(f"SparseKLU needs float64 (KLU is double precision), got {dtype}; "
                              "enable jax_enable_x64 or use the dense solver")
-        lin = lx.linearise(operator)
-        tr = lin.transpose()
-        vals = sparse_jacobian_values(lin.mv, tr.mv, self.pattern, dtype)
+        mv, rmv = linearised_products(operator)
+        vals = sparse_jacobian_values(mv, rmv, self.pattern, dtype)
         if self.shift is not None:
             vals = vals.at[self.pattern.diag_index].add(jnp.asarray(self.shift, dtype))
         return vals, eqxi.Static(False)
