@@ -414,12 +414,12 @@ _DISPATCH: dict = {}
 PACK_MIN_LEAVES = 256
 
 
-def _host_arrays(model):
-    """``model``'s :func:`~jaxdeploy.rods.discrete.with_arrays` arrays, stacked by NumPy on
-    the host (a concrete model only: nothing to differentiate)."""
-    host = jax.tree_util.tree_map(np.asarray, model.scene)
-    arrays = R._scene_arrays(eqx.tree_at(lambda m: m.scene, model, host), np)
-    return {k: jnp.asarray(v) for k, v in arrays.items()}
+def _host_arrays(treedef, leaves):
+    """The :func:`~jaxdeploy.rods.discrete.with_arrays` arrays of the model with these
+    flattened ``leaves``, stacked by NumPy on the host (a concrete model only: nothing to
+    differentiate). One unflatten: equinox tree maps cost ~20 us per element each."""
+    host = jax.tree_util.tree_unflatten(treedef, [np.asarray(x) if isinstance(x, jax.Array) else x for x in leaves])
+    return {k: jnp.asarray(v) for k, v in R._scene_arrays(host, np).items()}
 
 
 def _dispatch(model, y0, opts):
@@ -454,7 +454,7 @@ def _dispatch(model, y0, opts):
             return _solve_impl(m, y0, *opts)
 
         fn = _DISPATCH[key] = jax.jit(run)
-    return fn(_host_arrays(model) if packed else arrays, y0)
+    return fn(_host_arrays(treedef, leaves) if packed else arrays, y0)
 
 
 def _strong(tree):
