@@ -526,20 +526,44 @@ def point_positions(model: Model, q, points):
     return c.points([(idx[n], float(f)) for n, f in points]) * c.L_ref
 
 
-def initial_guess(model: Model):
-    """Flat solver vector from the scene layout (straight or naturally curved elements)."""
+def _layout_state(model: Model, xp):
+    """:func:`initial_guess` with the array module ``xp`` (``numpy`` for a concrete model)."""
     sc = model.scene
-    c = _Ctx(model, jnp.zeros((model.n_q,)))
     n = model.n
-    ang = jnp.stack([jnp.asarray(e.angle, c.L.dtype) for e in sc.elements])
-    s_mid = (jnp.arange(n, dtype=c.L.dtype) + 0.5)[None, :] * c.h[:, None]
-    theta = ang[:, None] + (0.0 * s_mid if c.kappa is None else c.kappa[:, None] * s_mid)
-    start = jnp.stack([e.start for e in sc.elements]) / c.L_ref
-    phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
-    phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
-    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
-    sigma = jnp.asarray([s.fraction for s in model.sliders], c.L.dtype)
-    return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
+    a = model.arrays if model.arrays is not None else _scene_arrays(model, xp)
+    L = a["L"]
+    dtype = L.dtype
+    L_ref = xp.mean(L)
+    Ln = L / L_ref
+    h = Ln / n
+    kappa = a["kappa"] * L_ref if "natural_curvature" in model.effects else None
+    ang = xp.stack([xp.asarray(e.angle, dtype) for e in sc.elements])
+    s_mid = (xp.arange(n, dtype=dtype) + 0.5)[None, :] * h[:, None]
+    theta = ang[:, None] + (0.0 * s_mid if kappa is None else kappa[:, None] * s_mid)
+    start = xp.stack([xp.asarray(e.start, dtype) for e in sc.elements]) / L_ref
+    if model.phi_ref:
+        e = np.asarray([p[0] for p in model.phi_ref], int)
+        f = np.asarray([p[1] for p in model.phi_ref], float)
+        phi = ang[e] + (0.0 if kappa is None else kappa[e] * f * Ln[e])
+    else:
+        phi = xp.zeros((0,), dtype)
+    lam = xp.zeros((model.n_eq + len(model.ties),), dtype)
+    sigma = xp.asarray([s.fraction for s in model.sliders], dtype)
+    return xp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
+
+
+def initial_guess(model: Model):
+    """Flat solver vector from the scene layout (straight or naturally curved elements).
+
+    A concrete model is laid out by NumPy on the host (eager JAX stacks of one scalar per
+    element compiled a kernel per stack: seconds on a 2,000-element network); a traced one in JAX."""
+    import jax
+
+    leaves, treedef = jax.tree_util.tree_flatten(model)
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return _layout_state(model, jnp)
+    host = jax.tree_util.tree_unflatten(treedef, [np.asarray(x) if isinstance(x, jax.Array) else x for x in leaves])
+    return jnp.asarray(_layout_state(host, np))
 
 
 def state_from_shape(model: Model, theta, start, phi=None):
