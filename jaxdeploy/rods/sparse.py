@@ -292,32 +292,34 @@ class SparseKLU(lx.AbstractLinearSolver):
         return True
 
 
-def _kkt_blocks(rows, cols, n, n_primal, vals, active):
-    """``(H, C^T)`` (SciPy sparse) of a KKT Jacobian: ``H`` the symmetrised primal block,
-    ``C^T`` the primal-row / active-constraint-column entries (exact for a KKT Jacobian
-    whatever the constraint rows look like)."""
+def _saddle(rows, cols, n, n_primal, vals, active, shift, delta):
+    """``[[sym(H) + shift I, C^T], [C, -delta I]]`` (SciPy CSC) and ``m``, assembled in one
+    COO pass from a KKT Jacobian's entries (no ``bmat``: its checks cost more than the
+    factorisation at a few thousand unknowns)."""
     import scipy.sparse as sp
 
     vals = np.asarray(vals)
     cons_cols = np.nonzero(np.asarray(active))[0]
     m = cons_cols.size
-    prim = (rows < n_primal) & (cols < n_primal)
     pos = np.full(n, -1)
-    pos[cons_cols] = np.arange(m)
+    pos[cons_cols] = n_primal + np.arange(m)
+    prim = (rows < n_primal) & (cols < n_primal)
     ct = (rows < n_primal) & (pos[cols] >= 0)
-    H = sp.coo_matrix((vals[prim], (rows[prim], cols[prim])), shape=(n_primal, n_primal))
-    Ct = sp.coo_matrix((vals[ct], (rows[ct], pos[cols[ct]])), shape=(n_primal, m))
-    return ((H + H.T) * 0.5).tocsc(), Ct.tocsc()
+    rp, cp, vp = rows[prim], cols[prim], 0.5 * vals[prim]
+    rc, cc, vc = rows[ct], pos[cols[ct]], vals[ct]
+    d = np.arange(n_primal + m)
+    dv = np.concatenate([np.full(n_primal, shift), np.full(m, -delta)])
+    R = np.concatenate([rp, cp, rc, cc, d])
+    C = np.concatenate([cp, rp, cc, rc, d])
+    V = np.concatenate([vp, vp, vc, vc, dv])
+    return sp.csc_matrix((V, (R, C)), shape=(n_primal + m, n_primal + m)), m
 
 
-def _inertia(H, Ct, shift, delta):
-    """Verdict 1.0 / 0.0 / NaN from the inertia of ``[[H + shift I, C^T], [C, -delta I]]``,
-    and the number of negative pivots (-1 when undecided)."""
-    import scipy.sparse as sp
+def _inertia_of(K, m):
+    """Verdict 1.0 / 0.0 / NaN from the inertia of the saddle matrix ``K`` (see
+    :func:`_inertia_host`), and the number of negative directions (-1 when undecided)."""
     import scipy.sparse.linalg as spl
 
-    n_primal, m = Ct.shape
-    K = sp.bmat([[H + shift * sp.identity(n_primal), Ct], [Ct.T, -delta * sp.identity(m)]], format="csc")
     # COLAMD first: same fill as MMD on A + A^T for a rod's KKT matrix, its ordering 50x faster
     # (0.45 vs 25 ms at 1,200 unknowns); the symmetric-permutation check below guards both.
     for spec in ("COLAMD", "MMD_AT_PLUS_A"):
@@ -343,8 +345,8 @@ def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
     iff ``Z^T (H + shift) Z`` is (Finsler's lemma): the verdict is ``#negative pivots == m``.
     Returns 1.0 (stable), 0.0 (unstable) or NaN (factorisation interchanged rows or broke down).
     """
-    H, Ct = _kkt_blocks(rows, cols, n, n_primal, vals, active)
-    return np.asarray(_inertia(H, Ct, shift, delta)[0], np.asarray(vals).dtype)
+    K, m = _saddle(rows, cols, n, n_primal, vals, active, shift, delta)
+    return np.asarray(_inertia_of(K, m)[0], np.asarray(vals).dtype)
 
 
 #: Negative directions resolved by the shift-invert Lanczos of :func:`inertia_min_eig`; with
@@ -375,12 +377,11 @@ def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     zero = np.zeros(n_primal, dt)
     if not np.all(np.isfinite(vals)):
         return np.asarray(0.0, dt), np.asarray(-np.inf, dt), zero
-    H, Ct = _kkt_blocks(rows, cols, n, n_primal, vals, active)
-    m = Ct.shape[1]
+    K, m = _saddle(rows, cols, n, n_primal, vals, active, shift, delta)
     if m >= n_primal:
         return np.asarray(1.0, dt), np.asarray(np.inf, dt), zero
-    verdict, k_neg = _inertia(H, Ct, shift, delta)
-    S = sp.bmat([[H + shift * sp.identity(n_primal), Ct], [Ct.T, None]], format="csc")
+    verdict, k_neg = _inertia_of(K, m)
+    S = (K + sp.diags(np.concatenate([np.zeros(n_primal), np.full(m, delta)]))).tocsc()  # the -delta block removed
     try:
         lu = spl.splu(S, permc_spec="COLAMD")
     except RuntimeError:  # exactly singular: mu = -shift is an eigenvalue (critical)
