@@ -25,7 +25,11 @@ unknowns in float64. Measured costs: benchmarks/RESULTS_rods.md.
 
 Dispatch: :func:`solve` calls one ``jax.jit`` per topology and options with the model's
 array leaves only (see ``_dispatch``), so a warm call costs one ``tree_flatten`` plus the
-compiled work; inside a user's ``jit`` it is inlined.
+compiled work; inside a user's ``jit`` it is inlined. Inside the trace the scene's
+parameters are stacked once (:func:`jaxdeploy.rods.discrete.with_arrays`); a concrete model
+with more than ``PACK_MIN_LEAVES`` array leaves (a network) is stacked by NumPy on the host
+instead and enters the compiled solve as those few arrays (compile time independent of the
+element count).
 
 Stability: the smallest eigenvalue of the Hessian of the Lagrangian projected on the null
 space of the active constraint Jacobian (equalities and taut ties), in units of
@@ -59,10 +63,10 @@ import optimistix as optx
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
-from jaxdeploy.rods.sparse import SparseKLU
+from jaxdeploy.rods.sparse import SparseKLU, inertia_min_eig, inertia_verdict, sparse_jacobian_values
 
 __all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual",
-           "stability", "sparse_stability"]
+           "stability", "sparse_stability", "sparse_min_eig"]
 
 _FB_EPS = 1e-7
 
@@ -188,7 +192,7 @@ class Equilibrium(eqx.Module):
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
     coordinates (zero if stability was not computed). On the sparse path above
     ``DENSE_STABILITY_MAX`` primal unknowns the verdict comes from the factorisation's inertia
-    (:func:`sparse_stability`): ``stable`` is set, ``min_eigenvalue`` is NaN, ``mode`` zero.
+    and ``min_eigenvalue``, ``mode`` from shift-invert Lanczos (:func:`sparse_min_eig`).
     """
 
     y: jnp.ndarray
@@ -255,9 +259,27 @@ def stability(model: R.Model, y):
 
 
 #: On the sparse path, models with more primal unknowns than this get the stability verdict
-#: from the inertia of the KKT factorisation (:func:`sparse_stability`: no eigenpair, so
-#: ``min_eigenvalue`` is NaN and ``mode`` zero); smaller ones keep the dense eigenpair.
+#: from the inertia of the KKT factorisation and the eigenpair from shift-invert Lanczos
+#: (:func:`sparse_min_eig`); smaller ones keep the dense eigenpair.
 DENSE_STABILITY_MAX = 400
+
+
+def _sparse_stability_inputs(model: R.Model, y):
+    """``(pattern, values, active)`` of the KKT Jacobian at ``y`` for the inertia path:
+    ``active`` marks the multiplier columns that count (equalities and taut ties)."""
+    y = jax.lax.stop_gradient(y)
+    model = jax.lax.stop_gradient(model)
+    pattern = kkt_pattern(model)
+    _, mv = jax.linearize(lambda z: kkt_residual(z, model), y)
+    tr = jax.linear_transpose(mv, y)
+    vals = sparse_jacobian_values(mv, lambda u: tr(u)[0], pattern, y.dtype)
+    active = jnp.arange(model.n_y) >= model.n_q
+    if model.ties:
+        q, _, mu = R.split_state(model, y)
+        g = R.tie_gaps(model, q)
+        taut = (g > -1e-8) | (mu > 1e-8)
+        active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
+    return pattern, vals, active
 
 
 def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
@@ -270,20 +292,20 @@ def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
     see :func:`jaxdeploy.rods.sparse.inertia_verdict`). Same verdict as :func:`stability`'s
     ``min_eigenvalue > -stability_tol``; cost one sparse factorisation (no gradient flows).
     """
-    from jaxdeploy.rods.sparse import inertia_verdict, sparse_jacobian_values
-
-    y = jax.lax.stop_gradient(y)
-    model = jax.lax.stop_gradient(model)
-    pattern = kkt_pattern(model)
-    op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
-    vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
-    active = jnp.arange(model.n_y) >= model.n_q
-    if model.ties:
-        q, _, mu = R.split_state(model, y)
-        g = R.tie_gaps(model, q)
-        taut = (g > -1e-8) | (mu > 1e-8)
-        active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
+    pattern, vals, active = _sparse_stability_inputs(model, y)
     return inertia_verdict(pattern, vals, model.n_q, active, stability_tol)
+
+
+def sparse_min_eig(model: R.Model, y, stability_tol: float = 1e-9):
+    """``(verdict, min_eigenvalue, mode)`` on the sparse path (no dense eigendecomposition):
+    the inertia verdict of :func:`sparse_stability` (1.0 stable, 0.0 unstable), then the
+    smallest eigenvalue of the reduced Hessian (same units as :func:`stability`) and its unit
+    eigenvector in primal coordinates by shift-invert Lanczos on one sparse factorisation
+    (:func:`jaxdeploy.rods.sparse.inertia_min_eig`). Finite, never NaN (``-inf`` only for a
+    non-finite Hessian); with more than ``MAX_NEGATIVE_MODES`` negative directions the value
+    is the most negative of those resolved (an upper bound; the verdict stays exact)."""
+    pattern, vals, active = _sparse_stability_inputs(model, y)
+    return inertia_min_eig(pattern, vals, model.n_q, active, stability_tol)
 
 
 def _tolerances(dtype, rtol, atol):
@@ -297,6 +319,9 @@ def _tolerances(dtype, rtol, atol):
 
 def scale_loads(model: R.Model, factor) -> R.Model:
     """The model with every declared load (point forces, torques, weights) times ``factor``."""
+    if model.arrays is not None:  # packed: scale the arrays (the scene's leaves may be placeholders)
+        a = {k: (factor * v if k in ("force", "torque", "weight") else v) for k, v in model.arrays.items()}
+        return eqx.tree_at(lambda m: m.arrays, model, a)
     sc = model.scene
     nl, nt = len(sc.loads), len(sc.torques)
     heavy = [i for i, e in enumerate(sc.elements) if e.weight is not None]
@@ -335,6 +360,7 @@ def _linear_solvers(model, kind, dtype):
 def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol, load_steps=1, linear_solver="dense"):
     dtype = y0.dtype
     rtol, atol, conv_tol = _tolerances(dtype, rtol, atol)
+    model = R.with_arrays(model)  # stack the scene's parameters once for every trace below
     newton_ls, adjoint_ls = _linear_solvers(model, linear_solver, dtype)
     y0 = jax.lax.stop_gradient(y0)
     if load_steps > 1:  # load continuation from the guess (no gradient flows through it)
@@ -355,7 +381,7 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     r = jax.lax.stop_gradient(kkt_residual(y, model))
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
     L_ref, B_ref = R.scales(model)
-    ok_B = jnp.all(model.scene.stiffness() > 0)
+    ok_B = jnp.all(model.arrays["B"] > 0)
     result = where(rnorm <= conv_tol, from_optimistix(sol.result), RESULTS.residual_too_large)
     result = where(sol.result == optx.RESULTS.successful, result, from_optimistix(sol.result))
     result = where(ok_B, result, RESULTS.nonpositive_stiffness)
@@ -364,8 +390,7 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     q = R.split_state(model, y)[0]
     nodes = R.node_positions(model, q)
     if with_stability and linear_solver == "sparse" and model.n_q > DENSE_STABILITY_MAX:
-        verdict = sparse_stability(model, y, stability_tol)
-        lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
+        verdict, lmin, mode = sparse_min_eig(model, y, stability_tol)
         stable = converged & (verdict == 1)
     elif with_stability:
         lmin, mode = stability(model, y)
@@ -379,6 +404,22 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
 
 
 _DISPATCH: dict = {}
+
+#: Concrete models with more array leaves than this (networks: a few scalars per element) are
+#: packed on the host (:func:`_host_arrays`) before the compiled solve. Why (measured, 32 x 32
+#: lattice, 2,080 elements, ~8,000 scalar leaves): stacking the leaves inside XLA made a
+#: single residual take 26 s to compile (a 2,080-operand concatenate per parameter and a
+#: reduction split per operand), the whole solve ~100 s; packed, the compiled graph is the
+#: same size for every N.
+PACK_MIN_LEAVES = 256
+
+
+def _host_arrays(treedef, leaves):
+    """The :func:`~jaxdeploy.rods.discrete.with_arrays` arrays of the model with these
+    flattened ``leaves``, stacked by NumPy on the host (a concrete model only: nothing to
+    differentiate). One unflatten: equinox tree maps cost ~20 us per element each."""
+    host = jax.tree_util.tree_unflatten(treedef, [np.asarray(x) if isinstance(x, jax.Array) else x for x in leaves])
+    return {k: jnp.asarray(v) for k, v in R._scene_arrays(host, np).items()}
 
 
 def _dispatch(model, y0, opts):
@@ -394,17 +435,26 @@ def _dispatch(model, y0, opts):
     mask = tuple(isinstance(x, (jax.Array, np.ndarray)) for x in leaves)
     statics = tuple(x for x, a in zip(leaves, mask) if not a)
     arrays = [x.astype(x.dtype) if getattr(x, "weak_type", False) else x for x, a in zip(leaves, mask) if a]
-    key = (treedef, mask, statics, opts)
+    packed = (len(arrays) > PACK_MIN_LEAVES and model.arrays is None
+              and not any(isinstance(x, jax.core.Tracer) for x in arrays))
+    key = (treedef, mask, statics, opts, packed)
     fn = _DISPATCH.get(key)
     if fn is None:
+        if packed:  # the scene's array leaves enter as empty tuples (no leaves: nothing to trace,
+            # and any use of one raises): only the packed arrays are read
+            holders = [()] * len(arrays)
+
         def run(arrays, y0):
-            it = iter(arrays)
+            it = iter(holders if packed else arrays)
             st = iter(statics)
             full = [next(it) if a else next(st) for a in mask]
-            return _solve_impl(jax.tree_util.tree_unflatten(treedef, full), y0, *opts)
+            m = jax.tree_util.tree_unflatten(treedef, full)
+            if packed:
+                m = eqx.tree_at(lambda mm: mm.arrays, m, arrays, is_leaf=lambda x: x is None)
+            return _solve_impl(m, y0, *opts)
 
         fn = _DISPATCH[key] = jax.jit(run)
-    return fn(arrays, y0)
+    return fn(_host_arrays(treedef, leaves) if packed else arrays, y0)
 
 
 def _strong(tree):
@@ -459,14 +509,14 @@ def _attach_bwd(static, kind, res, ybar):
     """``pbar = -(dr/dp)^T lam`` with ``(dr/dy)^T lam = ybar``: one transposed solve with the
     solve's own linear solver (dense LU, or the sparse factorisation) and one VJP."""
     dyn, y = res
-    model = eqx.combine(dyn, static)
+    model = R.with_arrays(eqx.combine(dyn, static))
     _, solver = _linear_solvers(model, kind, y.dtype)
     op = lx.JacobianLinearOperator(kkt_residual, y, model)
     state = solver.init(op, {})
     tstate, topts = solver.transpose(state, {})
     lam = solver.compute(tstate, ybar, topts)[0]
     lam = jnp.where(jnp.isfinite(lam), lam, 0.0)
-    _, vjp = jax.vjp(lambda d: kkt_residual(y, eqx.combine(d, static)), dyn)
+    _, vjp = jax.vjp(lambda d: kkt_residual(y, R.with_arrays(eqx.combine(d, static))), dyn)
     (dbar,) = vjp(-lam)
     return dbar, jnp.zeros_like(y)
 

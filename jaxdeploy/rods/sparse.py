@@ -52,10 +52,14 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 
-__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict"]
+__all__ = ["Pattern", "make_pattern", "sparse_jacobian_values", "SparseKLU", "to_dense", "inertia_verdict",
+           "inertia_min_eig", "linearised_products"]
 
 #: Rows with more entries than this are recovered by VJPs (see module doc).
 DENSE_ROW = 12
+
+#: Patterns larger than this hide their seed matrices from XLA's constant folding.
+BARRIER_MIN_UNKNOWNS = 2000
 
 
 class Pattern:
@@ -167,14 +171,39 @@ def make_pattern(rows, cols, n, dense_row=DENSE_ROW) -> Pattern:
 def sparse_jacobian_values(matvec, rmatvec, pattern: Pattern, dtype):
     """Values (nnz,) of the Jacobian at the pattern's entries from ``n_jvp`` products
     ``matvec(v) = J v`` and ``n_vjp`` products ``rmatvec(u) = J^T u`` (batched by ``vmap``)."""
+    # Large seed matrices pass an optimisation barrier: as XLA constants they made it
+    # constant-fold the products' constant parts (> 1 s per scatter on a 2,000-element network).
+    opaque = jax.lax.optimization_barrier if pattern.n > BARRIER_MIN_UNKNOWNS else (lambda x: x)
     vals = jnp.zeros((pattern.nnz,), dtype)
     if pattern.n_jvp:
-        JS = jax.vmap(matvec)(jnp.asarray(pattern.col_seeds, dtype))  # (n_jvp, n): rows of (J S)^T
+        JS = jax.vmap(matvec)(opaque(jnp.asarray(pattern.col_seeds, dtype)))  # (n_jvp, n): rows of (J S)^T
         vals = JS[pattern.color, pattern.rows]
     if pattern.n_vjp:
-        UJ = jax.vmap(rmatvec)(jnp.asarray(pattern.row_seeds, dtype))  # (n_vjp, n)
+        UJ = jax.vmap(rmatvec)(opaque(jnp.asarray(pattern.row_seeds, dtype)))  # (n_vjp, n)
         vals = jnp.where(pattern.from_row, UJ[pattern.color, pattern.cols], vals)
     return vals
+
+
+def linearised_products(operator):
+    """``(mv, rmv)``: ``v -> J v`` and ``u -> J^T u`` of a square lineax operator, its primal
+    computation linearised once.
+
+    For a ``JacobianLinearOperator`` this linearises a plain Python function rather than
+    ``lx.linearise`` (which hands JAX an ``equinox.Module`` as the function: JAX's debug info
+    then takes its ``str``, a pretty-print of the whole model and the closure-converted
+    residual, seconds per trace on a 2,000-element network)."""
+    if isinstance(operator, lx.JacobianLinearOperator) and operator.jac in (None, "fwd"):
+        fn, args = operator.fn, operator.args
+
+        def residual(z):
+            return fn(z, args)
+
+        x = operator.x
+        _, mv = jax.linearize(residual, x)
+        tr = jax.linear_transpose(mv, x)
+        return mv, lambda u: tr(u)[0]
+    lin = lx.linearise(operator)
+    return lin.mv, lin.transpose().mv
 
 
 def to_dense(pattern: Pattern, vals):
@@ -235,9 +264,8 @@ class SparseKLU(lx.AbstractLinearSolver):
         if jnp.dtype(dtype) != jnp.float64:
             raise ValueError(f"SparseKLU needs float64 (KLU is double precision), got {dtype}; "
                              "enable jax_enable_x64 or use the dense solver")
-        lin = lx.linearise(operator)
-        tr = lin.transpose()
-        vals = sparse_jacobian_values(lin.mv, tr.mv, self.pattern, dtype)
+        mv, rmv = linearised_products(operator)
+        vals = sparse_jacobian_values(mv, rmv, self.pattern, dtype)
         if self.shift is not None:
             vals = vals.at[self.pattern.diag_index].add(jnp.asarray(self.shift, dtype))
         return vals, eqxi.Static(False)
@@ -264,6 +292,47 @@ class SparseKLU(lx.AbstractLinearSolver):
         return True
 
 
+def _saddle(rows, cols, n, n_primal, vals, active, shift, delta):
+    """``[[sym(H) + shift I, C^T], [C, -delta I]]`` (SciPy CSC) and ``m``, assembled in one
+    COO pass from a KKT Jacobian's entries (no ``bmat``: its checks cost more than the
+    factorisation at a few thousand unknowns)."""
+    import scipy.sparse as sp
+
+    vals = np.asarray(vals)
+    cons_cols = np.nonzero(np.asarray(active))[0]
+    m = cons_cols.size
+    pos = np.full(n, -1)
+    pos[cons_cols] = n_primal + np.arange(m)
+    prim = (rows < n_primal) & (cols < n_primal)
+    ct = (rows < n_primal) & (pos[cols] >= 0)
+    rp, cp, vp = rows[prim], cols[prim], 0.5 * vals[prim]
+    rc, cc, vc = rows[ct], pos[cols[ct]], vals[ct]
+    d = np.arange(n_primal + m)
+    dv = np.concatenate([np.full(n_primal, shift), np.full(m, -delta)])
+    R = np.concatenate([rp, cp, rc, cc, d])
+    C = np.concatenate([cp, rp, cc, rc, d])
+    V = np.concatenate([vp, vp, vc, vc, dv])
+    return sp.csc_matrix((V, (R, C)), shape=(n_primal + m, n_primal + m)), m
+
+
+def _inertia_of(K, m):
+    """Verdict 1.0 / 0.0 / NaN from the inertia of the saddle matrix ``K`` (see
+    :func:`_inertia_host`), and the number of negative directions (-1 when undecided)."""
+    import scipy.sparse.linalg as spl
+
+    # COLAMD first: same fill as MMD on A + A^T for a rod's KKT matrix, its ordering 50x faster
+    # (0.45 vs 25 ms at 1,200 unknowns); the symmetric-permutation check below guards both.
+    for spec in ("COLAMD", "MMD_AT_PLUS_A"):
+        try:
+            lu = spl.splu(K, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+        except RuntimeError:
+            continue
+        if np.array_equal(lu.perm_r, lu.perm_c):
+            neg = int(np.sum(lu.U.diagonal() < 0))
+            return (1.0 if neg == m else 0.0), neg - m
+    return np.nan, -1
+
+
 def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
     """Host verdict from the inertia of ``K = [[H + shift I, C^T], [C, -delta I]]``.
 
@@ -276,28 +345,77 @@ def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
     iff ``Z^T (H + shift) Z`` is (Finsler's lemma): the verdict is ``#negative pivots == m``.
     Returns 1.0 (stable), 0.0 (unstable) or NaN (factorisation interchanged rows or broke down).
     """
+    K, m = _saddle(rows, cols, n, n_primal, vals, active, shift, delta)
+    return np.asarray(_inertia_of(K, m)[0], np.asarray(vals).dtype)
+
+
+#: Negative directions resolved by the shift-invert Lanczos of :func:`inertia_min_eig`; with
+#: more (a state far from any stable one) it reports the most negative of these.
+MAX_NEGATIVE_MODES = 6
+
+
+def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
+    """Verdict, smallest eigenvalue and its mode of ``Z^T H Z`` by shift-invert Lanczos.
+
+    The saddle matrix ``S = [[H + shift I, C^T], [C, 0]]`` is factored once (SuperLU, COLAMD,
+    partial pivoting); ``x -> u``, the primal part of ``S^{-1} [x; 0]``, is ``Z M^{-1} Z^T x``
+    with ``M = Z^T (H + shift I) Z`` (``Z`` an orthonormal null-space basis of ``C``): a
+    symmetric operator whose nonzero eigenvalues are ``1 / (mu_i + shift)`` for the
+    eigenvalues ``mu_i`` of the reduced Hessian, with eigenvectors ``Z v_i`` (the constraint
+    directions are its null space). ARPACK (``scipy.sparse.linalg.eigsh``) on it: when the
+    inertia says no ``mu_i < -shift`` (stable), the largest eigenvalue gives ``mu_min``; when
+    it counts ``k`` of them (``k <= MAX_NEGATIVE_MODES``), the ``k`` most negative give every
+    ``mu_i < -shift`` and ``mu_min`` is their least. Exact (no penalty) and a few dozen sparse
+    triangular solves. Returns ``(verdict, mu_min, mode)``: verdict 1/0, ``mu_min`` finite
+    (``-inf`` for a non-finite Hessian, ``inf`` when nothing is free), ``mode`` unit norm.
+    """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spl
 
     vals = np.asarray(vals)
-    cons_cols = np.nonzero(np.asarray(active))[0]
-    m = cons_cols.size
-    prim = (rows < n_primal) & (cols < n_primal)
-    pos = np.full(n, -1)
-    pos[cons_cols] = np.arange(m)
-    ct = (rows < n_primal) & (pos[cols] >= 0)
-    H = sp.coo_matrix((vals[prim], (rows[prim], cols[prim])), shape=(n_primal, n_primal))
-    Ct = sp.coo_matrix((vals[ct], (rows[ct], pos[cols[ct]])), shape=(n_primal, m))
-    H = (H + H.T) * 0.5 + shift * sp.identity(n_primal)
-    K = sp.bmat([[H, Ct], [Ct.T, -delta * sp.identity(m)]], format="csc")
+    dt = vals.dtype
+    zero = np.zeros(n_primal, dt)
+    if not np.all(np.isfinite(vals)):
+        return np.asarray(0.0, dt), np.asarray(-np.inf, dt), zero
+    K, m = _saddle(rows, cols, n, n_primal, vals, active, shift, delta)
+    if m >= n_primal:
+        return np.asarray(1.0, dt), np.asarray(np.inf, dt), zero
+    verdict, k_neg = _inertia_of(K, m)
+    S = (K + sp.diags(np.concatenate([np.zeros(n_primal), np.full(m, delta)]))).tocsc()  # the -delta block removed
     try:
-        lu = spl.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-    except RuntimeError:
-        return np.asarray(np.nan, vals.dtype)
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        return np.asarray(np.nan, vals.dtype)
-    neg = int(np.sum(lu.U.diagonal() < 0))
-    return np.asarray(1.0 if neg == m else 0.0, vals.dtype)
+        lu = spl.splu(S, permc_spec="COLAMD")
+    except RuntimeError:  # exactly singular: mu = -shift is an eigenvalue (critical)
+        lu = spl.splu(S + sp.diags(np.r_[np.full(n_primal, 1e-12), np.zeros(m)]).tocsc(), permc_spec="COLAMD")
+    pad = np.zeros(m, dt)
+
+    def apply(x):
+        return lu.solve(np.concatenate([np.asarray(x, dt).ravel(), pad]))[:n_primal]
+
+    op = spl.LinearOperator((n_primal, n_primal), matvec=apply, dtype=dt)
+    v0 = np.ones(n_primal, dt)
+    # few Lanczos vectors: the wanted end of 1/(mu + shift) is well separated (measured: ncv 10
+    # converges in 11 solves, 0.6 ms at 1,200 unknowns; ncv 40 took 64 ms on this machine)
+    ncv = min(n_primal - 1, 10)
+    try:
+        if np.isnan(verdict):  # no inertia: the sign of the most negative eigenvalue decides
+            w, v = spl.eigsh(op, k=1, which="SA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
+            verdict, k_neg = (0.0, 1) if w[0] < 0 else (1.0, 0)
+        if k_neg == 0:
+            w, v = spl.eigsh(op, k=1, which="LA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
+            i = 0
+        else:
+            k = min(k_neg, MAX_NEGATIVE_MODES)
+            w, v = spl.eigsh(op, k=k, which="SA", v0=v0, ncv=min(n_primal - 1, max(ncv, 2 * k + 4)), tol=1e-10,
+                             maxiter=2000)
+            w = np.where(w < 0, w, -np.inf)  # only the negative ones are mu < -shift
+            i = int(np.argmax(w))  # least negative 1/(mu + shift): the most negative mu
+    except spl.ArpackNoConvergence as err:  # keep what converged; else the verdict alone
+        if len(err.eigenvalues) == 0:
+            return np.asarray(verdict, dt), np.asarray(-np.inf if verdict == 0 else np.inf, dt), zero
+        w, v, i = err.eigenvalues, err.eigenvectors, 0
+    mu = 1.0 / w[i] - shift
+    mode = v[:, i] / np.linalg.norm(v[:, i])
+    return np.asarray(verdict, dt), np.asarray(mu, dt), mode.astype(dt)
 
 
 def inertia_verdict(pattern: Pattern, vals, n_primal: int, active, shift: float, delta: float = 1e-8):
@@ -310,3 +428,18 @@ def inertia_verdict(pattern: Pattern, vals, n_primal: int, active, shift: float,
     host = functools.partial(_inertia_host, pattern.rows, pattern.cols, pattern.n, int(n_primal),
                              shift=float(shift), delta=float(delta))
     return jax.pure_callback(host, jax.ShapeDtypeStruct((), vals.dtype), vals, active, vmap_method="sequential")
+
+
+def inertia_min_eig(pattern: Pattern, vals, n_primal: int, active, shift: float, delta: float = 1e-8):
+    """``(verdict, min_eigenvalue, mode)`` of the reduced Hessian of a KKT Jacobian without a
+    dense eigendecomposition: the verdict of :func:`inertia_verdict` (1 stable, 0 unstable),
+    then shift-invert Lanczos with one sparse factorisation of the saddle matrix for the
+    smallest eigenvalue and its unit eigenvector (see :func:`_reduced_min_eig_host`). Host
+    side (``pure_callback``); nothing returned is NaN."""
+    import functools
+
+    host = functools.partial(_reduced_min_eig_host, pattern.rows, pattern.cols, pattern.n, int(n_primal),
+                             shift=float(shift), delta=float(delta))
+    out = (jax.ShapeDtypeStruct((), vals.dtype), jax.ShapeDtypeStruct((), vals.dtype),
+           jax.ShapeDtypeStruct((int(n_primal),), vals.dtype))
+    return jax.pure_callback(host, out, vals, active, vmap_method="sequential")
