@@ -5,6 +5,7 @@ so a file is either the old one or the new one, never half written."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -31,6 +32,30 @@ def to_jsonable(obj: Any) -> Any:
         value = float(obj)
         return value if math.isfinite(value) else None
     return obj
+
+
+#: Version of every schema the command line writes (``"jaxdeploy.<name>/<SCHEMA_VERSION>"``);
+#: raised when a document's keys change meaning or go away (new keys do not raise it).
+SCHEMA_VERSION = 1
+
+
+def schema_id(name: str, version: int = SCHEMA_VERSION) -> str:
+    """The schema string of document ``name``: ``"jaxdeploy.<name>/<version>"``."""
+    if not isinstance(name, str) or not name or "/" in name:
+        raise ValueError(f"schema name must be a non-empty string without '/', got {name!r}")
+    return f"jaxdeploy.{name}/{int(version)}"
+
+
+def with_schema(name: str, obj: Any, version: int = SCHEMA_VERSION) -> dict:
+    """``obj`` stamped with its schema: a dict gets ``"schema"`` as its first key (its other keys
+    kept, in order); a list becomes ``{"schema": ..., "rows": obj}``. The one helper for the
+    stamp: every JSON document the command line prints or writes goes through it."""
+    stamp = {"schema": schema_id(name, version)}
+    if isinstance(obj, dict):
+        return {**stamp, **{k: v for k, v in obj.items() if k != "schema"}}
+    if isinstance(obj, (list, tuple)):
+        return {**stamp, "rows": list(obj)}
+    raise ValueError(f"a schema-stamped document is a dict or a list, got {type(obj).__name__}")
 
 
 def dump_json(obj: Any) -> str:
@@ -84,21 +109,41 @@ def load_json_file(path, what: str = "file") -> Any:
     return loads_strict(text, label)
 
 
-def write_atomic(path, data: str | bytes) -> pathlib.Path:
-    """Write ``data`` to ``path`` atomically (parents created); returns the path. Temporary
-    files left by a writer that was killed are removed on the next write."""
+def _fsync(path: pathlib.Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path in the folder of ``path`` (parents created); when the block ends
+    without an error, the file written there is ``fsync``-ed and renamed onto ``path``
+    (``os.replace``, atomic on one file system); on an error it is removed and ``path`` is left
+    as it was. For writers that want a file name (``Figure.savefig``); text and bytes go
+    through :func:`write_atomic`. Temporaries left by a killed writer are removed first."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    mode = "wb" if isinstance(data, bytes) else "w"
     try:
-        with open(tmp, mode) as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
+        _fsync(tmp)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def write_atomic(path, data: str | bytes) -> pathlib.Path:
+    """Write ``data`` to ``path`` atomically (parents created; see :func:`atomic_path`);
+    returns the path. Temporary files left by a writer that was killed are removed on the next
+    write."""
+    path = pathlib.Path(path)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    with atomic_path(path) as tmp:
+        with open(tmp, mode) as fh:
+            fh.write(data)
     return path

@@ -10,6 +10,7 @@ from jaxdeploy.apps.cli import main
 def test_bulge_json_schema_and_values(capsys):
     assert main(["bulge", "--jm", "97.2", "--shell-ratio", "2.0", "9.0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
+    assert next(iter(out)) == "schema" and out["schema"] == "jaxdeploy.bulge/1"
     u = out["unconstrained"]
     for key in ("lambda_peak", "p_peak", "p_prop", "drop", "lambda_bulge_hoop", "lambda_bulge_axial", "lambda_unbulged_hoop"):
         assert isinstance(u[key], float), key

@@ -12,6 +12,7 @@ from jaxdeploy.apps.cli import main
 def test_deploy_json_bare_tubes_has_nulls(capsys):
     assert main(["deploy", "--tubes", "4", "--steps", "1500", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
+    assert next(iter(out)) == "schema" and out["schema"] == "jaxdeploy.deploy/1"
     assert set(out) >= {"nucleation_volumes", "order", "synchrony", "final_lengths", "max_volume_error"}
     assert out["order"] == [0]
     assert out["nucleation_volumes"][1:] == [None, None, None]

@@ -37,10 +37,12 @@ def test_stiff_inner_stays_straight_and_amplitude_grows_with_ratio(sweep):
 
 def test_loop_cli_json(capsys):
     rc = main(["loop", "--li-over-lo", "0.55", "--stiffness-ratio", "10", "0.1", "--n-segments", str(N), "--json"])
-    rows = json.loads(capsys.readouterr().out)
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["schema"] == "jaxdeploy.loop/1" and set(doc) == {"schema", "rows"}
+    rows = doc["rows"]
     assert rc == 0 and [r["stiffness_ratio"] for r in rows] == [10.0, 0.1]
     for r in rows:
-        assert set(r) == {"stiffness_ratio", "amplitude_over_lo", "chord_over_lo", "converged", "stable"}
+        assert set(r) >= {"stiffness_ratio", "amplitude_over_lo", "chord_over_lo", "converged", "stable"}
         assert r["converged"] and 0 < r["chord_over_lo"] <= 0.5 + 1e-9
     assert rows[0]["amplitude_over_lo"] > rows[1]["amplitude_over_lo"]
 

@@ -48,7 +48,8 @@ def test_wing_lengths_are_arguments():
 def test_wing_and_three_point_cli(capsys, tmp_path):
     rc = main(["wing", "--pressure", "5e4", "--n-segments", "8", "--json", "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)
-    assert rc == 0 and out[0]["converged"] and (tmp_path / "wing_network.png").exists()
+    assert out["schema"] == "jaxdeploy.wing/1"
+    assert rc == 0 and out["rows"][0]["converged"] and (tmp_path / "wing_network.png").exists()
     rc = main(["three-point", "--pressure", "5e4", "1e5", "--n-forces", "8", "--n-segments", "16",
                "--json", "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)

@@ -20,6 +20,7 @@ import os
 import numpy as np
 
 from jaxdeploy.design.params import DesignSpace
+from jaxdeploy.jsonio import write_atomic
 
 __all__ = ["DesignResult"]
 
@@ -90,7 +91,8 @@ class DesignResult:
 
     def to_dict(self) -> dict:
         return _jsonable({
-            "format": FORMAT, "values": self.values, "space": self.space.to_dict(), "status": self.status,
+            "schema": FORMAT, "format": FORMAT, "values": self.values, "space": self.space.to_dict(),
+            "status": self.status,
             "iterations": self.iterations, "elapsed_s": self.elapsed, "final": self.final,
             "optimizer": self.optimizer, "problem": self.problem, "scene": self.scene, "report": self.report,
             "history": self.history,
@@ -98,10 +100,7 @@ class DesignResult:
 
     def save(self, path) -> None:
         """Write strict JSON to ``path`` (parent folders created)."""
-        folder = os.path.dirname(os.path.abspath(path))
-        os.makedirs(folder, exist_ok=True)
-        with open(path, "w") as fh:
-            json.dump(self.to_dict(), fh, indent=1, allow_nan=False)
+        write_atomic(path, json.dumps(self.to_dict(), indent=1, allow_nan=False))
 
     @classmethod
     def from_dict(cls, d) -> "DesignResult":

@@ -61,6 +61,8 @@ import math
 import os
 import re
 
+from jaxdeploy.jsonio import write_atomic
+
 __all__ = ["DesignSpec", "load_spec", "parse_spec", "SPEC_FORMAT", "OBJECTIVE_KINDS", "FAMILIES"]
 
 SPEC_FORMAT = "jaxdeploy.design.spec/1"
@@ -252,10 +254,7 @@ class DesignSpec:
 
     def save(self, path) -> None:
         """Write the normalised spec as strict JSON to ``path``."""
-        folder = os.path.dirname(os.path.abspath(path))
-        os.makedirs(folder, exist_ok=True)
-        with open(path, "w") as fh:
-            json.dump(self.to_dict(path), fh, indent=2, allow_nan=False)
+        write_atomic(path, json.dumps(self.to_dict(path), indent=2, allow_nan=False))
 
 
 def _tube(t):

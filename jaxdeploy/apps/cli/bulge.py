@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 _DEFAULT_JM = 97.2
 
@@ -86,7 +86,7 @@ def _run_bulge(args) -> int:
             item["p_prop_pa"] = float(r["shells/p_prop"][i]) * scale
         out["shells"].append(item)
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("bulge", out)))
     else:
         u = out["unconstrained"]
         print(f"free core (Jm = {args.jm:g}): P_m = {float(u['p_peak']):.6g} at l1 = {float(u['lambda_peak']):.6g}, "

@@ -10,7 +10,7 @@ given) is fully deployed.
 
 from __future__ import annotations
 
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 
 def _run(args) -> int:
@@ -51,7 +51,7 @@ def _run(args) -> int:
         path, _ = deployment_figure({label: seq}, args.out, title=f"{args.tubes} tubes, F = {args.fluctuation:g}")
         out["figure"] = str(path)
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("deploy", out)))
     else:
         nv = ["never" if x is None else f"{x * 1e6:.3f} mL" for x in out["nucleation_volumes"]]
         print(f"nucleation volumes: {', '.join(nv)}")

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import os
 
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 EXAMPLES = ("wing", "loop", "shell", "sensitivity")
 _KEEP = ("example", "rms_over_span", "meets_goal", "iterations", "seconds_incl_compile", "status",
@@ -55,7 +55,7 @@ def _run_spec(args) -> int:
                                  checkpoint_every=args.checkpoint_every)
     rep["files"] = paths
     if args.json:
-        print(dump_json(rep))
+        print(dump_json(with_schema("design.report", rep)))
     else:
         rms = rep.get("rms_over_span")
         extra = "" if rms is None else f", rms/span {rms:.3e}"
@@ -90,7 +90,7 @@ def _run(args) -> int:
     if "parameters" in rep:
         summary["parameters"] = rep["parameters"]
     summary["files"] = paths
-    print(dump_json(summary))
+    print(dump_json(with_schema("design.example", summary)))
     ok = rep.get("meets_goal", rep.get("meets_1e-4", rep.get("meets_margin", True)))
     return 0 if ok else 1
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 from jaxdeploy.apps.examples.gridshell import run_gridshell
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema, write_atomic
 
 
 def _gridshell(args) -> int:
@@ -38,10 +38,10 @@ def _gridshell(args) -> int:
             str(plot_deployed(shell, eq, net, os.path.join(args.out, "gridshell_deployed.png"))),
             str(plot_crossing_angles(net, os.path.join(args.out, "gridshell_crossing_angles.png"))),
         ]
-        with open(os.path.join(args.out, "gridshell.json"), "w") as fh:
-            fh.write(dump_json(out))
+        out["files"] = out["figures"] + [os.path.join(args.out, "gridshell.json")]
+        write_atomic(out["files"][-1], dump_json(with_schema("gridshell", out)))
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("gridshell", out)))
     else:
         n, d = out["net"], out["deployed"]
         print(f"net: {n['n_rods']} rods, {n['n_joints']} joints, {n['n_elements']} elements, step {n['step']:.4g} m, "

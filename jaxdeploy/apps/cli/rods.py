@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from jaxdeploy.apps.examples.beams import run_three_point, run_wing
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 
 def _three_point(args) -> int:
@@ -22,7 +22,7 @@ def _three_point(args) -> int:
 
         out["figure"] = str(plot_three_point(curves, fit, args.span, os.path.join(args.out, "three_point_bending.png")))
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("three-point", out)))
     else:
         print(f"B_eq(P) = {float(fit.law.offset):.4g} (+-{fit.offset_std:.2g}) + "
               f"{float(fit.law.slope):.4g} (+-{fit.slope_std:.2g}) P   [N m^2, Pa]")
@@ -45,7 +45,7 @@ def _loop(args) -> int:
         if not args.json:
             print(f"figure: {path}")
     if args.json:
-        print(dump_json(rows))
+        print(dump_json(with_schema("loop", rows)))
     else:
         for r in rows:
             print(f"B_o/B_i = {r['stiffness_ratio']:10.4g}  a/l_o = {r['amplitude_over_lo']:.5f}  "
@@ -63,7 +63,7 @@ def _wing(args) -> int:
         path = plot_shapes(list(nodes), [f"P = {P / 1e3:g} kPa" for P in args.pressure],
                            os.path.join(args.out, "wing_network.png"), "wing network deployed at increasing pressure")
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("wing", out)))
     else:
         for r in out:
             print(f"P = {r['pressure_pa']:9.4g} Pa  spar tip = ({r['spar_tip_m'][0]:.4f}, {r['spar_tip_m'][1]:.4f}) m  "
@@ -93,7 +93,7 @@ def _scene(args) -> int:
 
         out["figure"] = str(plot_shapes([nodes], [args.file], os.path.join(args.out, "scene.png"), args.file))
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("rod-scene", out)))
     else:
         print(f"converged={out['converged']} stable={out['stable']} iterations={out['iterations']} "
               f"residual={out['residual_norm']:.3g} effects={out['effects']}")
@@ -129,7 +129,7 @@ def register(subparsers) -> None:
     p.add_argument("--n-segments", type=int, default=32, help="segments per element (even)")
     p.add_argument("--plot", action="store_true", help="also write a figure to --out")
     p.add_argument("--out", default="out", help="figure folder (default ./out/)")
-    p.add_argument("--json", action="store_true", help="print a JSON list of objects")
+    p.add_argument("--json", action="store_true", help="print JSON: {schema, rows: [one object per stiffness ratio]}")
     p.set_defaults(func=_loop)
 
     p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.rods.scene.Scene.save)")

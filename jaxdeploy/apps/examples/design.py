@@ -183,10 +183,9 @@ def write_outputs(out_dir, name, res, report, fig=None):
     paths = {"json": json_path}
     if fig is not None:
         png = os.path.join(out_dir, f"{name}.png")
-        fig.savefig(png, dpi=120, bbox_inches="tight")
-        import matplotlib.pyplot as plt
+        from jaxdeploy.apps.plot._style import save
 
-        plt.close(fig)
+        save(fig, png, dpi=120, bbox_inches="tight")
         paths["figure"] = png
     return paths
 
@@ -335,15 +334,13 @@ def run_sensitivity(out_dir=None, *, sweep_points=9):
         os.makedirs(out_dir, exist_ok=True)
         fig = sensitivity_figure(ranking, title="wing: which parameters move the tip most")
         png = os.path.join(out_dir, "sensitivity.png")
-        fig.savefig(png, dpi=120, bbox_inches="tight")
-        import matplotlib.pyplot as plt
+        from jaxdeploy.apps.plot._style import save
 
-        plt.close(fig)
+        save(fig, png, dpi=120, bbox_inches="tight")
         jpath = os.path.join(out_dir, "sensitivity.json")
-        from jaxdeploy.jsonio import dump_json
+        from jaxdeploy.jsonio import dump_json, with_schema, write_atomic
 
-        with open(jpath, "w") as fh:
-            fh.write(dump_json(rep))
+        write_atomic(jpath, dump_json(with_schema("design.sensitivity", rep)))
         paths = {"json": jpath, "figure": png}
     return rep, paths
 

@@ -3,9 +3,13 @@ deployed gridshell over its target (Fig. 4b analogue), and the net's crossing an
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+
+
+def _save(fig, path):
+    from jaxdeploy.apps.plot._style import save  # atomic, closes the figure
+
+    return save(fig, path, bbox_inches="tight")
 
 
 def _plt():
@@ -41,10 +45,7 @@ def plot_flat_pattern(net, path):
     ax.set_ylabel("y (m)")
     ax.set_title(f"flat pattern: {net.n_rods} rods, {net.n_joints} joints, step {1e3 * net.step:.1f} mm")
     ax.legend(loc="upper right", fontsize=7)
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_deployed(shell, eq, net, path):
@@ -65,9 +66,7 @@ def plot_deployed(shell, eq, net, path):
     ax.set_zlabel("z (m)")
     ax.set_box_aspect((1, 1, 0.5))
     ax.set_title("deployed gridshell (blue) over the target net (grey)")
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_crossing_angles(net, path):
@@ -80,6 +79,4 @@ def plot_crossing_angles(net, path):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Chebyshev net crossing angles")
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -10,10 +10,13 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import io
 import itertools
 import pathlib
 
 import numpy as np
+
+from jaxdeploy.jsonio import write_atomic
 
 #: Verdicts a validation row may carry.
 VERDICTS = ("pass", "fail", "explained")
@@ -77,10 +80,12 @@ def save_figure(fig, ctx: Context, name: str, out: SectionOutput, caption: str) 
     """Save ``fig`` as ``name.png`` (150 dpi) and ``name.svg``, close it and record both files."""
     import matplotlib.pyplot as plt
 
+    from jaxdeploy.apps.plot._style import savefig_atomic
+
     ctx.out.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     for ext in ("png", "svg"):
-        fig.savefig(ctx.out / f"{name}.{ext}", dpi=150)
+        savefig_atomic(fig, ctx.out / f"{name}.{ext}", dpi=150)
         out.files.append(f"{name}.{ext}")
     plt.close(fig)
     out.figures.append((f"{name}.png", caption))
@@ -88,26 +93,28 @@ def save_figure(fig, ctx: Context, name: str, out: SectionOutput, caption: str) 
 
 @contextlib.contextmanager
 def _vector_twin():
-    """While active, every ``Figure.savefig(path.png)`` also writes ``path.svg`` (same figure).
+    """While active, every figure the plotting layer saves as ``path.png`` (through
+    :func:`jaxdeploy.apps.plot._style.savefig_atomic`, atomically) also goes to ``path.svg``.
 
     Lets a library plotting function, which saves one file and closes its figure, be run once
-    for both formats. Patches ``matplotlib.figure.Figure.savefig`` for the duration of the block
-    only (the reproduction is single-threaded) and restores it on exit, error or not."""
-    from matplotlib.figure import Figure
+    for both formats. Patches ``savefig_atomic`` in the plotting layer for the duration of the
+    block only (the reproduction is single-threaded) and restores it on exit, error or not."""
+    from jaxdeploy.apps.plot import _style
 
-    original = Figure.savefig
+    original = _style.savefig_atomic
 
-    def savefig(self, fname, *args, **kwargs):
-        original(self, fname, *args, **kwargs)
+    def savefig_atomic(fig, fname, **kwargs):
+        result = original(fig, fname, **kwargs)
         path = pathlib.Path(fname)
         if path.suffix.lower() == ".png":
-            original(self, path.with_suffix(".svg"), *args, **kwargs)
+            original(fig, path.with_suffix(".svg"), **{k: v for k, v in kwargs.items() if k != "format"})
+        return result
 
-    Figure.savefig = savefig
+    _style.savefig_atomic = savefig_atomic
     try:
         yield
     finally:
-        Figure.savefig = original
+        _style.savefig_atomic = original
 
 
 def save_with(plot, ctx: Context, name: str, out: SectionOutput, caption: str, *args, **kwargs):
@@ -125,9 +132,10 @@ def write_csv(ctx: Context, name: str, columns: dict, out: SectionOutput) -> Non
     """Write ``columns`` (``{header: 1-D array}``) to ``name.csv``; ragged columns are padded."""
     ctx.out.mkdir(parents=True, exist_ok=True)
     cols = {k: np.ravel(np.asarray(v)) for k, v in columns.items()}
-    with open(ctx.out / f"{name}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(list(cols))
-        for line in itertools.zip_longest(*cols.values(), fillvalue=""):
-            w.writerow([x if isinstance(x, str) else repr(float(x)) for x in line])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(list(cols))
+    for line in itertools.zip_longest(*cols.values(), fillvalue=""):
+        w.writerow([x if isinstance(x, str) else repr(float(x)) for x in line])
+    write_atomic(ctx.out / f"{name}.csv", buf.getvalue())
     out.files.append(f"{name}.csv")

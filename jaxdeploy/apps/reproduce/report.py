@@ -16,6 +16,7 @@ import json
 import pathlib
 
 from jaxdeploy.apps.reproduce._common import VERDICTS
+from jaxdeploy.jsonio import to_jsonable, with_schema, write_atomic
 
 _MARK = {"pass": "pass", "fail": "**FAIL**", "explained": "explained difference"}
 
@@ -184,15 +185,15 @@ def as_json(rep: dict) -> dict:
     rows = [dataclasses.asdict(r) for r in rep["rows"]]
     sections = [{k: (e[k] if k != "rows" else [dataclasses.asdict(r) for r in e[k]]) for k in
                  ("key", "title", "panels", "seconds", "files", "missing", "error", "rows")} for e in rep["sections"]]
-    return dict(quick=rep["quick"], seconds=rep["seconds"], counts=counts(rep["rows"]), rows=rows, sections=sections,
-                environment=rep["environment"])
+    return with_schema("reproduce.report", dict(quick=rep["quick"], seconds=rep["seconds"], counts=counts(rep["rows"]), rows=rows, sections=sections,
+                environment=rep["environment"]))
 
 
 def write(rep: dict, out) -> list:
     """Write ``report.md``, ``report.html`` and ``report.json`` (the same content for machines)
     into ``out``; return their names."""
     out = pathlib.Path(out)
-    (out / "report.md").write_text(markdown(rep))
-    (out / "report.html").write_text(html_report(rep, out))
-    (out / "report.json").write_text(json.dumps(as_json(rep), indent=1))
+    write_atomic(out / "report.md", markdown(rep))
+    write_atomic(out / "report.html", html_report(rep, out))
+    write_atomic(out / "report.json", json.dumps(to_jsonable(as_json(rep)), indent=1, allow_nan=False))
     return ["report.md", "report.html", "report.json"]
