@@ -22,10 +22,15 @@ def is_concrete(value) -> bool:
 
 
 def _as_array(name: str, value) -> np.ndarray | None:
+    """``value`` as a float array, or None when traced. Strings, booleans and objects are
+    refused even where NumPy would convert them (``"1.5"``, ``True``): a number is a number."""
     if not is_concrete(value):
         return None
     try:
-        return np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iufV":  # V: bfloat16 and the other ml_dtypes floats
+            raise TypeError(f"dtype {raw.dtype}")
+        return np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{name} must be a real number or array, got {value!r}") from err
 

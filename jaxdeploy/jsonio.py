@@ -104,8 +104,11 @@ def load_json_file(path, what: str = "file") -> Any:
         raise ValueError(f"{label} does not exist")
     if os.path.isdir(path):
         raise ValueError(f"{label} is a folder, not a JSON file")
-    with open(path) as fh:
-        text = fh.read()
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{label} cannot be read: {getattr(err, 'strerror', None) or err}") from err
     return loads_strict(text, label)
 
 
@@ -123,9 +126,19 @@ def atomic_path(path):
     without an error, the file written there is ``fsync``-ed and renamed onto ``path``
     (``os.replace``, atomic on one file system); on an error it is removed and ``path`` is left
     as it was. For writers that want a file name (``Figure.savefig``); text and bytes go
-    through :func:`write_atomic`. Temporaries left by a killed writer are removed first."""
+    through :func:`write_atomic`. Temporaries left by a killed writer are removed first. A
+    target that cannot be written (a folder in the way, a read-only folder) is a
+    ``ValueError`` naming the path, before anything is written."""
     path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"cannot write {str(path)!r}: folder {str(path.parent)!r} cannot be made "
+                         f"({err.strerror or err})") from err
+    if path.is_dir():
+        raise ValueError(f"cannot write {str(path)!r}: it is a folder")
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise ValueError(f"cannot write {str(path)!r}: folder {str(path.parent)!r} is not writable")
     _remove_stale_temporaries(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:

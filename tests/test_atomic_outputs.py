@@ -53,7 +53,7 @@ def test_a_failing_rename_leaves_the_old_json(tmp_path, monkeypatch):
         raise OSError("killed before the rename")
 
     monkeypatch.setattr(os, "replace", no_rename)
-    with pytest.raises(OSError, match="rename"):
+    with pytest.raises(OSError, match="rename"):  # a fault while writing is not an input error
         write_atomic(path, '{"a": 2}')
     assert path.read_text() == '{"a": 1}' and os.listdir(tmp_path) == ["r.json"]
 

@@ -75,6 +75,14 @@ def _frac(name, f):
     return float(f)
 
 
+def _point(element, fraction):
+    """``(element name, fraction)`` of a point on an element: a string and a real number (a
+    number as element name, or a string or a boolean as fraction, is a ``TypeError``)."""
+    if not isinstance(element, str) or isinstance(fraction, (bool, np.bool_, str, bytes)):
+        raise TypeError(f"({element!r}, {fraction!r}) is not an (element name, fraction) pair")
+    return element, float(fraction)
+
+
 def _name(name, value):
     if not isinstance(value, str) or not value:
         raise ValueError(f"{name} must be a non-empty string, got {value!r}")
@@ -149,9 +157,9 @@ class Joint(eqx.Module):
         V.one_of(f"joint {name!r} kind", kind, JOINT_KINDS)
         self.kind = kind
         try:
-            members = tuple((str(e), float(f)) for e, f in members)
+            members = tuple(_point(e, f) for e, f in members)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"joint {name!r} members must be (element, fraction) pairs, got {members!r}") from err
+            raise ValueError(f"joint {name!r} members must be (element name, fraction) pairs, got {members!r}") from err
         if len(members) < 2:
             raise ValueError(f"joint {name!r} members must hold at least 2 points, got {len(members)}")
         for i, (_, f) in enumerate(members):
@@ -242,7 +250,8 @@ class Tie(eqx.Module):
         for label, p in (("a", a), ("b", b)):
             try:
                 e, f = p
-                pts.append((str(e), _frac(f"tie {name!r} {label} fraction", float(f))))
+                e, f = _point(e, f)
+                pts.append((e, _frac(f"tie {name!r} {label} fraction", f)))
             except (TypeError, ValueError) as err:
                 if isinstance(err, ValueError) and "fraction" in str(err):
                     raise

@@ -56,6 +56,7 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 
+from jaxdeploy import _validate as V
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
@@ -211,6 +212,9 @@ def _host_reduced_min_eig(H, A):
     H = np.asarray(H)
     A = np.asarray(A)
     n = H.shape[0]
+    if not (np.all(np.isfinite(H)) and np.all(np.isfinite(A))):
+        # a diverged state (NaN/inf): no verdict, and LAPACK's SVD would raise on it
+        return np.asarray(np.nan, H.dtype), np.zeros(n, H.dtype)
     if A.shape[0]:
         _, s, vt = np.linalg.svd(A, full_matrices=True)
         tol = np.finfo(H.dtype).eps ** 0.5 * max(float(s.max(initial=0.0)), 1.0)
@@ -418,10 +422,29 @@ def _prepare_guess(model, guess):
         return R.initial_guess(model)
     if isinstance(guess, Equilibrium):
         guess = guess.y
+    allowed = f"an Equilibrium or a flat float vector of shape ({model.n_y},)"
+    if isinstance(guess, (str, bytes)) or not hasattr(guess, "shape") and not isinstance(guess, (list, tuple)):
+        raise ValueError(f"guess must be {allowed}, got {type(guess).__name__}")
     g = jnp.asarray(guess)
     if g.shape != (model.n_y,):
-        raise ValueError(f"guess must be an Equilibrium or a flat vector of shape ({model.n_y},), got shape {g.shape}")
+        raise ValueError(f"guess must be {allowed}, got shape {g.shape}")
+    if not jnp.issubdtype(g.dtype, jnp.floating):
+        raise ValueError(f"guess must be {allowed}, got dtype {g.dtype}")
+    if V.is_concrete(g) and not bool(jnp.all(jnp.isfinite(g))):
+        raise ValueError(f"guess must be finite, got {int(jnp.sum(~jnp.isfinite(g)))} non-finite entries")
     return g
+
+
+def _check_options(max_steps, rtol, atol, stability_tol, linear_solver=None):
+    """The options shared by :func:`solve` and :func:`continuation`, refused before tracing."""
+    if not isinstance(max_steps, (int, np.integer)) or isinstance(max_steps, bool) or max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if tol is not None:
+            V.positive(name, tol)
+    V.nonnegative("stability_tol", stability_tol)
+    if linear_solver is not None and linear_solver not in _LINEAR_SOLVERS:
+        raise ValueError(f"linear_solver must be one of {_LINEAR_SOLVERS}, got {linear_solver!r}")
 
 
 #: ``linear_solver="auto"`` picks the sparse path from this many unknowns ``n_y`` on (float64
@@ -505,9 +528,8 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     """
     if not isinstance(model, R.Model):
         raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
-    if not isinstance(max_steps, int) or max_steps < 1:
-        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-    if not isinstance(load_steps, int) or load_steps < 1:
+    _check_options(max_steps, rtol, atol, stability_tol)
+    if not isinstance(load_steps, int) or isinstance(load_steps, bool) or load_steps < 1:
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
     if adjoint not in ADJOINTS:
         raise ValueError(f"adjoint must be one of {ADJOINTS}, got {adjoint!r}")
@@ -533,6 +555,9 @@ def stack_models(models) -> R.Model:
     models = list(models)
     if not models:
         raise ValueError("models must hold at least one model, got 0")
+    for i, m in enumerate(models):
+        if not isinstance(m, R.Model):
+            raise ValueError(f"models[{i}] must be a Model (see jaxdeploy.rods.assemble), got {type(m).__name__}")
     dyn0, st0 = eqx.partition(models[0], eqx.is_array)
     dyns = []
     for i, m in enumerate(models):
@@ -568,6 +593,12 @@ def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps
     Build ``models`` with :func:`stack_models` (e.g. scenes at increasing load or pressure).
     ``linear_solver`` as in :func:`solve`.
     """
+    if not isinstance(models, R.Model):
+        raise ValueError(f"models must be Models stacked by stack_models, got {type(models).__name__}")
+    _check_options(max_steps, rtol, atol, stability_tol, linear_solver)
+    if jnp.ndim(models.scene.elements[0].length) != 1:
+        raise ValueError("models must be Models stacked by stack_models (a leading step axis), got an "
+                         "unstacked Model; use solve for one model")
     dyn, static = eqx.partition(models, eqx.is_array)
     first = eqx.combine(jax.tree_util.tree_map(lambda x: x[0], dyn), static)
     y0 = _strong(_prepare_guess(first, guess))
@@ -579,6 +610,11 @@ def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps
 def perturb(model: R.Model, eq: Equilibrium, amplitude: float):
     """Initial guess ``eq.y`` plus ``amplitude`` times its critical mode (angles scaled so that
     the largest angle change is ``|amplitude|`` rad); the sign picks the branch."""
+    if not isinstance(model, R.Model):
+        raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
+    if not isinstance(eq, Equilibrium):
+        raise ValueError(f"eq must be an Equilibrium (from solve), got {type(eq).__name__}")
+    V.finite("amplitude", amplitude)
     mode = eq.mode
     th = mode[: model.n_elements * model.n]
     scale = jnp.max(jnp.abs(th))

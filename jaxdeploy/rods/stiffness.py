@@ -124,8 +124,13 @@ def law_from_dict(d, where: str = "law") -> AbstractStiffnessLaw:
 
 
 def three_point_bending_stiffness(span, force, deflection):
-    """Small-deflection stiffness ``B = F L^3 / (48 delta)`` (N m^2) of a simply supported beam."""
+    """Small-deflection stiffness ``B = F L^3 / (48 delta)`` (N m^2) of a simply supported beam.
+    ``deflection`` must be finite and nonzero (a zero deflection has no stiffness to read)."""
     V.positive("span", span)
+    V.finite("force", force)
+    V.finite("deflection", deflection)
+    if V.is_concrete(deflection) and np.any(np.asarray(deflection, float) == 0):
+        raise ValueError(f"deflection must be nonzero, got {np.asarray(deflection, float).tolist()}")
     return force * span**3 / (48.0 * deflection)
 
 
@@ -179,10 +184,11 @@ def fit_three_point_bending(span, pressures, deflections, forces, max_deflection
     """
     V.positive("span", span)
     V.in_range("max_deflection_ratio", max_deflection_ratio, 0.0, 1.0, lower_open=True)
-    pressures = np.asarray(pressures, float)
     V.finite("pressures", pressures)
-    if len(pressures) < 2:
-        raise ValueError(f"pressures must hold at least 2 values to fit a line, got {pressures.tolist()}")
+    pressures = np.asarray(pressures, float)
+    if pressures.ndim != 1 or len(np.unique(pressures)) < 2:
+        raise ValueError(f"pressures must be a list of at least 2 distinct values to fit a line, got "
+                         f"{pressures.tolist()}")
     if len(deflections) != len(pressures) or len(forces) != len(pressures):
         raise ValueError(
             f"deflections and forces must hold one curve per pressure ({len(pressures)}), "
