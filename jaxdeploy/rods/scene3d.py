@@ -56,6 +56,14 @@ def _vec3(what, v, optional=False):
     return a
 
 
+def _direction(what, v, optional=False):
+    """A nonzero 3-vector (a direction: its length does not matter, but it must have one)."""
+    a = _vec3(what, v, optional)
+    if a is not None and not np.linalg.norm(a) > 0:
+        raise ValueError(f"{what} must be a nonzero 3-vector (a direction), got {a.tolist()}")
+    return a
+
+
 def _node(what, v):
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
         raise ValueError(f"{what} must be a non-negative integer, got {v!r}")
@@ -87,9 +95,13 @@ class Element3(eqx.Module):
         self.law = law
         if lengths is not None:
             V.positive(f"element {name!r} lengths", lengths)
-            lengths = np.broadcast_to(np.asarray(lengths, float), (P.shape[0] - 1,)).copy()
+            lengths = np.asarray(lengths, float)
+            if lengths.ndim > 1 or lengths.size not in (1, P.shape[0] - 1):
+                raise ValueError(f"element {name!r} lengths must be one value or one per segment "
+                                 f"({P.shape[0] - 1}), got {lengths.tolist()}")
+            lengths = np.broadcast_to(lengths, (P.shape[0] - 1,)).copy()
         self.lengths = lengths
-        self.normal = _vec3(f"element {name!r} normal", normal)
+        self.normal = _direction(f"element {name!r} normal", normal)
         self.curvature = _vec3(f"element {name!r} curvature", curvature, optional=True)
         if weight is not None:
             V.nonnegative(f"element {name!r} weight", weight)
@@ -145,9 +157,9 @@ class SupportSpec3(eqx.Module):
         self.element = _name(f"support {name!r} element", element)
         self.node = _node(f"support {name!r} node", node)
         self.position = _vec3(f"support {name!r} position", position)
-        self.tangent = _vec3(f"support {name!r} tangent", tangent, optional=True)
-        self.normal = _vec3(f"support {name!r} normal", normal, optional=True)
-        self.axis = _vec3(f"support {name!r} axis", axis, optional=True)
+        self.tangent = _direction(f"support {name!r} tangent", tangent, optional=True)
+        self.normal = _direction(f"support {name!r} normal", normal, optional=True)
+        self.axis = _direction(f"support {name!r} axis", axis, optional=True)
         if kind == "clamped" and self.tangent is None:
             raise ValueError(f"support {name!r} (clamped) needs a tangent")
         if kind == "roller" and self.axis is None:

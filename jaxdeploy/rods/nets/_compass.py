@@ -290,6 +290,8 @@ def step_for_cells(surface: AbstractSurface, cells, generator: int = 0) -> float
     for the boundary crossing, 32-point Gauss-Legendre quadrature of ``|dX/dt|``).
 
     ``cells`` (int >= 2) is the number of net steps from the apex to the boundary."""
+    if not isinstance(surface, AbstractSurface):
+        raise ValueError(f"surface must be a jaxdeploy.rods.nets surface, got {surface!r}")
     if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 2:
         raise ValueError(f"cells must be an integer >= 2, got {cells!r}")
     if generator not in (0, 1):

@@ -1,0 +1,253 @@
+"""Property-based checks of the 3D scenes (``rods.scene3d``) and the Chebyshev nets
+(``rods.nets``). Quick hypothesis profile in the default run; ``JAXDEPLOY_FUZZ=thorough`` for
+more examples.
+
+Valid domain: a 3D scene survives its JSON exactly and assembles; a Chebyshev net on a cap or
+paraboloid has every edge of length ``step`` (the net's defining property, measured from the
+points, not taken from the construction), crossing angles inside (0, pi), points on the
+surface. Invalid input: a ``ValueError`` naming the field, before any tracing; each table
+entry is one class of bad input.
+"""
+
+import json
+import math
+import os
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _invalid_inputs import assert_named_value_error  # noqa: E402
+
+from jaxdeploy.rods import nets as NT  # noqa: E402
+from jaxdeploy.rods.scene3d import (  # noqa: E402
+    Element3, JointSpec3, LoadSpec3, Scene3D, SupportSpec3, Supply3, assemble_scene3d)
+from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness  # noqa: E402
+
+THOROUGH = os.environ.get("JAXDEPLOY_FUZZ") == "thorough"
+PROFILE = settings(max_examples=100 if THOROUGH else 8, deadline=None, derandomize=not THOROUGH,
+                   suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+NET_PROFILE = settings(max_examples=30 if THOROUGH else 3, deadline=None, derandomize=not THOROUGH,
+                       suppress_health_check=[HealthCheck.too_slow])
+
+vec = st.tuples(*[st.floats(-1.0, 1.0)] * 3)
+
+
+@st.composite
+def scenes3d(draw):
+    """1-3 polyline elements from a common origin, joined there (ball or rigid), the first
+    clamped, optional lengths, curvature, weight and a load: every valid field drawn."""
+    n = draw(st.integers(1, 3))
+    law = LinearStiffness(draw(st.floats(1e-4, 1e-2)), draw(st.floats(0.0, 1e-8)))
+    els = []
+    for i in range(n):
+        k = draw(st.integers(1, 3))
+        d = np.array(draw(st.tuples(st.floats(0.2, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))))
+        d = np.roll(d, i)
+        pts = [tuple(float(x) for x in j * 0.1 * d) for j in range(k + 1)]
+        els.append(Element3(f"e{i}", pts, "p", law,
+                            lengths=draw(st.none() | st.floats(0.05, 0.3)),
+                            curvature=draw(st.none() | vec), weight=draw(st.none() | st.floats(0.0, 1.0))))
+    joints = [JointSpec3("j", draw(st.sampled_from(["ball", "rigid"])), [(f"e{i}", 0) for i in range(n)])] if n > 1 \
+        else []
+    t = np.asarray(els[0].points[1]) - np.asarray(els[0].points[0])
+    supports = [SupportSpec3("c", "clamped", "e0", 0, (0.0, 0.0, 0.0), tangent=tuple(t))]
+    loads = [LoadSpec3("f", f"e{n - 1}", int(els[-1].points.shape[0] - 1), draw(vec))]
+    return Scene3D(els, [Supply3("p", draw(st.floats(0.0, 2e5)))], joints, supports, loads)
+
+
+@PROFILE
+@given(scene=scenes3d())
+def test_scene3d_json_round_trip_is_exact_and_assembles(scene, tmp_path_factory):
+    path = tmp_path_factory.mktemp("fuzz3d") / "s.json"
+    scene.save(path)
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    back = Scene3D.load(path)
+    assert back.to_dict() == scene.to_dict()
+    model = assemble_scene3d(back, segments=2)
+    assert model is not None
+
+
+_LAW = ConstantStiffness(1e-3)
+_PTS = [(0.0, 0.0, 0.0), (0.1, 0.0, 0.0)]
+
+
+def _el(**kw):
+    base = dict(name="e", points=_PTS, supply="p", law=_LAW)
+    base.update(kw)
+    return lambda: Element3(**base)
+
+
+def _sup(**kw):
+    base = dict(name="c", kind="clamped", element="e", node=0, position=(0, 0, 0), tangent=(1, 0, 0))
+    base.update(kw)
+    return lambda: SupportSpec3(**base)
+
+
+def _scene3d_dict(**change):
+    d = {"elements": [{"name": "e", "points": [[0, 0, 0], [0.1, 0, 0]], "supply": "p",
+                       "law": {"kind": "constant", "value": 1e-3}},
+                      {"name": "g", "points": [[0, 0, 0], [0, 0.1, 0]], "supply": "p",
+                       "law": {"kind": "constant", "value": 1e-3}}],
+         "supplies": [{"name": "p", "pressure": 0.0}],
+         "joints": [{"name": "j", "kind": "ball", "members": [["e", 0], ["g", 0]]}],
+         "supports": [{"name": "c", "kind": "clamped", "element": "e", "node": 0, "position": [0, 0, 0],
+                       "tangent": [1, 0, 0]}],
+         "loads": [{"name": "f", "element": "g", "node": 1, "force": [0, 0, -1e-3]}]}
+    for path, value in change.items():
+        *head, last = path.split("__")
+        node = d
+        for k in head:
+            node = node[int(k)] if k.isdigit() else node[k]
+        node[int(last) if last.isdigit() else last] = value
+    return lambda: Scene3D.from_dict(d)
+
+
+SCENE3D_INVALID = [
+    ("element name empty", _el(name=""), "Element3.name"),
+    ("element name number", _el(name=7), "Element3.name"),
+    ("element one point", _el(points=[(0, 0, 0)]), "points"),
+    ("element planar points", _el(points=[(0, 0), (1, 0)]), "points"),
+    ("element points nan", _el(points=[(0, 0, 0), (math.nan, 0, 0)]), "points"),
+    ("element points strings", _el(points=[("0", "0", "0"), ("1", "0", "0")]), "points"),
+    ("element coincident points", _el(points=[(0, 0, 0), (0, 0, 0)]), "distinct"),
+    ("element law not a law", _el(law=1e-3), "law"),
+    ("element supply empty", _el(supply=""), "supply"),
+    ("element lengths zero", _el(lengths=0.0), "lengths"),
+    ("element lengths wrong count", _el(lengths=[0.1, 0.1, 0.1]), "lengths"),
+    ("element normal 2-vector", _el(normal=(0, 1)), "normal"),
+    ("element normal zero", _el(normal=(0, 0, 0)), "normal"),
+    ("element curvature inf", _el(curvature=(0, 0, math.inf)), "curvature"),
+    ("element weight negative", _el(weight=-1.0), "weight"),
+    ("supply pressure nan", lambda: Supply3("p", math.nan), "pressure"),
+    ("supply pressure string", lambda: Supply3("p", "1e5"), "pressure"),
+    ("joint kind unknown", lambda: JointSpec3("j", "weld", [("e", 0), ("g", 0)]), "kind"),
+    ("joint one member", lambda: JointSpec3("j", "ball", [("e", 0)]), "members"),
+    ("joint member not a pair", lambda: JointSpec3("j", "ball", ["e", "g"]), "member"),
+    ("joint member node negative", lambda: JointSpec3("j", "ball", [("e", -1), ("g", 0)]), "node"),
+    ("joint member node float", lambda: JointSpec3("j", "ball", [("e", 0.0), ("g", 0)]), "node"),
+    ("joint member node bool", lambda: JointSpec3("j", "ball", [("e", True), ("g", 0)]), "node"),
+    ("joint scissor on one element", lambda: JointSpec3("j", "scissor", [("e", 0), ("e", 1)]), "scissor"),
+    ("support kind unknown", _sup(kind="slider"), "kind"),
+    ("support clamped without tangent", _sup(tangent=None), "tangent"),
+    ("support clamped zero tangent", _sup(tangent=(0, 0, 0)), "tangent"),
+    ("support roller without axis", _sup(kind="roller", tangent=None), "axis"),
+    ("support roller zero axis", _sup(kind="roller", tangent=None, axis=(0, 0, 0)), "axis"),
+    ("support position nan", _sup(position=(0, math.nan, 0)), "position"),
+    ("support node string", _sup(node="0"), "node"),
+    ("load force 2-vector", lambda: LoadSpec3("f", "e", 1, (0, 1)), "force"),
+    ("load force inf", lambda: LoadSpec3("f", "e", 1, (0, 0, math.inf)), "force"),
+    ("json dangling supply", _scene3d_dict(elements__0__supply="q"), "supply 'q'"),
+    ("json dangling joint element", _scene3d_dict(joints__0__members__1__0="z"), "'z'"),
+    ("json node out of range", _scene3d_dict(loads__0__node=5), "out of range"),
+    ("json duplicate element", _scene3d_dict(elements__1__name="e"), "duplicate element"),
+    ("json unsupported group", _scene3d_dict(joints=[]), "no support"),
+    ("json unknown field", _scene3d_dict(elements__0__colour="red"), "unknown fields"),
+    ("json unknown section", _scene3d_dict(ties=[]), "unknown sections"),
+    ("json nonpositive stiffness at assembly",
+     lambda: assemble_scene3d(_scene3d_dict(elements__0__law={"kind": "linear", "offset": -1.0, "slope": 0.0})()),
+     "stiffness"),
+    ("assemble not a Scene3D", lambda: assemble_scene3d({"elements": []}), "scene"),
+    ("assemble segments zero", lambda: assemble_scene3d(_scene3d_dict()(), segments=0), "segments"),
+    ("assemble segments float", lambda: assemble_scene3d(_scene3d_dict()(), segments=2.0), "segments"),
+]
+
+
+# ---------------------------------------------------------------------------------------
+# Chebyshev nets
+@NET_PROFILE
+@given(radius=st.floats(0.1, 2.0), cells=st.integers(2, 9) if THOROUGH else st.just(4),  # quick: test_nets' compile
+       kind=st.sampled_from(["hemisphere", "paraboloid"] if THOROUGH else ["hemisphere"]),  # one compile, quick
+       aspect=st.floats(0.3, 1.0))
+def test_chebyshev_net_edges_have_the_step_length(radius, cells, kind, aspect):
+    surface = NT.hemisphere(radius) if kind == "hemisphere" else NT.paraboloid(radius, aspect * radius)
+    step = NT.step_for_cells(surface, cells)
+    assert math.isfinite(step) and step > 0
+    net = NT.chebyshev_net(surface, step)
+    P = np.asarray(net.points)
+    assert np.isfinite(P).all() and net.n_joints >= 5
+    lengths = np.linalg.norm(P[net.edges[:, 1]] - P[net.edges[:, 0]], axis=1)
+    np.testing.assert_allclose(lengths, step, rtol=1e-9)
+    ang = np.asarray(net.crossing_angle)
+    assert np.all((ang > 0) & (ang < math.pi))
+    level = np.asarray(NT._surfaces.levels(surface, jnp.asarray(net.uv)))
+    assert np.all(level <= 1e-9)  # every joint inside the domain
+    # points lie on the surface: the stored position is the surface at the stored parameters
+    np.testing.assert_allclose(np.asarray(NT._surfaces.points(surface, jnp.asarray(net.uv))), P, atol=1e-12)
+
+
+_HEMI = NT.hemisphere(0.25)
+NETS_INVALID = [
+    ("hemisphere radius zero", lambda: NT.hemisphere(0.0), "radius"),
+    ("hemisphere radius nan", lambda: NT.hemisphere(math.nan), "radius"),
+    ("hemisphere radius string", lambda: NT.hemisphere("0.25"), "radius"),
+    ("spherical cap height zero", lambda: NT.spherical_cap(0.25, 0.0), "height"),
+    ("spherical cap height above the sphere", lambda: NT.spherical_cap(0.25, 0.6), "height"),
+    ("spherical cap radius negative", lambda: NT.spherical_cap(-0.25, 0.1), "radius"),
+    ("ellipsoid axes two", lambda: NT.ellipsoid_cap((1.0, 1.0), 0.5), "axes"),
+    ("ellipsoid axis zero", lambda: NT.ellipsoid_cap((1.0, 0.0, 1.0), 0.5), "axes"),
+    ("ellipsoid height inf", lambda: NT.ellipsoid_cap((1.0, 1.0, 1.0), math.inf), "height"),
+    ("paraboloid height negative", lambda: NT.paraboloid(0.25, -0.1), "height"),
+    ("paraboloid radius inf", lambda: NT.paraboloid(math.inf, 0.1), "radius"),
+    ("paraboloid radius bool", lambda: NT.paraboloid(True, 0.1), "radius"),
+    ("cylinder radius zero", lambda: NT.cylinder(0.0, 0.1, 0.1), "radius"),
+    ("cylinder half arc nan", lambda: NT.cylinder(0.2, math.nan, 0.1), "half_arc"),
+    ("cylinder half length negative", lambda: NT.cylinder(0.2, 0.1, -0.1), "half_length"),
+    ("height surface not callable", lambda: NT.HeightSurface(3.0, lambda x, y: x), "height"),
+    ("height surface boundary not callable", lambda: NT.HeightSurface(lambda x, y: x, None), "boundary"),
+    ("height surface apex nan", lambda: NT.HeightSurface(lambda x, y: x, lambda x, y: x, (math.nan, 0)), "apex"),
+    ("parametric point not callable", lambda: NT.ParametricSurface("sphere", lambda u, v: u), "point"),
+    ("parametric generators parallel",
+     lambda: NT.ParametricSurface(lambda u, v: u, lambda u, v: u, generators=((1, 0), (2, 0))), "generators"),
+    ("parametric generators nan",
+     lambda: NT.ParametricSurface(lambda u, v: u, lambda u, v: u, generators=((math.nan, 0), (0, 1))), "generators"),
+    ("net surface not a surface", lambda: NT.chebyshev_net("hemisphere", 0.05), "surface"),
+    ("net step zero", lambda: NT.chebyshev_net(_HEMI, 0.0), "step"),
+    ("net step nan", lambda: NT.chebyshev_net(_HEMI, math.nan), "step"),
+    ("net step string", lambda: NT.chebyshev_net(_HEMI, "0.05"), "step"),
+    ("net min angle negative", lambda: NT.chebyshev_net(_HEMI, 0.05, min_angle=-0.1), "min_angle"),
+    ("net min angle right", lambda: NT.chebyshev_net(_HEMI, 0.05, min_angle=math.pi / 2), "min_angle"),
+    ("net max steps one", lambda: NT.chebyshev_net(_HEMI, 0.05, max_steps=1), "max_steps"),
+    ("net max steps float", lambda: NT.chebyshev_net(_HEMI, 0.05, max_steps=100.0), "max_steps"),
+    ("net max steps bool", lambda: NT.chebyshev_net(_HEMI, 0.05, max_steps=True), "max_steps"),
+    ("cells one", lambda: NT.step_for_cells(_HEMI, 1), "cells"),
+    ("cells float", lambda: NT.step_for_cells(_HEMI, 4.0), "cells"),
+    ("cells bool", lambda: NT.step_for_cells(_HEMI, True), "cells"),
+    ("generator two", lambda: NT.step_for_cells(_HEMI, 4, generator=2), "generator"),
+    ("step_for_cells not a surface", lambda: NT.step_for_cells(None, 4), "surface"),
+]
+
+TABLES = {"3D scenes": SCENE3D_INVALID, "nets": NETS_INVALID}
+ALL_INVALID = [(family, *case) for family, table in TABLES.items() for case in table]
+
+
+def test_at_least_thirty_invalid_classes_per_family():
+    counts = {family: len(table) for family, table in TABLES.items()}
+    assert min(counts.values()) >= 30, counts
+    for table in TABLES.values():
+        assert len({c[0] for c in table}) == len(table)
+
+
+@pytest.mark.parametrize("family,name,make,field", ALL_INVALID, ids=[f"{c[0]}: {c[1]}" for c in ALL_INVALID])
+def test_invalid_input_is_a_named_value_error(family, name, make, field):
+    assert_named_value_error(name, make, field)
+
+
+def test_scene3d_file_faults(tmp_path):
+    (tmp_path / "dir.json").mkdir()
+    (tmp_path / "nan.json").write_text('{"elements": [], "supplies": [{"name": "p", "pressure": NaN}]}')
+    (tmp_path / "bin.json").write_bytes(b"\xff\xfe")
+    (tmp_path / "cut.json").write_text(json.dumps({"elements": [{"name": "e"}]})[:20])
+    for name, words in (("none.json", "does not exist"), ("dir.json", "folder"), ("nan.json", "NaN"),
+                        ("bin.json", "cannot be read"), ("cut.json", "not valid JSON")):
+        with pytest.raises(ValueError, match=words):
+            Scene3D.load(tmp_path / name)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match="cannot write"):
+        _scene3d_dict()().save(blocker / "s.json")
