@@ -60,7 +60,10 @@ def check_target(target, name: str = "target", *, min_points: int = 2) -> np.nda
     all coincide (zero extent: no outline to match).
     """
     try:
-        arr = np.asarray(target, dtype=float)
+        raw = np.asarray(target)
+        if raw.size and raw.dtype.kind not in "iuf":  # "1.5" and true are not coordinates
+            raise TypeError(f"dtype {raw.dtype}")
+        arr = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{name} must be an array of planar points (K, 2), got {target!r}") from err
     if arr.size == 0:

@@ -126,7 +126,10 @@ def _number(where, x, *, lo=-math.inf, hi=math.inf, lo_open=False, family=None, 
         raise ValueError(f"{where} must be a number, got {x!r}")
     if integer and not isinstance(x, int):
         raise ValueError(f"{where} must be an integer, got {x!r}")
-    x = int(x) if integer else float(x)
+    try:
+        x = int(x) if integer else float(x)
+    except OverflowError:  # an integer literal beyond the float range (JSON allows 10**400)
+        raise ValueError(f"{where} must be finite, got an integer of {len(str(x))} digits") from None
     if not math.isfinite(x):
         raise ValueError(f"{where} must be finite, got {x!r}")
     if (x <= lo if lo_open else x < lo) or x > hi:
@@ -275,8 +278,13 @@ def load_spec(path) -> DesignSpec:
     """Read and validate a spec file (module docstring); relative paths are read from its folder."""
     if not os.path.exists(path):
         raise ValueError(f"design spec {str(path)!r} does not exist")
-    with open(path) as fh:
-        text = fh.read()
+    if os.path.isdir(path):
+        raise ValueError(f"design spec {str(path)!r} is a folder, not a JSON file")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"design spec {str(path)!r} cannot be read: {getattr(err, 'strerror', None) or err}") from err
     try:
         d = json.loads(text, parse_constant=_refuse_constant)
     except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
