@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import pkgutil
 import sys
@@ -69,15 +70,52 @@ class _ExtendFresh(argparse._StoreAction):
         setattr(namespace, self.dest, current + list(values))
 
 
+def _finite_float(text: str) -> float:
+    """``float`` for the command line: ``nan``, ``inf`` and numbers beyond the float range are
+    refused at parsing (exit 2), so no command sees a non-finite option."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(text)
+    return value
+
+
+_finite_float.__name__ = "finite float"  # argparse names the type in its message
+
+
 def _no_silent_overrides(parser: argparse.ArgumentParser) -> None:
-    """Give every plain ``store`` option of ``parser`` the once-only or accumulating behaviour."""
+    """Give every plain ``store`` option of ``parser`` the once-only or accumulating behaviour,
+    and every ``float`` option (or argument) the finite-only parser."""
     for action in parser._actions:
+        if action.type is float:
+            action.type = _finite_float
         if type(action) is argparse._StoreAction and action.option_strings:
             action.__class__ = _ExtendFresh if action.nargs in ("+", "*") else _StoreOnce
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument error is one line on standard error (exit 2), like every other refused
+    input of the command line; ``--help`` still prints the usage."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _check_output(path) -> None:
+    """Refuse, before any work, an output path that cannot be written: a file where a folder
+    must be, or a folder that is not writable (``--out`` names a folder or a file)."""
+    where = os.path.abspath(os.path.expanduser(str(path)))
+    parent = where
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if parent != where and not os.path.isdir(parent):
+        raise ValueError(f"--out {str(path)!r} cannot be written: {parent!r} is a file, not a folder")
+    folder = parent if os.path.isdir(parent) else os.path.dirname(parent)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {str(path)!r} cannot be written: folder {folder!r} is not writable")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="jaxdeploy",
         description="Differentiable design of soft deployable core-shell inflatable structures.",
     )
@@ -104,9 +142,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if getattr(args, "out", None):
+            _check_output(args.out)
         return int(args.func(args) or 0)
     except ValueError as err:
         print(f"jaxdeploy {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # a file-system fault while writing: one line, not a traceback
+        print(f"jaxdeploy {args.command}: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "),
+              file=sys.stderr)
         return 2
 
 

@@ -104,8 +104,8 @@ def _scene(args) -> int:
 
 def _positive_float(text):
     value = float(text)
-    if not value > 0:
-        raise ValueError(f"value must be > 0, got {value}")
+    if not (value > 0 and value < float("inf")):
+        raise ValueError(f"value must be finite and > 0, got {value}")
     return value
 
 
