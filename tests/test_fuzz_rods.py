@@ -66,8 +66,10 @@ def test_three_point_fit_recovers_the_law_it_was_made_from(offset, slope, span, 
 
 
 @PROFILE
-@given(offset=st.floats(-1e-2, 1e-2), slope=st.floats(-1e-6, 1e-6))
+@given(offset=st.floats(-1e-2, 1e-2), slope=st.just(0.0) | st.floats(1e-14, 1e-6) | st.floats(-1e-6, -1e-14))
 def test_law_round_trip_and_zero_pressure(offset, slope):
+    """(Subnormal slopes such as 5e-324 are excluded: XLA on CPU flushes them to zero, so such a
+    law is constant, with ``zero_pressure = -inf``; found by the thorough profile.)"""
     law = LinearStiffness(offset, slope)
     back = law_from_dict(json.loads(json.dumps(law_to_dict(law))))
     assert type(back) is LinearStiffness and law_to_dict(back) == law_to_dict(law)

@@ -42,8 +42,8 @@ HARD = [
     ("coincident joints (three ends at one point)", "converged; d tip/dF = FD (rel 1e-5)"),
     ("l_i/l_o = 0.5, soft outer (B_o/B_i = 1e-2)", "converged, the inner element nearly straight: chord/l_o = 0.5 "
      "(5e-3), amplitude < 5e-2 l_o"),
-    ("tie at exactly zero slack", "tip at the layout (1e-7, the smoothing scale); d tip/d length finite, between the one-sided FDs "
-     "(slack: 0; taut: from below)"),
+    ("tie at exactly zero slack", "tip at the layout (1e-7, the smoothing scale); d tip/d length finite, between "
+     "the one-sided slopes (slack: 0; taut: -0.5), measured -0.25"),
     ("float32", "bulge and a rod solve in float32: finite values within 1e-3 of float64, finite gradients"),
 ]
 
@@ -171,7 +171,6 @@ def test_euler_load_just_above(euler):
 
     a = float(amp(jnp.asarray(F0)))
     ref = elastica_closed_form(1.0, 1.0, force=F0)
-    print("euler above:", a, float(ref.amplitude))
     assert a == pytest.approx(float(ref.amplitude), rel=5e-2)  # N = 16 segments
     g = float(jax.grad(amp)(jnp.asarray(F0)))
     fd = _fd(lambda F: float(amp(jnp.asarray(F))), F0, 1e-5)
@@ -238,7 +237,6 @@ def test_loop_half_length_soft_outer():
     from jaxdeploy.rods.scenes.loop import loop_sweep
 
     (row,) = loop_sweep(0.5, [1e-2], n_segments=N)
-    print("loop:", row)
     assert row["converged"]
     assert row["chord_over_lo"] == pytest.approx(0.5, abs=5e-3)
     assert 0 <= row["amplitude_over_lo"] < 5e-2
@@ -264,10 +262,13 @@ def test_tie_at_exactly_zero_slack():
 
     (y, eq), g = jax.value_and_grad(tip, has_aux=True)(jnp.asarray(0.1))
     assert bool(eq.converged) and float(y) == pytest.approx(0.0, abs=1e-7)  # the tie's smoothing scale, 1e-7
+    # one-sided slopes from points beyond the smoothing region on each side (h >> 1e-7)
+    f = lambda L: float(tip(jnp.asarray(L))[0])  # noqa: E731
     h = 1e-4
-    left = _left(lambda L: float(tip(jnp.asarray(L))[0]), 0.1, h)  # taut: shortening pulls a up
-    right = _right(lambda L: float(tip(jnp.asarray(L))[0]), 0.1, h)  # slack: nothing moves
-    assert right == pytest.approx(0.0, abs=1e-9)
+    left = (f(0.1 - h) - f(0.1 - 2 * h)) / h  # taut: shortening the tie lifts a by half of it
+    right = (f(0.1 + 2 * h) - f(0.1 + h)) / h  # slack: nothing moves
+    assert left == pytest.approx(-0.5, abs=1e-3)
+    assert right == pytest.approx(0.0, abs=1e-6)  # zero up to the smoothing's tail
     assert math.isfinite(float(g)) and min(left, right) - 1e-6 <= float(g) <= max(left, right) + 1e-6
 
 
