@@ -53,5 +53,6 @@ def test_wing_and_three_point_cli(capsys, tmp_path):
     rc = main(["three-point", "--pressure", "5e4", "1e5", "--n-forces", "8", "--n-segments", "16",
                "--json", "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)
+    assert out["schema"] == "jaxdeploy.three-point/1"
     assert rc == 0 and (tmp_path / "three_point_bending.png").exists()
     assert out["fit"]["slope_Nm2_per_Pa"] == pytest.approx(1e-8, rel=2e-2)

@@ -113,8 +113,9 @@ def _run_pv(args) -> int:
     from jaxdeploy.apps.plot.bulging import pv_figure
 
     tube, _ = _tube(args)
-    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL
+    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL, check_inputs
 
+    check_inputs(tube, [args.shell_ratio], args.shell_model or DEFAULT_SHELL_MODEL)  # refuse before computing
     path = pv_figure(tube, args.out, shell_ratio=args.shell_ratio, shell_model=args.shell_model or DEFAULT_SHELL_MODEL)
     print(f"wrote {path}")
     return 0
