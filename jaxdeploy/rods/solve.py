@@ -430,8 +430,10 @@ def _prepare_guess(model, guess):
         raise ValueError(f"guess must be {allowed}, got shape {g.shape}")
     if not jnp.issubdtype(g.dtype, jnp.floating):
         raise ValueError(f"guess must be {allowed}, got dtype {g.dtype}")
-    if V.is_concrete(g) and not bool(jnp.all(jnp.isfinite(g))):
-        raise ValueError(f"guess must be finite, got {int(jnp.sum(~jnp.isfinite(g)))} non-finite entries")
+    if V.is_concrete(g):  # on the host: no kernel to compile for the check
+        bad = int(np.sum(~np.isfinite(np.asarray(g))))
+        if bad:
+            raise ValueError(f"guess must be finite, got {bad} non-finite entries")
     return g
 
 
