@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 _DEFAULT_JM = 97.2
 
@@ -86,7 +86,7 @@ def _run_bulge(args) -> int:
             item["p_prop_pa"] = float(r["shells/p_prop"][i]) * scale
         out["shells"].append(item)
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("bulge", out)))
     else:
         u = out["unconstrained"]
         print(f"free core (Jm = {args.jm:g}): P_m = {float(u['p_peak']):.6g} at l1 = {float(u['lambda_peak']):.6g}, "
@@ -113,8 +113,9 @@ def _run_pv(args) -> int:
     from jaxdeploy.apps.plot.bulging import pv_figure
 
     tube, _ = _tube(args)
-    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL
+    from jaxdeploy.physics.bulging import DEFAULT_SHELL_MODEL, check_inputs
 
+    check_inputs(tube, [args.shell_ratio], args.shell_model or DEFAULT_SHELL_MODEL)  # refuse before computing
     path = pv_figure(tube, args.out, shell_ratio=args.shell_ratio, shell_model=args.shell_model or DEFAULT_SHELL_MODEL)
     print(f"wrote {path}")
     return 0

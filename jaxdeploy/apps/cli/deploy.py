@@ -11,7 +11,7 @@ given) is fully deployed. The figure (``--out``) sets the requested network besi
 
 from __future__ import annotations
 
-from jaxdeploy.jsonio import dump_json
+from jaxdeploy.jsonio import dump_json, with_schema
 
 
 def _run(args) -> int:
@@ -60,7 +60,7 @@ def _run(args) -> int:
                                     side_by_side=True)
         out["figure"] = str(path)
     if args.json:
-        print(dump_json(out))
+        print(dump_json(with_schema("deploy", out)))
     else:
         nv = ["never" if x is None else f"{x * 1e6:.3f} mL" for x in out["nucleation_volumes"]]
         print(f"nucleation volumes: {', '.join(nv)}")
