@@ -28,9 +28,9 @@ CASES = {
 #: in test_cli_bulge, test_inflation_cli, test_scenes_loop and test_scenes_wing check the stamp;
 #: the rod-scene case shares test_scene's compilation)
 QUICK = {"rod-scene"}
-#: subcommands whose JSON is checked in a slower test (a design run, the gridshell) or that
+#: subcommands whose JSON is checked in a slower or own test (a design run, the gridshell, the path) or that
 #: write JSON files only (reproduce's report.json), or no JSON at all (figures).
-SLOW = {"design", "gridshell"}
+SLOW = {"design", "gridshell", "deploy-path"}  # deploy-path: tests/test_cli_path.py
 FILES_ONLY = {"reproduce"}
 NO_JSON = {"master-curve", "pv"}
 

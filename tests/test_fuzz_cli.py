@@ -108,6 +108,13 @@ CLI_INVALID = [
     ("design example with starts", ["design", "loop", "--starts", "2"], "--starts"),
     ("design zero steps", ["design", "loop", "--steps", "0"], "--steps"),
     ("design output under a file", ["design", "loop", "--out", "{t}/plain/d"], "is a file"),
+    ("deploy-path one frame", ["deploy-path", "wing", "--frames", "1"], "--frames"),
+    ("deploy-path weight negative", ["deploy-path", "wing", "--weight", "-1"], "--weight"),
+    ("deploy-path fluctuation too large", ["deploy-path", "wing", "--fluctuation", "11"], "--fluctuation"),
+    ("deploy-path scene missing", ["deploy-path", "{t}/none.json"], "no such file"),
+    ("deploy-path scene is a folder", ["deploy-path", "{t}/folder.json"], "is a folder"),
+    ("deploy-path scene NaN literal", ["deploy-path", "{t}/nan.json"], "NaN"),
+    ("deploy-path output under a file", ["deploy-path", "wing", "--out", "{t}/plain/p"], "is a file"),
     ("reproduce section unknown", ["reproduce", "--only", "fig9"], "--only"),
     ("reproduce output under a file", ["reproduce", "--out", "{t}/plain/r"], "is a file"),
 ]

@@ -46,6 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy.jsonio import schema_id
 from jaxdeploy.physics.inflation import (
     Fluctuations,
     Inflatable,
@@ -67,7 +68,7 @@ __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "
 #: Where a bulge nucleates along its element (see the module doc).
 NUCLEATION = ("start", "end", "centre")
 #: ``schema`` key of the frames JSON (:meth:`DeploymentPath.to_dict`).
-SCHEMA = "jaxdeploy.deploy-path/1"
+SCHEMA = schema_id("deploy-path")
 
 
 def bare_tube_stiffness(tube) -> float:

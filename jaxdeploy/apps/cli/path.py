@@ -23,7 +23,7 @@ def _scene(name, weight):
         from jaxdeploy.rods.scenes.wing import wing_scene
 
         return wing_scene(weight=weight if weight > 0 else None)
-    if not os.path.isfile(name):
+    if not os.path.exists(name):  # a folder or an unreadable file: Scene.load says which
         raise ValueError(f"SCENE must be 'wing' or a scene JSON file, got {name!r} (no such file)")
     return Scene.load(name)
 

@@ -9,6 +9,7 @@ written as a GIF through Pillow (always) and as MP4 when ``ffmpeg`` is on the ``
 
 from __future__ import annotations
 
+import os
 import pathlib
 import shutil
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from jaxdeploy.apps.plot._style import plt
 from jaxdeploy.apps.plot._style import save as _save
+from jaxdeploy.jsonio import atomic_path
 
 __all__ = ["path_figure", "path_animation"]
 
@@ -106,10 +108,15 @@ def path_animation(path_result, path, *, fps: int = 6, title: str = "deployment 
 
     anim = animation.FuncAnimation(fig, draw, frames=len(pr.volume), blit=False)
     written = []
-    anim.save(str(path.with_suffix(".gif")), writer=animation.PillowWriter(fps=fps), dpi=90)
-    written.append(path.with_suffix(".gif"))
+    writers = [(".gif", animation.PillowWriter(fps=fps), 90)]
     if shutil.which("ffmpeg"):
-        anim.save(str(path.with_suffix(".mp4")), writer=animation.FFMpegWriter(fps=fps), dpi=110)
-        written.append(path.with_suffix(".mp4"))
+        writers.append((".mp4", animation.FFMpegWriter(fps=fps), 110))
+    for suffix, writer, dpi in writers:
+        target = path.with_suffix(suffix)
+        with atomic_path(target) as tmp:  # the writers read the format off the name: keep the suffix
+            named = tmp.with_name(tmp.name + suffix)
+            anim.save(str(named), writer=writer, dpi=dpi)
+            os.replace(named, tmp)
+        written.append(target)
     plt.close(fig)
     return written
