@@ -23,7 +23,10 @@ Positions at a fraction ``f`` of an element are exact points of the discrete pol
 through a fixed point, e.g. a three-point-bending support the beam slides over) adds the
 contact fraction as an unknown: stationarity in it makes the reaction normal to the rod. Joints and supports are holonomic
 constraints (Lagrange multipliers); ties are tension-only (``|x_a - x_b| <= l``,
-complementarity handled by a smoothed Fischer-Burmeister function in the solver).
+complementarity handled by a smoothed Fischer-Burmeister function in the solver); declared
+contact (``Scene.contact``) adds frictionless non-penetration gaps ``g <= 0`` of the same kind,
+node against segment and node against plane, over a static candidate list
+(:mod:`jaxdeploy.rods.contact_candidates`, ``docs/theory/contact.md``).
 
 Everything inside is dimensionless: lengths over ``L_ref = mean(L_e)``, stiffness over
 ``B_ref = mean(B_e)``, energies over ``B_ref / L_ref``, forces over ``B_ref / L_ref^2``.
@@ -41,10 +44,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
+from jaxdeploy.rods.contact_candidates import contact_candidates
+from jaxdeploy.rods.proximity import point_segment_distance
 from jaxdeploy.rods.scene import Scene
 
-__all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "node_positions", "point_positions",
-           "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales"]
+__all__ = ["Model", "assemble", "energy", "constraints", "tie_gaps", "contact_gaps", "node_positions", "point_positions",
+           "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales",
+           "with_contact_candidates"]
 
 _END_TOL = 1e-12
 
@@ -134,6 +140,8 @@ class Model(eqx.Module):
     loads: tuple = eqx.field(static=True)  # ((e, f), ...)
     torques: tuple = eqx.field(static=True)
     ties: tuple = eqx.field(static=True)  # ((ea, fa, eb, fb), ...)
+    contact_pairs: tuple = eqx.field(static=True, default=())  # PairCandidate, ...
+    contact_planes: tuple = eqx.field(static=True, default=())  # PlaneCandidate, ...
 
     @property
     def n_elements(self) -> int:
@@ -151,20 +159,30 @@ class Model(eqx.Module):
         return 2 * len(self.pos_pairs) + nsup + len(self.hard) + 2 * len(self.sliders)
 
     @property
+    def n_contacts(self) -> int:
+        """Number of contact candidates (inequalities, after the ties' in the multipliers)."""
+        return len(self.contact_pairs) + len(self.contact_planes)
+
+    @property
     def n_y(self) -> int:
-        return self.n_q + self.n_eq + len(self.ties)
+        return self.n_q + self.n_eq + len(self.ties) + self.n_contacts
 
     def with_scene(self, scene: Scene) -> "Model":
         """Same topology, new parameter values (no re-assembly, no recompilation)."""
         return eqx.tree_at(lambda m: m.scene, self, scene)
 
 
-def assemble(scene: Scene, n_segments: int = 32) -> Model:
+def assemble(scene: Scene, n_segments: int = 32, *, contact_shapes=None, contact_margin=None) -> Model:
     """Assemble ``scene`` into a :class:`Model` with ``n_segments`` segments per element.
 
     Cost: unknowns ``n_elements (n_segments + 2) + n_rigid_joints`` plus one multiplier per
     constraint row; dense linear algebra, so a Newton step is ``O(n^3)`` in that count.
     Accuracy: errors ``O(n_segments^-2)``.
+
+    Contact (only if the scene declares it): the candidate list is built from
+    ``contact_shapes`` (node arrays ``(n_elements, n_segments + 1, 2)`` in m, their union;
+    default: the layout) within ``contact_margin`` (m; default a tenth of the mean element
+    length) of touching; see :mod:`jaxdeploy.rods.contact_candidates`.
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
@@ -234,13 +252,59 @@ def assemble(scene: Scene, n_segments: int = 32) -> Model:
         effects.append("angle_constraints")
     if scene.ties:
         effects.append("ties")
-    return Model(
+    if scene.contact:
+        effects.append("contact")
+    model = Model(
         scene=scene, n=n, effects=tuple(effects), supply_index=supply_index, pos_pairs=tuple(pos_pairs),
         sup_rows=tuple(sup_rows), springs=tuple(springs), hard=tuple(hard), n_phi=n_phi, phi_ref=tuple(phi_ref),
         sliders=tuple(sliders),
         loads=tuple((idx[l.element], l.fraction) for l in scene.loads),
         torques=tuple((idx[t.element], t.fraction) for t in scene.torques),
         ties=tuple((idx[t.a[0]], t.a[1], idx[t.b[0]], t.b[1]) for t in scene.ties),
+    )
+    if scene.contact:
+        model = with_contact_candidates(model, contact_shapes, contact_margin)
+    elif contact_shapes is not None or contact_margin is not None:
+        raise ValueError("contact_shapes/contact_margin given, but the scene declares no contact")
+    return model
+
+
+def with_contact_candidates(model: Model, shapes=None, margin=None, *, like: Model | None = None) -> Model:
+    """``model`` with its contact candidates rebuilt from ``shapes`` (a node array
+    ``(n_elements, n + 1, 2)`` in m, or a list of them; default: the layout) within
+    ``margin`` (m, default ``0.1 mean(L)``), or copied from the model ``like`` (same
+    topology otherwise: one compiled solve serves both). A new candidate list is a new
+    topology: the next solve compiles once. The multipliers of a new list start at zero."""
+    if "contact" not in model.effects:
+        raise ValueError("the scene declares no contact; add a Contact item to Scene.contact")
+    sc = model.scene
+    if like is not None:
+        if like.n != model.n or like.n_elements != model.n_elements or len(like.scene.contact) != len(sc.contact):
+            raise ValueError("like must be a model of the same scene topology and segment count")
+        return _with_candidates(model, like.contact_pairs, like.contact_planes)
+    if margin is None:
+        margin = 0.1 * float(np.mean([float(e.length) for e in sc.elements]))
+    V.nonnegative("contact_margin", margin)
+    if shapes is None:
+        shapes = [np.asarray(node_positions(model, split_state(model, initial_guess(model))[0]))]
+    elif isinstance(shapes, (np.ndarray, jnp.ndarray)) and np.ndim(shapes) == 3:
+        shapes = [shapes]
+    shapes = [np.asarray(s, float) for s in shapes]
+    for i, s in enumerate(shapes):
+        if s.shape != (model.n_elements, model.n + 1, 2):
+            raise ValueError(f"contact_shapes[{i}] must have shape ({model.n_elements}, {model.n + 1}, 2), "
+                             f"got {s.shape}")
+    pairs, planes = contact_candidates(sc, model.n, shapes, float(margin))
+    return _with_candidates(model, pairs, planes)
+
+
+def _with_candidates(model, pairs, planes):
+    sc = model.scene
+    return Model(
+        scene=sc, n=model.n, effects=model.effects, supply_index=model.supply_index, pos_pairs=model.pos_pairs,
+        sup_rows=model.sup_rows, springs=model.springs, hard=model.hard, n_phi=model.n_phi, phi_ref=model.phi_ref,
+        sliders=model.sliders, loads=model.loads, torques=model.torques, ties=model.ties,
+        contact_pairs=pairs, contact_planes=planes,
     )
 
 
@@ -344,7 +408,8 @@ class _Ctx:
 
 
 def split_state(model: Model, y):
-    """Split a flat solver vector into ``(q, lam, mu)`` (primal, equality, tie multipliers)."""
+    """Split a flat solver vector into ``(q, lam, mu)`` (primal, equality, inequality
+    multipliers: the ties' first, then the contact candidates')."""
     nq, ne = model.n_q, model.n_eq
     return y[:nq], y[nq: nq + ne], y[nq + ne:]
 
@@ -451,14 +516,76 @@ def tie_gaps(model: Model, q):
     return _tie_gaps(_Ctx(model, q))
 
 
+def _nodes(c: _Ctx):
+    """Node positions (dimensionless), shape (E, N + 1, 2)."""
+    steps = c.h[:, None, None] * jnp.cumsum(c.t, axis=1)
+    return jnp.concatenate([jnp.zeros_like(steps[:, :1]), steps], axis=1) + c.start[:, None, :]
+
+
+def _contact_radius_table(model: Model, records, elem_of, dtype):
+    """Per-record contact radius (m): one stacked leaf per distinct (element, contact item)
+    and a static gather (a per-record stack made the graph grow with the candidate count)."""
+    sc = model.scene
+    keys = sorted({(elem_of(r), r.contact) for r in records})
+    pos = {k: i for i, k in enumerate(keys)}
+    vals = []
+    for e, ci in keys:
+        el = sc.elements[e]
+        vals.append(jnp.asarray(el.radius if el.radius is not None else sc.contact[ci].radius, dtype))
+    return jnp.stack(vals)[np.asarray([pos[(elem_of(r), r.contact)] for r in records], int)]
+
+
+def _contact_gaps(c: _Ctx):
+    """Contact gaps ``g <= 0`` (dimensionless): pairs (``r_a + r_b - dist``), then planes
+    (``r - n_hat . (x - p)``)."""
+    m = c.model
+    dtype = c.theta.dtype
+    if not m.n_contacts:
+        return jnp.zeros((0,), dtype)
+    X = _nodes(c)
+    out = []
+    if m.contact_pairs:
+        P = m.contact_pairs
+        ea = np.asarray([p.element_a for p in P], int)
+        nd = np.asarray([p.node for p in P], int)
+        eb = np.asarray([p.element_b for p in P], int)
+        sg = np.asarray([p.segment for p in P], int)
+        dist = point_segment_distance(X[ea, nd], X[eb, sg], X[eb, sg + 1], xp=jnp)
+        rad = (_contact_radius_table(m, P, lambda p: p.element_a, dtype)
+               + _contact_radius_table(m, P, lambda p: p.element_b, dtype)) / c.L_ref
+        out.append(rad - dist)
+    if m.contact_planes:
+        Q = m.contact_planes
+        items = sorted({p.contact for p in Q})
+        at = {ci: i for i, ci in enumerate(items)}
+        sc = m.scene
+        pts = jnp.stack([jnp.asarray(sc.contact[ci].point, dtype) for ci in items]) / c.L_ref
+        nrm = jnp.stack([jnp.asarray(sc.contact[ci].normal, dtype) for ci in items])
+        nrm = nrm / jnp.sqrt(jnp.sum(nrm**2, axis=1, keepdims=True))
+        k = np.asarray([at[p.contact] for p in Q], int)
+        x = X[np.asarray([p.element for p in Q], int), np.asarray([p.node for p in Q], int)]
+        height = jnp.sum((x - pts[k]) * nrm[k], axis=1)
+        out.append(_contact_radius_table(m, Q, lambda p: p.element, dtype) / c.L_ref - height)
+    return jnp.concatenate(out)
+
+
+def contact_gaps(model: Model, q):
+    """Contact gaps ``g <= 0`` of the candidates (dimensionless, units ``L_ref``): pairs first
+    (``model.contact_pairs``), then planes (``model.contact_planes``)."""
+    return _contact_gaps(_Ctx(model, q))
+
+
 def lagrangian(q, lam, mu, model: Model):
-    """``E(q) + lam . c(q) + mu . g(q)`` (dimensionless)."""
+    """``E(q) + lam . c(q) + mu . g(q)`` (dimensionless; ``g``: tie gaps, then contact gaps)."""
     c = _Ctx(model, q)
     out = _energy(c)
     if model.n_eq:
         out = out + jnp.dot(lam, _constraints(c))
-    if model.ties:
-        out = out + jnp.dot(mu, _tie_gaps(c))
+    nt = len(model.ties)
+    if nt:
+        out = out + jnp.dot(mu[:nt], _tie_gaps(c))
+    if model.n_contacts:
+        out = out + jnp.dot(mu[nt:], _contact_gaps(c))
     return out
 
 
@@ -472,9 +599,7 @@ def scales(model: Model):
 def node_positions(model: Model, q):
     """Node positions (m), shape (n_elements, n_segments + 1, 2)."""
     c = _Ctx(model, q)
-    steps = c.h[:, None, None] * jnp.cumsum(c.t, axis=1)
-    nodes = jnp.concatenate([jnp.zeros_like(steps[:, :1]), steps], axis=1) + c.start[:, None, :]
-    return nodes * c.L_ref
+    return _nodes(c) * c.L_ref
 
 
 def point_positions(model: Model, q, points):
@@ -499,7 +624,7 @@ def initial_guess(model: Model):
     start = jnp.stack([e.start for e in sc.elements]) / c.L_ref
     phi = [ang[e] + (0.0 if c.kappa is None else c.kappa[e] * f * c.L[e]) for e, f in model.phi_ref]
     phi = jnp.stack(phi) if phi else jnp.zeros((0,), c.L.dtype)
-    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
+    lam = jnp.zeros((model.n_y - model.n_q,), c.L.dtype)
     sigma = jnp.asarray([s.fraction for s in model.sliders], c.L.dtype)
     return jnp.concatenate([theta.reshape(-1), start.reshape(-1), phi, sigma, lam])
 
@@ -513,6 +638,6 @@ def state_from_shape(model: Model, theta, start, phi=None):
     if phi is None:
         c2 = _Ctx(model, jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.zeros((model.n_q - theta.size - start.size,))]))
         phi = c2.angles(model.phi_ref) if model.phi_ref else jnp.zeros((0,), c.L.dtype)
-    lam = jnp.zeros((model.n_eq + len(model.ties),), c.L.dtype)
+    lam = jnp.zeros((model.n_y - model.n_q,), c.L.dtype)
     sigma = jnp.asarray([s.fraction for s in model.sliders], c.L.dtype)
     return jnp.concatenate([theta.reshape(-1), start.reshape(-1), jnp.asarray(phi, c.L.dtype), sigma, lam])

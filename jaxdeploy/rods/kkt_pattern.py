@@ -111,6 +111,18 @@ def kkt_pattern(model: Model) -> Pattern:
         s = np.union1d(_point_support(model, ea, fa), _point_support(model, eb, fb))
         block(s, s)
         sym([nq + ne + t], s)
+    # contact candidates (after the ties, same order as discrete._contact_gaps)
+    row = nq + ne + len(model.ties)
+    for ea, node, eb, seg, _c in model.contact_pairs:
+        s = np.union1d(_point_support(model, ea, node / n), _point_support(model, eb, (seg + 1) / n))
+        block(s, s)
+        sym([row], s)
+        row += 1
+    for e, node, _c in model.contact_planes:
+        s = _point_support(model, e, node / n)
+        block(s, s)
+        sym([row], s)
+        row += 1
     rows = np.concatenate(R) if R else np.zeros((0,), np.int64)
     cols = np.concatenate(C) if C else np.zeros((0,), np.int64)
     p = make_pattern(rows, cols, model.n_y)

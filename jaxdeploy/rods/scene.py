@@ -21,7 +21,8 @@ Conventions
   contact point and ``angle`` the element's layout tangent there, used for validation).
 * Effects are declared by the scene: gravity exists only if some element has a
   ``weight`` (N/m, acting along -y), natural curvature only if some element has a
-  ``curvature`` (1/m), point loads / torques / ties only if listed.
+  ``curvature`` (1/m), point loads / torques / ties only if listed, contact (elements
+  against each other, against rigid planes) only if a :class:`Contact` is listed.
 
 Validation (``ValueError`` before any tracing): positive lengths and stiffness, unique
 names, references to existing elements/supplies, fractions in [0, 1], a connected scene,
@@ -49,9 +50,11 @@ __all__ = [
     "PointLoad",
     "Torque",
     "Tie",
+    "Contact",
     "Scene",
     "JOINT_KINDS",
     "SUPPORT_KINDS",
+    "CONTACT_KINDS",
 ]
 
 JOINT_KINDS = ("pinned", "rigid")
@@ -87,7 +90,9 @@ class Element(eqx.Module):
     length (m) > 0; ``supply``: name of its pressure supply; ``law``: B(P) law;
     ``start`` (m), ``angle`` (rad): straight layout; ``curvature`` (1/m): natural curvature
     (None: straight, no term compiled); ``weight`` (N/m): weight per length along -y
-    (None: no gravity term compiled).
+    (None: no gravity term compiled); ``radius`` (m): contact radius, the shell radius ``R_s``
+    of the deployed tube (used only by a declared :class:`Contact`; None: the contact's own
+    ``radius`` applies).
     """
 
     name: str = eqx.field(static=True)
@@ -98,8 +103,10 @@ class Element(eqx.Module):
     angle: jnp.ndarray
     curvature: jnp.ndarray | None
     weight: jnp.ndarray | None
+    radius: jnp.ndarray | None
 
-    def __init__(self, name, length, supply, law, start=(0.0, 0.0), angle=0.0, curvature=None, weight=None):
+    def __init__(self, name, length, supply, law, start=(0.0, 0.0), angle=0.0, curvature=None, weight=None,
+                 radius=None):
         self.name = _name("Element.name", name)
         V.positive(f"element {name!r} length", length)
         self.length = _f(length)
@@ -118,6 +125,10 @@ class Element(eqx.Module):
             V.nonnegative(f"element {name!r} weight", weight)
             weight = _f(weight)
         self.weight = weight
+        if radius is not None:
+            V.positive(f"element {name!r} radius", radius)
+            radius = _f(radius)
+        self.radius = radius
 
 
 class Supply(eqx.Module):
@@ -252,6 +263,62 @@ class Tie(eqx.Module):
         self.length = _f(length)
 
 
+CONTACT_KINDS = ("elements", "plane")
+
+
+class Contact(eqx.Module):
+    """A declared frictionless non-penetration effect (``docs/theory/contact.md``).
+
+    ``kind`` "elements": the centre lines of the listed ``elements`` (default: all), each
+    with itself and with every other, stay at least ``r_a + r_b`` apart (``r``: each
+    element's ``radius``, else this item's ``radius``, m). Pairs of points closer along one
+    element than ``pi r`` (they cannot touch without a curvature above ``1/r``), and pairs
+    within arc length ``exclusion (r_a + r_b)`` of a joint or a support point the two
+    elements share, are not checked (the tubes are fused there).
+    ``kind`` "plane": a rigid half-plane (ground, wall) through ``point`` (m) with outward
+    ``normal`` (towards the free side, any length): every listed element keeps
+    ``normal_hat . (x - point) >= r``.
+    """
+
+    name: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    elements: tuple | None = eqx.field(static=True)
+    exclusion: float = eqx.field(static=True)
+    radius: jnp.ndarray | None
+    point: jnp.ndarray | None
+    normal: jnp.ndarray | None
+
+    def __init__(self, name, kind, elements=None, radius=None, point=None, normal=None, exclusion=2.0):
+        self.name = _name("Contact.name", name)
+        V.one_of(f"contact {name!r} kind", kind, CONTACT_KINDS)
+        self.kind = kind
+        if elements is not None:
+            if isinstance(elements, str) or not all(isinstance(e, str) and e for e in elements):
+                raise ValueError(f"contact {name!r} elements must be a list of element names, got {elements!r}")
+            elements = tuple(elements)
+            if not elements:
+                raise ValueError(f"contact {name!r} elements must name at least one element, got []")
+        self.elements = elements
+        if radius is not None:
+            V.positive(f"contact {name!r} radius", radius)
+            radius = _f(radius)
+        self.radius = radius
+        V.nonnegative(f"contact {name!r} exclusion", exclusion)
+        self.exclusion = float(exclusion)
+        if kind == "plane":
+            if point is None or normal is None:
+                raise ValueError(f"contact {name!r} of kind 'plane' needs a point and a normal")
+            self.point = _vec2(f"contact {name!r} point", point)
+            self.normal = _vec2(f"contact {name!r} normal", normal)
+            nn = np.asarray(normal, float) if V.is_concrete(normal) else None
+            if nn is not None and not np.linalg.norm(nn) > 0:
+                raise ValueError(f"contact {name!r} normal must be a non-zero vector, got {nn.tolist()}")
+        else:
+            if point is not None or normal is not None:
+                raise ValueError(f"contact {name!r} point and normal are only meaningful for kind 'plane'")
+            self.point = self.normal = None
+
+
 def _tangent(el: Element, f: float):
     """Layout tangent angle (rad) at fraction ``f`` (traceable)."""
     if el.curvature is None:
@@ -260,7 +327,7 @@ def _tangent(el: Element, f: float):
 
 
 class Scene(eqx.Module):
-    """A planar network: elements on supplies, joints, supports, loads, torques and ties."""
+    """A planar network: elements on supplies, joints, supports, loads, torques, ties and contacts."""
 
     elements: tuple
     supplies: tuple
@@ -269,18 +336,22 @@ class Scene(eqx.Module):
     loads: tuple
     torques: tuple
     ties: tuple
+    contact: tuple
 
-    def __init__(self, elements, supplies, joints=(), supports=(), loads=(), torques=(), ties=(), *, check=True):
+    def __init__(self, elements, supplies, joints=(), supports=(), loads=(), torques=(), ties=(), contact=(), *,
+                 check=True):
         self.elements = tuple(elements)
         self.supplies = tuple(supplies)
         self.loads = tuple(loads)
         self.torques = tuple(torques)
         self.ties = tuple(ties)
+        self.contact = tuple(contact)
         self.supports = tuple(supports)
         for label, items, cls in (
             ("elements", self.elements, Element), ("supplies", self.supplies, Supply),
             ("joints", tuple(joints), Joint), ("supports", self.supports, Support),
             ("loads", self.loads, PointLoad), ("torques", self.torques, Torque), ("ties", self.ties, Tie),
+            ("contact", self.contact, Contact),
         ):
             for i, it in enumerate(items):
                 if not isinstance(it, cls):
@@ -327,8 +398,10 @@ class Scene(eqx.Module):
                 d["curvature"] = fl(e.curvature)
             if e.weight is not None:
                 d["weight"] = fl(e.weight)
+            if e.radius is not None:
+                d["radius"] = fl(e.radius)
             els.append(d)
-        return {
+        out = {
             "elements": els,
             "supplies": [{"name": s.name, "pressure": fl(s.pressure)} for s in self.supplies],
             "joints": [{"name": j.name, "kind": j.kind, "members": [list(m) for m in j.members],
@@ -341,6 +414,13 @@ class Scene(eqx.Module):
                         for t in self.torques],
             "ties": [{"name": t.name, "a": list(t.a), "b": list(t.b), "length": fl(t.length)} for t in self.ties],
         }
+        if self.contact:  # written only when declared (older readers see the same file)
+            out["contact"] = [{"name": c.name, "kind": c.kind, "exclusion": c.exclusion,
+                               **({"elements": list(c.elements)} if c.elements is not None else {}),
+                               **({"radius": fl(c.radius)} if c.radius is not None else {}),
+                               **({"point": fl(c.point), "normal": fl(c.normal)} if c.kind == "plane" else {})}
+                              for c in self.contact]
+        return out
 
     def save(self, path) -> None:
         """Write the scene as strict JSON to ``path`` (atomically)."""
@@ -357,13 +437,14 @@ class Scene(eqx.Module):
 
 
 _ITEM_FIELDS = {
-    "elements": (Element, ("name", "length", "supply", "law"), ("start", "angle", "curvature", "weight")),
+    "elements": (Element, ("name", "length", "supply", "law"), ("start", "angle", "curvature", "weight", "radius")),
     "supplies": (Supply, ("name", "pressure"), ()),
     "joints": (Joint, ("name", "kind", "members"), ("offsets",)),
     "supports": (Support, ("name", "kind", "element", "fraction", "position"), ("angle",)),
     "loads": (PointLoad, ("name", "element", "fraction", "force"), ()),
     "torques": (Torque, ("name", "element", "fraction", "torque"), ()),
     "ties": (Tie, ("name", "a", "b", "length"), ()),
+    "contact": (Contact, ("name", "kind"), ("elements", "radius", "point", "normal", "exclusion")),
 }
 
 
@@ -423,8 +504,8 @@ def _check_unique(label, names):
 def _check_scene(s: Scene) -> None:
     _check_unique("element", [e.name for e in s.elements])
     _check_unique("supply", [p.name for p in s.supplies])
-    _check_unique("joint/support/load/torque/tie",
-                  [x.name for x in s.joints + s.supports + s.loads + s.torques + s.ties])
+    _check_unique("joint/support/load/torque/tie/contact",
+                  [x.name for x in s.joints + s.supports + s.loads + s.torques + s.ties + s.contact])
     names = {e.name: i for i, e in enumerate(s.elements)}
     supplies = {p.name for p in s.supplies}
 
@@ -466,6 +547,12 @@ def _check_scene(s: Scene) -> None:
         ref(f"load {x.name!r}", x.element)
     for x in s.torques:
         ref(f"torque {x.name!r}", x.element)
+    for c in s.contact:
+        for e in (c.elements if c.elements is not None else tuple(names)):
+            el = s.elements[ref(f"contact {c.name!r}", e)]
+            if el.radius is None and c.radius is None:
+                raise ValueError(f"contact {c.name!r} needs a radius for element {e!r}: give the element a radius "
+                                 "(its shell radius R_s, m) or the contact a default radius")
     rows = []
     concrete = V.is_concrete([sp.position for sp in s.supports] + [sp.angle for sp in s.supports])
     for sp in s.supports:

@@ -6,7 +6,12 @@ holonomic constraints ``c(q) = 0`` and the tension-only ties ``g(q) <= 0``:
     grad_q E + A^T lam + G^T mu = 0,   c(q) = 0,   FB(mu, -g) = 0,
 
 with ``FB(a, b) = a + b - sqrt(a^2 + b^2 + eps^2)`` the (smoothed) Fischer-Burmeister
-function, zero iff ``a >= 0, b >= 0, a b = 0`` (up to ``eps^2``).
+function, zero iff ``a >= 0, b >= 0, a b = 0`` (up to ``eps^2``). Declared contact adds
+gaps of the same kind (``docs/theory/contact.md``), with a small compliance
+``FB(mu, c_contact mu - g)``: a contact candidate lets ``g <= c_contact mu`` (a penetration
+of ``CONTACT_COMPLIANCE`` times the dimensionless force, ~1e-10 ``L_ref``), which keeps the
+Newton matrix regular where several candidates touch at one point or along a line
+(redundant active gaps, as node-segment contacts always are in line contact).
 
 Solve: one ``optimistix.root_find`` inside one ``jit``, with :class:`DampedNewton` (Newton
 steps on the KKT residual, globalised by a backtracking Armijo line search on
@@ -61,10 +66,17 @@ from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.kkt_pattern import kkt_pattern
 from jaxdeploy.rods.sparse import SparseKLU
 
-__all__ = ["Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual",
+__all__ = ["CONTACT_COMPLIANCE", "Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models", "perturb", "kkt_residual",
            "stability", "sparse_stability"]
 
 _FB_EPS = 1e-7
+
+#: Contact compliance (dimensionless, ``L_ref`` per ``B_ref / L_ref^2``): an active contact
+#: candidate penetrates by this times its multiplier. Why nonzero: node-segment gaps are
+#: redundant at a shared closest point and along a line contact, which makes the pure
+#: complementarity's Newton matrix singular; 1e-11 keeps penetrations below ~1e-9 ``L_ref``
+#: for forces up to ~100 ``B_ref / L_ref^2`` at a condition number ~1e11 (float64).
+CONTACT_COMPLIANCE = 1e-11
 
 
 class _DampedNewtonState(eqx.Module):
@@ -169,10 +181,30 @@ def kkt_residual(y, model: R.Model):
     parts = [gq]
     if model.n_eq:
         parts.append(R.constraints(model, q))
-    if model.ties:
+    nt = len(model.ties)
+    if nt:
         g = R.tie_gaps(model, q)
-        parts.append(mu - g - jnp.sqrt(mu**2 + g**2 + _FB_EPS**2))
+        parts.append(mu[:nt] - g - jnp.sqrt(mu[:nt] ** 2 + g**2 + _FB_EPS**2))
+    if model.n_contacts:
+        m = mu[nt:]
+        b = CONTACT_COMPLIANCE * m - R.contact_gaps(model, q)
+        parts.append(m + b - jnp.sqrt(m**2 + b**2 + _FB_EPS**2))
     return jnp.concatenate(parts)
+
+
+def _active_inequalities(model: R.Model, q, mu):
+    """Active mask (taut ties, touching contacts) and Jacobian rows of the inequalities."""
+    rows, act = [], []
+    nt = len(model.ties)
+    if nt:
+        g = R.tie_gaps(model, q)
+        act.append((g > -1e-8) | (mu[:nt] > 1e-8))
+        rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q))
+    if model.n_contacts:
+        g = R.contact_gaps(model, q)
+        act.append((g > -1e-8) | (mu[nt:] > 1e-8))
+        rows.append(jax.jacfwd(R.contact_gaps, argnums=1)(model, q))
+    return act, rows
 
 
 class Equilibrium(eqx.Module):
@@ -245,10 +277,8 @@ def stability(model: R.Model, y):
     rows = [jnp.zeros((0, n), H.dtype)]
     if model.n_eq:
         rows.append(jax.jacfwd(R.constraints, argnums=1)(model, q))
-    if model.ties:
-        g = R.tie_gaps(model, q)
-        active = (g > -1e-8) | (mu > 1e-8)
-        rows.append(jax.jacfwd(R.tie_gaps, argnums=1)(model, q) * active[:, None].astype(H.dtype))
+    for active, G in zip(*_active_inequalities(model, q, mu)):
+        rows.append(G * active[:, None].astype(H.dtype))
     A = jnp.concatenate(rows)
     out = (jax.ShapeDtypeStruct((), H.dtype), jax.ShapeDtypeStruct((n,), H.dtype))
     return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
@@ -278,10 +308,9 @@ def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
     op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: kkt_residual(z, a), y, model))
     vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
     active = jnp.arange(model.n_y) >= model.n_q
-    if model.ties:
+    if model.ties or model.n_contacts:
         q, _, mu = R.split_state(model, y)
-        g = R.tie_gaps(model, q)
-        taut = (g > -1e-8) | (mu > 1e-8)
+        taut = jnp.concatenate(_active_inequalities(model, q, mu)[0])
         active = active & jnp.concatenate([jnp.ones((model.n_q + model.n_eq,), bool), taut])
     return inertia_verdict(pattern, vals, model.n_q, active, stability_tol)
 

@@ -16,19 +16,24 @@ Branch choice: the inner element bulges towards +y, selected by the initial gues
 mode) and by an imperfection, a natural curvature ``imperfection / l_i`` (default 1e-3) of
 the inner element that unfolds the pitchfork where the inner element straightens; the
 sweep runs from the buckled end (large ``B_o/B_i``) down, each step warm-started.
-Contact between the two elements is not modelled.
+Contact (``contact_radius``, ``docs/theory/contact.md``): without it the inner arch crosses
+the outer element for ``l_i/l_o >= 0.55``; with it both elements are tubes of that radius
+(the shell radius ``R_s``) whose centre lines stay ``2 R_s`` apart outside the documented
+neighbourhoods of the joints A and M.
 """
 
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy._roots import bracketed_root
-from jaxdeploy.rods.discrete import Model, assemble, state_from_shape
-from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support
+from jaxdeploy.rods.discrete import (Model, assemble, node_positions, scales, split_state, state_from_shape,
+                                     with_contact_candidates)
+from jaxdeploy.rods.scene import Contact, Element, Joint, Scene, Supply, Support
 from jaxdeploy.rods.solve import continuation, stack_models
 from jaxdeploy.rods.stiffness import LinearStiffness
 from jaxdeploy.rods.scenes.elastica import chord_amplitude
@@ -38,9 +43,17 @@ __all__ = ["loop_scene", "loop_guess", "loop_sweep", "loop_metrics"]
 _SLOPE = 1e-8  # N m^2 / Pa: B = slope * P for both elements
 
 
-def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imperfection=1e-3) -> Scene:
+#: Paper's shell radius ``R_s`` (m), ``/work/shared`` PHYSICS: 9.1 mm on ``L_s = 17.5 cm``
+#: tubes; the default contact radius of the loop's elements.
+SHELL_RADIUS = 9.1e-3
+
+
+def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imperfection=1e-3,
+               contact_radius=None) -> Scene:
     """Loop scene; ``stiffness_ratio = B_o / B_i`` is set by the two supply pressures
-    ``P_o = pressure sqrt(ratio)``, ``P_i = pressure / sqrt(ratio)`` with ``B = 1e-8 P``."""
+    ``P_o = pressure sqrt(ratio)``, ``P_i = pressure / sqrt(ratio)`` with ``B = 1e-8 P``.
+    ``contact_radius`` (m): declare contact between the two elements (and each with
+    itself), both of that radius; None: no contact."""
     V.positive("l_o", l_o)
     V.in_range("li_over_lo", li_over_lo, 0.0, 1.0, lower_open=True, upper_open=True)
     V.positive("stiffness_ratio", stiffness_ratio)
@@ -48,6 +61,10 @@ def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imp
     V.finite("imperfection", imperfection)
     l_i = l_o * li_over_lo
     law = LinearStiffness(0.0, _SLOPE)
+    contact = ()
+    if contact_radius is not None:
+        V.positive("contact_radius", contact_radius)
+        contact = (Contact("touch", "elements", radius=contact_radius),)
     r = jnp.sqrt(jnp.asarray(stiffness_ratio, float))
     c0 = 0.42 * l_o
     return Scene(
@@ -58,6 +75,7 @@ def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imp
                 Joint("M", "pinned", [("outer", 0.5), ("inner", 1.0)])],
         supports=[Support("pin_A", "pinned", "outer", 0.0, (0.0, 0.0)),
                   Support("axis_M", "roller", "outer", 0.5, (c0, 0.0), 0.0)],
+        contact=contact,
     )
 
 
@@ -117,8 +135,75 @@ def loop_metrics(eqs):
     return amp / l_o, chord / l_o
 
 
+def _fill_path(ratios, max_step_decades):
+    hi, lo = float(ratios.max()), float(ratios.min())
+    n_fill = int(np.ceil(np.log10(hi / lo) / max_step_decades)) + 1 if hi > lo else 1
+    return np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
+
+
+#: Start of the contact homotopy: a length ratio whose contact-free loop does not cross.
+_LI_START = 0.45
+
+
+def _contact_path(li_over_lo, path, l_o, n_segments, imperfection, radius, n_stage):
+    """Scenes of the contact homotopy (``docs/theory/contact.md#the-loop``): at the stiffest
+    ratio ``path[0]``, the radius grows from ``1e-3 R`` to ``R`` at ``l_i/l_o = 0.45`` (whose
+    contact-free loop does not cross), then ``l_i/l_o`` grows to its value, then the ratio
+    sweep. Each stage has ``n_stage`` steps (one compiled continuation)."""
+    li0 = min(_LI_START, li_over_lo)
+    radii = np.geomspace(1e-3 * radius, radius, n_stage)
+    lis = np.linspace(li0, li_over_lo, n_stage)
+    stages = [[loop_scene(l_o, li0, path[0], imperfection=imperfection, contact_radius=r) for r in radii],
+              [loop_scene(l_o, li, path[0], imperfection=imperfection, contact_radius=radius) for li in lis]]
+    sweep = [loop_scene(l_o, li_over_lo, r, imperfection=imperfection, contact_radius=radius) for r in path]
+    # the sweep in chunks of n_stage (the last one padded by repeating its final scene)
+    for i in range(0, len(sweep), n_stage):
+        chunk = sweep[i: i + n_stage]
+        stages.append(chunk + [chunk[-1]] * (n_stage - len(chunk)))
+    return stages, li0
+
+
+def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=8, max_rebuilds=3):
+    """Contact sweep over ``path``: ``(eqs over path, models over path)``; see :func:`loop_sweep`."""
+    from jaxdeploy.rods.contact import contact_report
+
+    stages, li0 = _contact_path(li_over_lo, path, l_o, n_segments, imperfection, radius, n_stage)
+    # candidate shapes: contact-free sweeps from l_i/l_o = 0.45 to the target (union)
+    shapes = []
+    for li in np.unique([li0, (li0 + li_over_lo) / 2, li_over_lo]):
+        free = [assemble(loop_scene(l_o, li, r, imperfection=imperfection), n_segments) for r in path]
+        eqs = continuation(stack_models(free), loop_guess(free[0]))
+        shapes += list(np.asarray(eqs.nodes))
+    for _ in range(max_rebuilds + 1):
+        per_stage, y = [], None
+        ref = assemble(stages[-1][-1], n_segments, contact_shapes=shapes, contact_margin=margin)
+        for k, scenes in enumerate(stages):
+            models = [with_contact_candidates(assemble(sc, n_segments), like=ref) for sc in scenes]
+            if y is None:
+                free = assemble(loop_scene(l_o, li0, path[0], imperfection=imperfection), n_segments)
+                y0 = continuation(stack_models([free]), loop_guess(free)).y[0]
+                y = jnp.concatenate([y0, jnp.zeros((models[0].n_contacts,), y0.dtype)])
+            eqs = continuation(stack_models(models), y)
+            y = eqs.y[-1]
+            per_stage.append((models, eqs))
+        sweep_models = [m for models, _ in per_stage[2:] for m in models][: len(path)]
+        sweep_y = np.concatenate([np.asarray(e.y) for _, e in per_stage[2:]])[: len(path)]
+        all_ok = True
+        for models, eqs in per_stage:
+            for m, yy in zip(models, np.asarray(eqs.y)):
+                if not contact_report(m, yy)["candidates_ok"]:
+                    all_ok = False
+                    shapes.append(np.asarray(node_positions(m, split_state(m, yy)[0])))
+        if all_ok:
+            break
+    eqs_path = [e for _, e in per_stage[2:]]
+    cat = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x)[: len(path)], *eqs_path)
+    return cat, sweep_models, sweep_y, all_ok
+
+
 def loop_sweep(
-    li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False, max_step_decades=0.5
+    li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False, max_step_decades=0.5,
+    contact_radius=None, contact_margin=None,
 ):
     """Follow the buckled branch over ``stiffness_ratios`` (any order; swept from the largest
     down). Returns a list of dicts: ``stiffness_ratio``, ``amplitude_over_lo``,
@@ -128,23 +213,48 @@ def loop_sweep(
     Continuation steps are at most ``max_step_decades`` apart: intermediate ratios are
     inserted (and solved, not reported) where the requested ones are sparser, so that a
     request such as ``[0.01, 1, 100]`` follows the branch as a dense sweep would.
+
+    ``contact_radius`` (m, e.g. :data:`SHELL_RADIUS`): solve with contact between the
+    elements (``docs/theory/contact.md#the-loop``: a homotopy from a loop that does not
+    cross, candidates from contact-free shapes within ``contact_margin`` (m, default
+    ``0.03 l_o``), rebuilt while a frame finds them stale); each row then also has
+    ``min_gap_over_lo`` (smallest centre-line distance between the two elements minus
+    ``2 contact_radius``, over ``l_o``, outside the joints' neighbourhoods), ``in_contact``
+    (a contact force between the two elements above ``1e-9 B_ref/L_ref^2``) and
+    ``contact_force_n`` (their total, N; each element's self-contact excluded) and
+    ``converged`` also requires a valid candidate list.
     """
     ratios = np.asarray(stiffness_ratios, float).reshape(-1)
     V.positive("stiffness_ratios", ratios)
     V.positive("max_step_decades", max_step_decades)
-    hi, lo = float(ratios.max()), float(ratios.min())
-    n_fill = int(np.ceil(np.log10(hi / lo) / max_step_decades)) + 1 if hi > lo else 1
-    path = np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
-    models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
-    stacked = stack_models(models)
-    eqs = continuation(stacked, loop_guess(models[0]))
-    amp, chord = loop_metrics(eqs)
+    path = _fill_path(ratios, max_step_decades)
     where = [int(np.flatnonzero(path == r)[0]) for r in ratios]
+    if contact_radius is not None:
+        V.positive("contact_radius", contact_radius)
+        margin = 0.03 * l_o if contact_margin is None else contact_margin
+        V.positive("contact_margin", margin)
+        eqs, models, ys, ok = _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection,
+                                                  contact_radius, margin)
+    else:
+        models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
+        eqs = continuation(stack_models(models), loop_guess(models[0]))
+    amp, chord = loop_metrics(eqs)
     out = [
         {"stiffness_ratio": float(r), "amplitude_over_lo": float(amp[k]), "chord_over_lo": float(chord[k]),
          "converged": bool(eqs.converged[k]), "stable": bool(eqs.stable[k])}
         for r, k in zip(ratios, where)
     ]
+    if contact_radius is not None:
+        from jaxdeploy.rods.contact import contact_report, element_gap
+
+        for row, k in zip(out, where):
+            rep = contact_report(models[k], ys[k])
+            f = sum(p["force_n"] for p in rep["pairs"] if p["element_a"] != p["element_b"])
+            L_ref, B_ref = (float(v) for v in scales(models[k]))
+            row["min_gap_over_lo"] = element_gap(models[k], ys[k], "inner", "outer") / l_o
+            row["in_contact"] = bool(f > 1e-9 * B_ref / L_ref**2)
+            row["contact_force_n"] = float(f)
+            row["converged"] = row["converged"] and ok and rep["candidates_ok"]
     if return_nodes:
         return out, np.asarray(eqs.nodes)[where]
     return out
