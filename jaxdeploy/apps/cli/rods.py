@@ -7,6 +7,10 @@ import os
 from jaxdeploy.apps.examples.beams import run_three_point, run_wing
 from jaxdeploy.jsonio import dump_json
 
+#: ``loop --contact`` default contact radius over ``l_o`` (docs/theory/contact.md#the-loop: the
+#: paper's ``R_s = 9.1 mm`` is half the loop's height at ``l_o = 17.5 cm``, beyond a slender rod).
+LOOP_CONTACT_RADIUS_OVER_LO = 0.01
+
 
 def _three_point(args) -> int:
     curves, fit = run_three_point(args.pressure, args.span, args.max_deflection, args.n_forces, args.n_segments)
@@ -37,7 +41,12 @@ def _loop(args) -> int:
     from jaxdeploy.rods.scenes.loop import loop_sweep
 
     ratios = args.stiffness_ratio or list(np.logspace(-2, 2, 9))
-    rows = loop_sweep(args.li_over_lo, ratios, l_o=args.l_o, n_segments=args.n_segments)
+    radius = None
+    if args.contact:
+        radius = args.contact_radius if args.contact_radius is not None else LOOP_CONTACT_RADIUS_OVER_LO * args.l_o
+    elif args.contact_radius is not None:
+        raise ValueError("--contact-radius needs --contact")
+    rows = loop_sweep(args.li_over_lo, ratios, l_o=args.l_o, n_segments=args.n_segments, contact_radius=radius)
     if args.plot:
         from jaxdeploy.apps.plot.rods import plot_loop
 
@@ -48,8 +57,10 @@ def _loop(args) -> int:
         print(dump_json(rows))
     else:
         for r in rows:
+            extra = (f"  gap/l_o = {r['min_gap_over_lo']:.3g}  in_contact={r['in_contact']}"
+                     if "min_gap_over_lo" in r else "")
             print(f"B_o/B_i = {r['stiffness_ratio']:10.4g}  a/l_o = {r['amplitude_over_lo']:.5f}  "
-                  f"chord/l_o = {r['chord_over_lo']:.5f}  converged={r['converged']}  stable={r['stable']}")
+                  f"chord/l_o = {r['chord_over_lo']:.5f}  converged={r['converged']}  stable={r['stable']}{extra}")
     return 0 if all(r["converged"] for r in rows) else 1
 
 
@@ -127,6 +138,10 @@ def register(subparsers) -> None:
                    help="B_o/B_i values (default: 9 values over 1e-2..1e2)")
     p.add_argument("--l-o", type=float, default=0.175, help="outer length, m")
     p.add_argument("--n-segments", type=int, default=32, help="segments per element (even)")
+    p.add_argument("--contact", action="store_true",
+                   help="elements touch instead of crossing (rows gain min_gap_over_lo, in_contact, contact_force_n)")
+    p.add_argument("--contact-radius", type=_positive_float, default=None,
+                   help="tube (shell) radius for --contact, m (default 0.01 l_o)")
     p.add_argument("--plot", action="store_true", help="also write a figure to --out")
     p.add_argument("--out", default="out", help="figure folder (default ./out/)")
     p.add_argument("--json", action="store_true", help="print a JSON list of objects")

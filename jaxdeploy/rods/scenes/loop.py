@@ -145,16 +145,14 @@ def _fill_path(ratios, max_step_decades):
 _LI_START = 0.45
 
 
-def _contact_path(li_over_lo, path, l_o, n_segments, imperfection, radius, n_stage):
+def _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage):
     """Scenes of the contact homotopy (``docs/theory/contact.md#the-loop``): at the stiffest
-    ratio ``path[0]``, the radius grows from ``1e-3 R`` to ``R`` at ``l_i/l_o = 0.45`` (whose
-    contact-free loop does not cross), then ``l_i/l_o`` grows to its value, then the ratio
-    sweep. Each stage has ``n_stage`` steps (one compiled continuation)."""
+    ratio ``path[0]``, ``l_i/l_o`` grows from 0.45 (started from :func:`loop_guess`, whose
+    arch does not cross the drop) to its value, then the ratio sweep; stages of ``n_stage``
+    steps (one compiled continuation serves them all)."""
     li0 = min(_LI_START, li_over_lo)
-    radii = np.geomspace(1e-3 * radius, radius, n_stage)
-    lis = np.linspace(li0, li_over_lo, n_stage)
-    stages = [[loop_scene(l_o, li0, path[0], imperfection=imperfection, contact_radius=r) for r in radii],
-              [loop_scene(l_o, li, path[0], imperfection=imperfection, contact_radius=radius) for li in lis]]
+    stages = [[loop_scene(l_o, li, path[0], imperfection=imperfection, contact_radius=radius)
+               for li in np.linspace(li0, li_over_lo, n_stage)]]
     sweep = [loop_scene(l_o, li_over_lo, r, imperfection=imperfection, contact_radius=radius) for r in path]
     # the sweep in chunks of n_stage (the last one padded by repeating its final scene)
     for i in range(0, len(sweep), n_stage):
@@ -167,7 +165,7 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
     """Contact sweep over ``path``: ``(eqs over path, models over path)``; see :func:`loop_sweep`."""
     from jaxdeploy.rods.contact import contact_report
 
-    stages, li0 = _contact_path(li_over_lo, path, l_o, n_segments, imperfection, radius, n_stage)
+    stages, li0 = _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage)
     # candidate shapes: contact-free sweeps from l_i/l_o = 0.45 to the target (union)
     shapes = []
     for li in np.unique([li0, (li0 + li_over_lo) / 2, li_over_lo]):
@@ -180,14 +178,12 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
         for k, scenes in enumerate(stages):
             models = [with_contact_candidates(assemble(sc, n_segments), like=ref) for sc in scenes]
             if y is None:
-                free = assemble(loop_scene(l_o, li0, path[0], imperfection=imperfection), n_segments)
-                y0 = continuation(stack_models([free]), loop_guess(free)).y[0]
-                y = jnp.concatenate([y0, jnp.zeros((models[0].n_contacts,), y0.dtype)])
+                y = loop_guess(models[0])
             eqs = continuation(stack_models(models), y)
             y = eqs.y[-1]
             per_stage.append((models, eqs))
-        sweep_models = [m for models, _ in per_stage[2:] for m in models][: len(path)]
-        sweep_y = np.concatenate([np.asarray(e.y) for _, e in per_stage[2:]])[: len(path)]
+        sweep_models = [m for models, _ in per_stage[1:] for m in models][: len(path)]
+        sweep_y = np.concatenate([np.asarray(e.y) for _, e in per_stage[1:]])[: len(path)]
         all_ok = True
         for models, eqs in per_stage:
             for m, yy in zip(models, np.asarray(eqs.y)):
@@ -196,7 +192,7 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
                     shapes.append(np.asarray(node_positions(m, split_state(m, yy)[0])))
         if all_ok:
             break
-    eqs_path = [e for _, e in per_stage[2:]]
+    eqs_path = [e for _, e in per_stage[1:]]
     cat = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x)[: len(path)], *eqs_path)
     return cat, sweep_models, sweep_y, all_ok
 
