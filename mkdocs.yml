@@ -83,6 +83,7 @@ nav:
       - Bulging and shells: theory/bulging.md
       - Deployment sequence: theory/inflation.md
       - Deployed elements as rods: theory/rods.md
+      - Contact: theory/contact.md
       - Inverse design: theory/design.md
       - Gridshells and 3D rods: theory/gridshells.md
   - Reliability: reliability.md

@@ -1,0 +1,180 @@
+"""Contact's cost against its absence, and its time against the number of elements.
+
+Scenes (``docs/theory/contact.md``):
+
+- the reconfigurable loop (``jaxdeploy.rods.scenes.loop``), ``l_i/l_o = 0.6``, ``B_o/B_i = 1``,
+  with and without contact between the elements (contact radius ``0.01 l_o``): one warm solve
+  from the converged state perturbed in its angles by 1e-3 rad (the cost of a continuation
+  step), dense and sparse linear solvers;
+- a comb of ``M`` vertical cantilevers, ``L = 0.1 m``, ``B = 1e-3 N m^2``, clamped on the ground
+  at a pitch of ``2.5 r`` (``r = 4 mm``), each pushed sideways at its tip by ``0.2 N`` so that it
+  leans onto its neighbour; contact (all pairs declared, the broad phase keeps the
+  neighbours) against the same comb without it. Reported: candidates, unknowns, the host broad
+  phase (``assemble``), the warm solve from the layout (sparse), and the compile time.
+
+Times are CPU seconds (``time.process_time``) of the fastest of ``--repeat`` calls on a shared
+2-core machine (loaded: ratios within one run are what to read). Run:
+``python benchmarks/bench_contact.py [--quick]``; writes ``benchmarks/RESULTS_contact.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+
+from jaxdeploy.rods.discrete import assemble, with_contact_candidates  # noqa: E402
+from jaxdeploy.rods.scene import Contact, Element, PointLoad, Scene, Supply, Support  # noqa: E402
+from jaxdeploy.rods.scenes.loop import loop_scene, loop_sweep  # noqa: E402
+from jaxdeploy.rods.solve import solve  # noqa: E402
+from jaxdeploy.rods.stiffness import ConstantStiffness  # noqa: E402
+
+L_O = 0.175
+
+
+def _best(fn, repeat):
+    fn()  # compile / warm
+    out = []
+    for _ in range(repeat):
+        t = time.process_time()
+        jax.block_until_ready(fn())
+        out.append(time.process_time() - t)
+    return min(out)
+
+
+def _compile_time(fn):
+    t = time.process_time()
+    jax.block_until_ready(fn())
+    return time.process_time() - t
+
+
+def loop_rows(n, repeat):
+    rows = []
+    radius = 0.01 * L_O
+    _, nodes = loop_sweep(0.6, [1.0], n_segments=n, return_nodes=True)
+    free_model = assemble(loop_scene(L_O, 0.6, 1.0), n)
+    free_eq = solve(free_model, jnp.asarray(_free_state(n)))
+    # contact state: from the contact sweep (its own candidate list, valid at that state)
+    from jaxdeploy.rods.scenes import loop as LP
+
+    path = LP._fill_path(np.asarray([1.0]), 0.5)
+    eqs, models, ys, ok = LP._loop_contact_sweep(0.6, path, L_O, n, 1e-3, radius, 0.03 * L_O)
+    cmodel, cy = models[0], jnp.asarray(ys[0])
+    for label, model, y in (("without contact", free_model, free_eq.y), ("with contact", cmodel, cy)):
+        y_pert = y.at[: 2 * n].add(1e-3)
+        for ls in ("dense", "sparse"):
+            comp = _compile_time(lambda: solve(model, y_pert, linear_solver=ls, stability=False).y)
+            t = _best(lambda: solve(model, y_pert, linear_solver=ls, stability=False).y, repeat)
+            eq = solve(model, y_pert, linear_solver=ls, stability=False)
+            rows.append((label, ls, model.n_contacts, model.n_y, int(eq.iterations), bool(eq.converged), t, comp))
+    return rows, ok
+
+
+def _free_state(n):
+    from jaxdeploy.rods.scenes.loop import loop_guess
+
+    m = assemble(loop_scene(L_O, 0.6, 1.0), n)
+    return solve(m, loop_guess(m)).y
+
+
+def comb_scene(M, contact, r=4e-3, L=0.1, B=1e-3, F=0.2):
+    pitch = 2.5 * r
+    els = [Element(f"c{i}", L, "p", ConstantStiffness(B), start=(i * pitch, 0.0), angle=np.pi / 2, radius=r)
+           for i in range(M)]
+    sup = [Support(f"clamp{i}", "clamped", f"c{i}", 0.0, (i * pitch, 0.0), np.pi / 2) for i in range(M)]
+    loads = [PointLoad(f"push{i}", f"c{i}", 1.0, (F, 0.0)) for i in range(M)]
+    ties = ()
+    # the comb is disconnected: join consecutive cantilevers' tips by long slack ties (never taut)
+    from jaxdeploy.rods.scene import Tie
+
+    ties = [Tie(f"t{i}", (f"c{i}", 1.0), (f"c{i + 1}", 1.0), 10 * L) for i in range(M - 1)]
+    return Scene(elements=els, supplies=[Supply("p", 0.0)], supports=sup, loads=loads, ties=ties,
+                 contact=[Contact("touch", "elements")] if contact else [])
+
+
+def comb_rows(Ms, n, repeat):
+    rows = []
+    for M in Ms:
+        for contact in (False, True):
+            sc = comb_scene(M, contact)
+            t0 = time.process_time()
+            model = assemble(sc, n)
+            if contact:  # candidates from a leaning shape: every rod rotated by its tip load
+                free = assemble(comb_scene(M, False), n)
+                eq_free = solve(free, load_steps=4, stability=False)
+                model = with_contact_candidates(model, [np.asarray(eq_free.nodes)], 0.5 * 4e-3)
+            t_asm = time.process_time() - t0
+            fn = lambda: solve(model, load_steps=4, stability=False, linear_solver="sparse").y  # noqa: E731
+            comp = _compile_time(fn)
+            t = _best(fn, repeat)
+            eq = solve(model, load_steps=4, stability=False, linear_solver="sparse")
+            rows.append((M, "with" if contact else "without", model.n_contacts, model.n_y, bool(eq.converged),
+                         t_asm, t, comp))
+            print(rows[-1], flush=True)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    n = 16 if args.quick else 32
+    Ms = [2, 4, 8] if args.quick else [2, 4, 8, 16, 32]
+    load = os.getloadavg()[0]
+    lr, ok = loop_rows(n, args.repeat)
+    cr = comb_rows(Ms, 8, args.repeat)
+    lines = [
+        "# Contact: cost against its absence, and time against the number of elements",
+        "",
+        f"Generated by `python benchmarks/bench_contact.py{' --quick' if args.quick else ''}` on "
+        f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; {platform.machine()}, "
+        f"{os.cpu_count()} cores (shared: load average {load:.1f} at start), CPU only; jax {jax.__version__}, "
+        "float64. CPU seconds (process_time), fastest of the repeats; compile = first call. Scenes and method: "
+        "the script's docstring.",
+        "",
+        f"## Loop, l_i/l_o = 0.6, B_o/B_i = 1, {n} segments per element: one warm solve from a perturbed state",
+        "",
+        f"(contact candidate list valid at the state: {ok})",
+        "",
+        "| scene | linear solver | candidates | unknowns | Newton steps | converged | warm solve | compile |",
+        "|---|---|---:|---:|---:|---|---:|---:|",
+    ]
+    for label, ls, nc, ny, it, conv, t, comp in lr:
+        lines.append(f"| {label} | {ls} | {nc} | {ny} | {it} | {conv} | {t * 1e3:.3g} ms | {comp:.3g} s |")
+    lines += [
+        "",
+        "## Comb of M leaning cantilevers, 8 segments each (sparse): contact against none",
+        "",
+        "| M | contact | candidates | unknowns | converged | assemble (broad phase) | warm solve | compile |",
+        "|---:|---|---:|---:|---|---:|---:|---:|",
+    ]
+    for M, c, nc, ny, conv, ta, t, comp in cr:
+        lines.append(f"| {M} | {c} | {nc} | {ny} | {conv} | {ta * 1e3:.3g} ms | {t * 1e3:.3g} ms | {comp:.3g} s |")
+    with_c = [(r[0], r[6]) for r in cr if r[1] == "with"]
+    if len(with_c) >= 3:
+        Mv, tv = np.log([m for m, _ in with_c]), np.log([t for _, t in with_c])
+        p = np.polyfit(Mv[1:], tv[1:], 1)[0]
+        lines += ["", f"Fitted exponent of the warm solve with contact, time ~ M^p (M >= {with_c[1][0]}): p = {p:.2f}."]
+    out = ROOT / "benchmarks" / "RESULTS_contact.md"
+    out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
