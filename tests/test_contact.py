@@ -300,3 +300,26 @@ def test_loop_with_contact_never_crosses(li):
         assert r["converged"] and r["stable"], r
         assert r["min_gap_over_lo"] >= -1e-8 and r["in_contact"]
         assert not _crossings(nd)
+
+
+@pytest.mark.slow
+def test_rod_scene_cli_reports_contact_forces(tmp_path, capsys):
+    """A cantilever pushed onto the ground: the ground carries part of the tip load (a
+    moment balance about the clamp bounds it by the load), nothing penetrates."""
+    import json
+
+    from jaxdeploy.apps.cli import main
+
+    sc = Scene(elements=[Element("rod", 1.0, "p", ConstantStiffness(1.0), start=(0.0, 0.05), radius=0.01)],
+               supplies=[Supply("p", 0.0)], supports=[Support("clamp", "clamped", "rod", 0.0, (0.0, 0.05))],
+               loads=[PointLoad("tip", "rod", 0.5, (0.0, -10.0))],
+               contact=[Contact("ground", "plane", point=(0.0, 0.0), normal=(0.0, 2.0))])
+    sc.save(tmp_path / "s.json")
+    rc = main(["rod-scene", str(tmp_path / "s.json"), "--n-segments", "16", "--load-steps", "4", "--no-plot", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["converged"] and "contact" in out["effects"]
+    f = out["contact"]["plane_forces_n"]["ground"]
+    assert 0 < f < 10.0 and out["contact"]["max_penetration_m"] < 1e-9
+    assert all(p["node"] > 8 for p in out["contact"]["touching"])  # beyond the load point
+    ys = np.asarray(out["elements"][0]["nodes_m"])[:, 1]
+    assert ys.min() >= 0.01 - 1e-9

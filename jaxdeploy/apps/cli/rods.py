@@ -99,6 +99,17 @@ def _scene(args) -> int:
            "residual_norm": float(eq.residual_norm), "min_eigenvalue": float(eq.min_eigenvalue),
            "effects": list(model.effects),
            "elements": [{"name": n, "nodes_m": nodes[i]} for i, n in enumerate(scene.element_names)]}
+    if "contact" in model.effects:  # declared only: a scene without contact keeps its JSON shape
+        from jaxdeploy.rods.contact import contact_report
+        from jaxdeploy.rods.discrete import scales
+
+        rep = contact_report(model, eq)
+        L_ref, B_ref = (float(v) for v in scales(model))
+        tiny = 1e-9 * B_ref / L_ref**2  # the smoothed complementarity's floor on inactive forces
+        out["contact"] = {"plane_forces_n": rep["plane_forces_n"], "max_penetration_m": rep["max_penetration_m"],
+                          "candidates_ok": rep["candidates_ok"],
+                          "touching": [p for p in rep["pairs"] + rep["planes"] if p["force_n"] > tiny]}
+        out["converged"] = out["converged"] and rep["candidates_ok"]
     if not args.no_plot:
         from jaxdeploy.apps.plot.rods import plot_shapes
 
