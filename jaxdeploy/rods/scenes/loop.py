@@ -48,6 +48,13 @@ _SLOPE = 1e-8  # N m^2 / Pa: B = slope * P for both elements
 SHELL_RADIUS = 9.1e-3
 
 
+#: Joint neighbourhood of the loop's contact, in ``r_a + r_b`` (``Contact.exclusion``): at A the
+#: inner element leaves tangent to an outer arm, and the three tubes run bundled over about
+#: this arc (a smaller one makes the centre lines cross just outside it in the contact-free
+#: start, which a contact solve cannot undo).
+CONTACT_EXCLUSION = 6.0
+
+
 def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imperfection=1e-3,
                contact_radius=None) -> Scene:
     """Loop scene; ``stiffness_ratio = B_o / B_i`` is set by the two supply pressures
@@ -64,7 +71,7 @@ def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imp
     contact = ()
     if contact_radius is not None:
         V.positive("contact_radius", contact_radius)
-        contact = (Contact("touch", "elements", radius=contact_radius),)
+        contact = (Contact("touch", "elements", radius=contact_radius, exclusion=CONTACT_EXCLUSION),)
     r = jnp.sqrt(jnp.asarray(stiffness_ratio, float))
     c0 = 0.42 * l_o
     return Scene(
@@ -141,13 +148,15 @@ def _fill_path(ratios, max_step_decades):
     return np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
 
 
-#: Start of the contact homotopy: a length ratio whose contact-free loop does not cross.
+#: Start of the contact homotopy: a length ratio whose contact-free loop does not cross, at
+#: the stiff-outer ratio where the drop-and-arch guess is close.
 _LI_START = 0.45
+_RATIO_START = 100.0
 
 
 def _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage):
-    """Scenes of the contact homotopy (``docs/theory/contact.md#the-loop``): at the stiffest
-    ratio ``path[0]``, ``l_i/l_o`` grows from 0.45 (started from :func:`loop_guess`, whose
+    """Scenes of the contact homotopy (``docs/theory/contact.md#the-loop``): at the first
+    ratio ``path[0]`` (100, stiff outer), ``l_i/l_o`` grows from 0.45 (started from :func:`loop_guess`, whose
     arch does not cross the drop) to its value, then the ratio sweep; stages of ``n_stage``
     steps (one compiled continuation serves them all)."""
     li0 = min(_LI_START, li_over_lo)
@@ -161,7 +170,7 @@ def _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage):
     return stages, li0
 
 
-def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=8, max_rebuilds=3):
+def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=16, max_rebuilds=3):
     """Contact sweep over ``path``: ``(eqs over path, models over path)``; see :func:`loop_sweep`."""
     from jaxdeploy.rods.contact import contact_report
 
@@ -229,8 +238,10 @@ def loop_sweep(
         V.positive("contact_radius", contact_radius)
         margin = 0.03 * l_o if contact_margin is None else contact_margin
         V.positive("contact_margin", margin)
-        eqs, models, ys, ok = _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection,
+        full = _fill_path(np.append(path, _RATIO_START), max_step_decades)  # start stiff, sweep down
+        eqs, models, ys, ok = _loop_contact_sweep(li_over_lo, full, l_o, n_segments, imperfection,
                                                   contact_radius, margin)
+        where = [int(np.flatnonzero(full == r)[0]) for r in ratios]
     else:
         models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
         eqs = continuation(stack_models(models), loop_guess(models[0]))
