@@ -72,9 +72,9 @@ def loop_rows(n, repeat):
     # contact state: from the contact sweep (its own candidate list, valid at that state)
     from jaxdeploy.rods.scenes import loop as LP
 
-    path = LP._fill_path(np.asarray([1.0]), 0.5)
+    path = LP._fill_path(np.asarray([1.0, LP._RATIO_START]), 0.5)  # as loop_sweep: from 100 down to 1
     eqs, models, ys, ok = LP._loop_contact_sweep(0.6, path, L_O, n, 1e-3, radius, 0.03 * L_O)
-    cmodel, cy = models[0], jnp.asarray(ys[0])
+    cmodel, cy = models[-1], jnp.asarray(ys[-1])
     for label, model, y in (("without contact", free_model, free_eq.y), ("with contact", cmodel, cy)):
         y_pert = y.at[: 2 * n].add(1e-3)
         for ls in ("dense", "sparse"):
@@ -98,7 +98,6 @@ def comb_scene(M, contact, r=4e-3, L=0.1, B=1e-3, F=0.2):
            for i in range(M)]
     sup = [Support(f"clamp{i}", "clamped", f"c{i}", 0.0, (i * pitch, 0.0), np.pi / 2) for i in range(M)]
     loads = [PointLoad(f"push{i}", f"c{i}", 1.0, (F, 0.0)) for i in range(M)]
-    ties = ()
     # the comb is disconnected: join consecutive cantilevers' tips by long slack ties (never taut)
     from jaxdeploy.rods.scene import Tie
 
