@@ -48,11 +48,9 @@ _SLOPE = 1e-8  # N m^2 / Pa: B = slope * P for both elements
 SHELL_RADIUS = 9.1e-3
 
 
-#: Joint neighbourhood of the loop's contact, in ``r_a + r_b`` (``Contact.exclusion``): at A the
-#: inner element leaves tangent to an outer arm, and the three tubes run bundled over about
-#: this arc (a smaller one makes the centre lines cross just outside it in the contact-free
-#: start, which a contact solve cannot undo).
-CONTACT_EXCLUSION = 6.0
+#: Joint neighbourhood of the loop's contact, in ``r_a + r_b`` (``Contact.exclusion``; the
+#: default). A wider one (6) made the 16-segment homotopy diverge at l_i/l_o = 0.6.
+CONTACT_EXCLUSION = 2.0
 
 
 def loop_scene(l_o=0.175, li_over_lo=0.5, stiffness_ratio=1.0, pressure=1e5, imperfection=1e-3,
@@ -170,7 +168,7 @@ def _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage):
     return stages, li0
 
 
-def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=16, max_rebuilds=3):
+def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=8, max_rebuilds=3):
     """Contact sweep over ``path``: ``(eqs over path, models over path)``; see :func:`loop_sweep`."""
     from jaxdeploy.rods.contact import contact_report
 
