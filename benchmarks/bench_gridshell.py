@@ -1,13 +1,16 @@
 """Gridshell benchmark: hemisphere (R = 0.25 m) Chebyshev-net gridshells, N net steps from the
-apex to the equator, 2 edges per element; the dense KKT Newton (LU) of jaxdeploy.rods.spatial.
+apex to the equator, 2 edges per element; the default (sparse, maximal-coordinate) KKT Newton
+of jaxdeploy.rods.spatial, and the dense (reduced-coordinate, LU) path where it is affordable.
 
-Prints, per N: unknowns (+ multipliers), first-call (compile + solve) and warm solve times,
-the gradient of the apex height with respect to all element lengths (implicit adjoint) in
-units of warm solves, and for small N the baseline a researcher would write: the same
-discrete energy and constraints minimised by ``scipy.optimize.minimize(method="SLSQP")``
-with jitted energy/constraint values and gradients, started from the same net.
+Prints, per N: unknowns (reduced + multipliers) and the sparse system's size, first-call
+(compile + solve) and warm solve times (best of 3), Newton steps, the gradient of the apex
+height with respect to all element lengths (implicit adjoint) in units of warm solves, the
+dense path's warm solve for N <= DENSE_MAX_N, and for small N the baseline a researcher would
+write: the same discrete energy and constraints minimised by
+``scipy.optimize.minimize(method="SLSQP")`` with jitted energy/constraint values and gradients,
+started from the same net.
 
-    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 2 3 4 6 8)
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 2 3 4 6 8 12 16)
 
 Timings are wall clock on a shared machine: noisy.
 """
@@ -30,12 +33,20 @@ from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E
 
 R = 0.25
 SCIPY_MAX_N = 3  # SLSQP's dense QP on ~10^3 variables runs for many minutes beyond this
+DENSE_MAX_N = 4  # the dense path: 0.9 s at N = 4, 11 s at N = 8
 
 
 def _t(f, *a):
     t0 = time.perf_counter()
     out = jax.block_until_ready(f(*a))
     return out, time.perf_counter() - t0
+
+
+def _best(f, *a, k=3):
+    out, t = _t(f, *a)
+    for _ in range(k - 1):
+        t = min(t, _t(f, *a)[1])
+    return out, t
 
 
 def scipy_baseline(shell):
@@ -56,14 +67,16 @@ def scipy_baseline(shell):
 
 
 def main(Ns):
+    from jaxdeploy.rods.spatial._sparse import n_ext
+
     s = hemisphere(R)
-    print("N  unknowns  first_s  warm_s  grad_s  grad/solve  converged  scipy_SLSQP_s  ratio")
+    print("N  unknowns  sparse_n  first_s  warm_s  steps  grad_s  grad/solve  converged  dense_warm_s  dense/sparse")
     for N in Ns:
         net = chebyshev_net(s, step_for_cells(s, N))
         sh = gridshell(net, s, 0.01, segments=2)
         n = sh.model.n_x + sh.model.n_constraints
         eq, first = _t(lambda: deploy(sh, stability=False))
-        eq, warm = _t(lambda: deploy(sh, stability=False))
+        eq, warm = _best(lambda: deploy(sh, stability=False))
         L = jnp.asarray(sh.element_lengths)
         apex = sh.joint_nodes[[k for k, ij in enumerate(net.index) if ij[0] == 0 and ij[1] == 0][0]][0]
 
@@ -72,8 +85,14 @@ def main(Ns):
 
         g = jax.jit(jax.grad(apex_z))
         _t(g, L)
-        _, gt = _t(g, L * 1.0)
-        print(f"{N:<3}{n:>9}{first:>9.2f}{warm:>8.3f}{gt:>8.3f}{gt / warm:>12.2f}{bool(eq.converged)!s:>11}", flush=True)
+        _, gt = _best(g, L * 1.0)
+        dense = ""
+        if N <= DENSE_MAX_N:
+            deploy(sh, stability=False, linear_solver="dense")
+            _, dw = _best(lambda: deploy(sh, stability=False, linear_solver="dense"), k=2)
+            dense = f"{dw:>14.3f}{dw / warm:>14.1f}"
+        print(f"{N:<3}{n:>9}{n_ext(sh.model):>10}{first:>9.2f}{warm:>8.3f}{int(eq.steps):>7}{gt:>8.3f}{gt / warm:>12.2f}"
+              f"{bool(eq.converged)!s:>11}{dense}", flush=True)
         if N <= SCIPY_MAX_N:
             st, ok, e = scipy_baseline(sh)
             print(f"   scipy SLSQP: {st:.2f} s = {st / warm:.1f} x the warm Newton solve (success={ok}, "
@@ -81,4 +100,4 @@ def main(Ns):
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [2, 3, 4, 6, 8])
+    main([int(a) for a in sys.argv[1:]] or [2, 3, 4, 6, 8, 12, 16])

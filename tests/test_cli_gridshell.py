@@ -14,6 +14,8 @@ def test_rejects_bad_options(capsys):
     assert "iterations" in capsys.readouterr().err
     assert main(["gridshell", "--radius", "-1", "--cells", "2", "--no-plot"]) == 2
     assert "radius" in capsys.readouterr().err
+    assert main(["gridshell", "--weight", "-1", "--cells", "2", "--no-plot"]) == 2
+    assert "weight" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -75,3 +75,28 @@ def test_distance_to_surface_is_exact_on_the_sphere():
     d, ok = distance_to_surface(s, jnp.asarray(P), jnp.asarray(uv + rng.uniform(-0.2, 0.2, (20, 2))))
     assert bool(np.all(np.asarray(ok)))
     np.testing.assert_allclose(np.asarray(d), np.abs(np.linalg.norm(P, axis=1) - R), atol=1e-14)
+
+
+@pytest.mark.slow
+def test_pressure_matters_only_through_a_load(shell):
+    """Without a load the energy is B(P) times a function of the shape: the deployed shape does
+    not depend on the pressure. With the elements' weight declared (gravity compiled only then),
+    a lower pressure (softer elements) sags more."""
+    from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
+
+    s, net, _ = shell
+    apex = [k for k, ij in enumerate(net.index) if ij[0] == 0 and ij[1] == 0][0]
+    X = {}
+    for w in (None, 0.01):
+        for P in (3e4, 6e4):
+            sh = gridshell(net, s, DEFAULT_LAW, pressure=P, segments=2, weight=w)
+            assert ("gravity" in sh.model.effects) == (w is not None)
+            eq = deploy(sh, stability=False)
+            assert bool(eq.converged)
+            X[w, P] = np.asarray(eq.nodes)
+    np.testing.assert_allclose(X[None, 3e4], X[None, 6e4], rtol=0, atol=1e-10)
+    node = shell[2].joint_nodes[apex][0]
+    z = {k: v[node, 2] for k, v in X.items()}
+    assert z[0.01, 3e4] < z[0.01, 6e4] < z[None, 6e4] - 1e-5
+    with pytest.raises(ValueError, match="weight"):
+        gridshell(net, s, DEFAULT_LAW, weight=-1.0)

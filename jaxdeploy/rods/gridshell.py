@@ -10,6 +10,13 @@ reflection through the boundary plane) is a different branch, selected by reflec
 
 Element lengths are leaves of the model: :func:`with_lengths` changes them without
 recompiling the solve.
+
+Pressure matters only through a load. Under pure geometric constraints (rod ends on the
+contour, scissor joints) the energy is ``B(P)`` times a function of the shape, so the deployed
+shape does not depend on ``P`` (only the reactions and multipliers scale with ``B``). The
+gridshell's own weight is the declared effect that makes it matter: ``weight=w`` (N/m, along
+-z; gravity compiled only when given) competes with ``B(P)``, and the sag scales with
+``w / B(P)``.
 """
 
 from __future__ import annotations
@@ -52,13 +59,14 @@ def _normals(surface, uv):
 
 
 def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressure=0.0, segments: int = 2,
-              ends: str = "pinned") -> Gridshell:
+              ends: str = "pinned", weight=None) -> Gridshell:
     """Build the gridshell of ``net`` on ``surface``.
 
     ``stiffness``: bending stiffness ``B`` (N m^2, > 0), or a stiffness law ``B(P)`` of
     :mod:`jaxdeploy.rods.stiffness` evaluated at ``pressure`` (Pa); twist ``C = (2/3) B``.
     ``segments``: edges per element (>= 1). ``ends``: ``"pinned"`` (default) or ``"clamped"``
-    (frame fixed, tangent along the boundary element's chord of the net).
+    (frame fixed, tangent along the boundary element's chord of the net). ``weight``: weight per
+    length of every element (N/m, >= 0; ``None``: no gravity term compiled; module docstring).
     """
     from jaxdeploy.rods.stiffness import AbstractStiffnessLaw
 
@@ -72,6 +80,9 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
         B = stiffness
     V.positive("stiffness", B)
     B = float(B)
+    if weight is not None:
+        V.nonnegative("weight", weight)
+        weight = float(weight)
     rods, supports, lengths, el_rod = [], [], [], []
     where = {}  # joint id -> list of (rod, layout node)
     for r, line in enumerate(net.rods):
@@ -79,7 +90,7 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
         pts = np.concatenate([net.attach_point[b0][None], net.points[list(line.joints)], net.attach_point[b1][None]])
         L = np.concatenate([[net.attach_length[b0]], np.full(len(line.joints) - 1, net.step), [net.attach_length[b1]]])
         uvs = np.concatenate([net.attach_uv[b0][None], net.uv[list(line.joints)]])
-        rods.append(Rod3(pts, B, lengths=L, normal=_normals(surface, uvs)))
+        rods.append(Rod3(pts, B, lengths=L, normal=_normals(surface, uvs), weight=weight))
         for k, j in enumerate(line.joints):
             where.setdefault(int(j), []).append((r, k + 1))
         last = len(pts) - 1

@@ -14,8 +14,10 @@ def _gridshell(args) -> int:
         raise ValueError(f"cells must be an integer >= 2, got {args.cells}")
     if args.iterations < 1:
         raise ValueError(f"iterations must be an integer >= 1, got {args.iterations}")
+    if args.weight is not None and not args.weight >= 0:
+        raise ValueError(f"weight must be a number >= 0 (N/m), got {args.weight}")
     net, shell, eq, out = run_gridshell(args.surface, args.radius, args.cells, args.height, args.pressure,
-                                        args.segments)
+                                        args.segments, weight=args.weight)
     if args.design:
         from jaxdeploy.design.gridshell import correct_lengths
         from jaxdeploy.rods.nets import hemisphere, paraboloid, spherical_cap
@@ -62,6 +64,8 @@ def register(subparsers) -> None:
     p.add_argument("--height", type=float, default=None, help="cap / paraboloid height, m")
     p.add_argument("--cells", type=int, default=8, help="net steps from the apex to the boundary along a generator")
     p.add_argument("--pressure", type=float, default=5e4, help="supply pressure, Pa (sets B_eq(P))")
+    p.add_argument("--weight", type=float, default=None,
+                   help="element weight per length, N/m (gravity; without it the shape does not depend on --pressure)")
     p.add_argument("--segments", type=int, default=2, help="edges per element (error ~ segments^-2)")
     p.add_argument("--design", action="store_true", help="correct the element lengths towards the target (Adam)")
     p.add_argument("--iterations", type=int, default=10, help="correction design iterations")

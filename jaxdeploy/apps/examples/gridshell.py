@@ -8,8 +8,10 @@ import math
 import time
 
 
-def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, pressure=5e4, segments=2, stability=True):
-    """``(net, shell, eq, summary dict)`` for the CLI's options (SI units)."""
+def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, pressure=5e4, segments=2, stability=True,
+                  weight=None):
+    """``(net, shell, eq, summary dict)`` for the CLI's options (SI units; ``weight`` N/m or None:
+    without it the deployed shape does not depend on ``pressure``, see :mod:`jaxdeploy.rods.gridshell`)."""
     import jax
 
     from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
@@ -26,7 +28,7 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
         raise ValueError(f"surface must be one of ('hemisphere', 'cap', 'paraboloid'), got {surface!r}")
     a = step_for_cells(s, cells)
     net = chebyshev_net(s, a)
-    shell = gridshell(net, s, DEFAULT_LAW, pressure=pressure, segments=segments)
+    shell = gridshell(net, s, DEFAULT_LAW, pressure=pressure, segments=segments, weight=weight)
     t0 = time.perf_counter()
     eq = jax.block_until_ready(deploy(shell, stability=stability))
     compile_s = time.perf_counter() - t0
@@ -49,7 +51,8 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
             "max_crossing_angle_error_deg": math.degrees(cmp["max_crossing_angle_error"]),
             "max_attachment_error": cmp["max_attachment_error"], "solve_seconds": solve_s,
             "first_solve_seconds": compile_s, "unknowns": shell.model.n_x + shell.model.n_constraints,
-            "segments_per_element": segments, "pressure": pressure,
+            "segments_per_element": segments, "pressure": pressure, "weight": weight,
+            "effects": list(shell.model.effects),
         },
     }
     return net, shell, eq, summary

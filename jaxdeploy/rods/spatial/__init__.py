@@ -8,14 +8,16 @@ constraints over index arrays; ``_assemble``: index-based specifications -> mode
 ``_solve``: KKT Newton (optimistix, lineax), stability, implicit gradients.
 """
 
-from jaxdeploy.rods.spatial._assemble import TWIST_RATIO, Joint3, Load3, Rod3, Support3, assemble, initial_guess
+from jaxdeploy.rods.spatial._assemble import TWIST_RATIO, Joint3, Load3, Rod3, Support3, Torque3, assemble, initial_guess
 from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, frame_from_tangent, qmul, qrotate
-from jaxdeploy.rods.spatial._model import SpatialModel, axial_strain, constraints, energy, frames, nodes
+from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, constraints_of, energy, energy_of,
+                                           frames, nodes, torque_energy)
 from jaxdeploy.rods.spatial._solve import Equilibrium3, kkt_residual, solve3, stability3
 
 __all__ = [
-    "TWIST_RATIO", "Joint3", "Load3", "Rod3", "Support3", "assemble", "initial_guess",
+    "TWIST_RATIO", "Joint3", "Load3", "Rod3", "Support3", "Torque3", "assemble", "initial_guess",
     "cayley", "darboux", "directors", "frame_from_tangent", "qmul", "qrotate",
-    "SpatialModel", "axial_strain", "constraints", "energy", "frames", "nodes",
+    "SpatialModel", "axial_strain", "constraints", "constraints_of", "energy", "energy_of", "frames", "nodes",
+    "torque_energy",
     "Equilibrium3", "kkt_residual", "solve3", "stability3",
 ]

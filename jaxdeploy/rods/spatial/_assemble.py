@@ -18,7 +18,7 @@ from jaxdeploy import _validate as V
 from jaxdeploy.rods.spatial._frames import darboux, frame_from_tangent
 from jaxdeploy.rods.spatial._model import SpatialModel
 
-__all__ = ["Rod3", "Support3", "Joint3", "Load3", "assemble", "TWIST_RATIO"]
+__all__ = ["Rod3", "Support3", "Joint3", "Load3", "Torque3", "assemble", "TWIST_RATIO"]
 
 TWIST_RATIO = 2.0 / 3.0  # C / B = 1 / (1 + nu), nu = 1/2 (thin incompressible tube)
 SUPPORT_KINDS = ("clamped", "pinned", "roller")
@@ -107,6 +107,16 @@ class Load3(eqx.Module):
     force: np.ndarray
 
 
+class Torque3(eqx.Module):
+    """End torque ``torque`` (3,) N m (lab components) at the end ``node`` (0 or the last layout
+    node) of ``rod``, acting on the rod's end edge: the semi-tangential couple of potential
+    ``-M . phi`` (:func:`jaxdeploy.rods.spatial.torque_energy`)."""
+
+    rod: int = eqx.field(static=True)
+    node: int = eqx.field(static=True)
+    torque: np.ndarray
+
+
 def _basis_normal_to(axis):
     a = np.asarray(axis, float) / np.linalg.norm(axis)
     t = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -115,8 +125,9 @@ def _basis_normal_to(axis):
     return np.stack([n1, np.cross(a, n1)])
 
 
-def assemble(rods, supports=(), joints=(), loads=(), *, segments: int = 4) -> SpatialModel:
-    """Assemble the network (module docstring); ``segments`` edges per element (>= 1)."""
+def assemble(rods, supports=(), joints=(), loads=(), *, torques=(), segments: int = 4) -> SpatialModel:
+    """Assemble the network (module docstring); ``segments`` edges per element (>= 1);
+    ``torques``: :class:`Torque3` end torques (None of them: the term is not compiled)."""
     if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
         raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
     rods = list(rods)
@@ -253,6 +264,18 @@ def assemble(rods, supports=(), joints=(), loads=(), *, segments: int = 4) -> Sp
         load_node.append(node_id(ld.rod, ld.node, f"loads[{li}]"))
         load_force.append(_arr(f"loads[{li}].force", ld.force, (3,)))
 
+    torque_edge, torque_vec = [], []
+    for ti, tq in enumerate(torques):
+        if not isinstance(tq, Torque3):
+            raise ValueError(f"torques[{ti}] must be a Torque3, got {tq!r}")
+        node_id(tq.rod, tq.node, f"torques[{ti}]")
+        before, after = edges_at(tq.rod, tq.node)
+        if (before >= 0) == (after >= 0):
+            raise ValueError(f"torques[{ti}] node must be an end of rod {tq.rod} (0 or {rods[tq.rod].n_elements}), "
+                             f"got {tq.node}")
+        torque_edge.append(after if after >= 0 else before)
+        torque_vec.append(_arr(f"torques[{ti}].torque", tq.torque, (3,)))
+
     f = lambda a, shape: jnp.asarray(np.asarray(a, float).reshape(shape))  # noqa: E731
     i = lambda a: tuple(int(v) for v in np.asarray(a, int).reshape(-1))  # noqa: E731
     return SpatialModel(
@@ -262,6 +285,7 @@ def assemble(rods, supports=(), joints=(), loads=(), *, segments: int = 4) -> Sp
         pair_B=f(pB, (-1,)), pair_C=f(pC, (-1,)), pair_k0=f(pk, (-1, 3)) if any_k0 else None,
         weight=f(w, (-1,)) if any_w else None, load_node=i(load_node),
         load_force=f(load_force, (-1, 3)) if load_node else None,
+        torque_edge=i(torque_edge), torque=f(torque_vec, (-1, 3)) if torque_edge else None,
         fix_node=i(fix_node), fix_dir=f(fix_dir, (-1, 3)), fix_val=f(fix_val, (-1,)),
         match_a=i(match_a), match_b=i(match_b), share_a=(i(sh_a[0]), i(sh_a[1])), share_b=(i(sh_b[0]), i(sh_b[1])),
         rigid_a=i(rig_a), rigid_b=i(rig_b), rigid_k=f(rig_k, (-1, 3)),

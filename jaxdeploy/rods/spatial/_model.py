@@ -12,7 +12,9 @@ Elastic energy (``docs/theory/gridshells.md#spatial-rods``), a sum over *pairs* 
 ``l = h / 2``): ``U = sum (1 / 2 l) [B (k1^2 + k2^2) + C k3^2]`` with ``k = darboux(q_a, q_b) -
 l kappa0`` (rad; ``kappa0`` the natural Darboux vector in material components, 1/m). Gravity
 (declared by a weight per length ``w``, N/m, along -z): ``sum_e w_e h_e z_mid,e``. Dead point
-loads ``F`` at nodes: ``-F . x``. Each term is a small pure function over index arrays.
+loads ``F`` at nodes: ``-F . x``. End torques ``M`` (N m) on an end edge ``e``: ``-M . phi_e``,
+the couple conjugate to the edge's Cayley vector from its layout frame (a *semi-tangential*
+torque, conservative; see :func:`torque_energy`). Each term is a small pure function over index arrays.
 
 Constraints ``c(x) = 0`` (Lagrange multipliers in the solve): fixed node components
 (``n . x_k = n . p`` for the fixed directions ``n`` of a support), coinciding nodes (ball,
@@ -35,8 +37,8 @@ def ix(t):
     return np.asarray(t, dtype=int).reshape(-1)
 
 
-__all__ = ["SpatialModel", "pair_energy", "gravity_energy", "load_energy", "unpack", "frames", "nodes",
-           "energy", "constraints", "axial_strain"]
+__all__ = ["SpatialModel", "pair_energy", "gravity_energy", "load_energy", "torque_energy", "unpack", "frames",
+           "nodes", "energy", "energy_of", "constraints", "constraints_of", "axial_strain", "edge_strain"]
 
 
 class SpatialModel(eqx.Module):
@@ -67,6 +69,8 @@ class SpatialModel(eqx.Module):
     weight: jnp.ndarray | None  # (E,) N/m along -z; None: no gravity term
     load_node: tuple = eqx.field(static=True)
     load_force: jnp.ndarray | None = None
+    torque_edge: tuple = eqx.field(static=True, default=())  # edges carrying an end torque
+    torque: jnp.ndarray | None = None  # (T, 3) N m, lab components
     # constraints
     fix_node: tuple = eqx.field(static=True, default=None)
     fix_dir: jnp.ndarray | None = None
@@ -97,7 +101,18 @@ class SpatialModel(eqx.Module):
             out.append("gravity")
         if len(self.load_node):
             out.append("point_loads")
+        if len(self.torque_edge):
+            out.append("end_torques")
         return tuple(out)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_rod)
+
+    @property
+    def needs_nodes(self) -> bool:
+        """The energy has a term in the node positions (gravity or point loads)."""
+        return self.weight is not None or bool(len(self.load_node))
 
 
 def unpack(model: SpatialModel, x):
@@ -141,19 +156,40 @@ def load_energy(X, node, force):
     return -jnp.sum(force * X[node])
 
 
-def energy(x, model: SpatialModel):
-    """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced."""
-    q = frames(model, x)
+def torque_energy(phi, edge, torque):
+    """Potential (J) of end torques ``M`` (N m, lab components) on edges ``edge``: ``-sum M . phi_e``.
+
+    ``phi_e`` is the Cayley (Gibbs) vector ``2 tan(theta / 2) n`` of the edge's rotation from
+    its layout frame (``q_e = cayley(phi_e) q_ref_e``; the same in lab and material
+    components, since a rotation fixes its axis). Its virtual work ``M . dphi`` is that of the
+    moment ``m = M + (theta / 2) x M + O(theta^2)`` (Argyris, Comput. Methods Appl. Mech. Eng.
+    32, 85, 1982: the moment conjugate to the semi-tangential rotation): a *semi-tangential*
+    torque, whose vector turns by half the rotation of the end, and conservative by
+    construction (the classical *axial* torque, whose vector stays fixed, is not)."""
+    return -jnp.sum(torque * phi[edge])
+
+
+def energy_of(model: SpatialModel, X, phi, q):
+    """Total potential energy (J) from node positions ``X`` (n_nodes, 3) m (``None`` when the
+    model has no term in them), Cayley vectors ``phi`` (E, 3) and frames ``q`` (E, 4): only the
+    declared terms are traced."""
     allq = jnp.concatenate([q, model.fixed_q])
     U = pair_energy(allq[ix(model.pair_a)], allq[ix(model.pair_b)], model.pair_len, model.pair_B, model.pair_C,
                     model.pair_k0)
-    if model.weight is not None or len(model.load_node):
-        X = nodes(model, x, q)
-        if model.weight is not None:
-            U = U + gravity_energy(X, model.h, model.weight, ix(model.edge_lo), ix(model.edge_hi))
-        if len(model.load_node):
-            U = U + load_energy(X, ix(model.load_node), model.load_force)
+    if model.weight is not None:
+        U = U + gravity_energy(X, model.h, model.weight, ix(model.edge_lo), ix(model.edge_hi))
+    if len(model.load_node):
+        U = U + load_energy(X, ix(model.load_node), model.load_force)
+    if len(model.torque_edge):
+        U = U + torque_energy(phi, ix(model.torque_edge), model.torque)
     return U
+
+
+def energy(x, model: SpatialModel):
+    """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced."""
+    q = frames(model, x)
+    X = nodes(model, x, q) if model.needs_nodes else None
+    return energy_of(model, X, unpack(model, x)[1], q)
 
 
 def _node_frame(d1, d3, before, after):
@@ -168,7 +204,12 @@ def _node_frame(d1, d3, before, after):
 def constraints(x, model: SpatialModel):
     """Constraint residuals ``c(x)`` (m for positions, dimensionless for frames)."""
     q = frames(model, x)
-    X = nodes(model, x, q)
+    return constraints_of(model, nodes(model, x, q), q)
+
+
+def constraints_of(model: SpatialModel, X, q):
+    """Constraint residuals from node positions ``X`` (n_nodes, 3) and frames ``q`` (E, 4), in
+    the order fixed components, joint positions, scissor normals, rigid frames."""
     parts = []
     if len((model.fix_node)):
         parts.append(jnp.sum(model.fix_dir * X[ix(model.fix_node)], axis=1) - model.fix_val)
@@ -183,11 +224,15 @@ def constraints(x, model: SpatialModel):
     if len((model.rigid_a)):
         parts.append((darboux(q[ix(model.rigid_a)], q[ix(model.rigid_b)]) - model.rigid_k).ravel())
     if not parts:
-        return jnp.zeros((0,), x.dtype)
+        return jnp.zeros((0,), q.dtype)
     return jnp.concatenate(parts)
+
+
+def edge_strain(model: SpatialModel, X):
+    """Largest ``| |x_{k+1} - x_k| / h - 1 |`` over the edges of node positions ``X`` (dimensionless)."""
+    return jnp.max(jnp.abs(jnp.linalg.norm(X[ix(model.edge_hi)] - X[ix(model.edge_lo)], axis=1) / model.h - 1.0))
 
 
 def axial_strain(model: SpatialModel, x):
     """Largest ``| |x_{k+1} - x_k| / h - 1 |`` over the edges (dimensionless; zero to rounding)."""
-    X = nodes(model, x)
-    return jnp.max(jnp.abs(jnp.linalg.norm(X[ix(model.edge_hi)] - X[ix(model.edge_lo)], axis=1) / model.h - 1.0))
+    return edge_strain(model, nodes(model, x))

@@ -1,0 +1,187 @@
+"""Sparse KKT Newton for spatial rod networks: maximal coordinates, stencil pattern, KLU / SuperLU.
+
+Why new unknowns. In the reduced coordinates of :mod:`jaxdeploy.rods.spatial._model` (a start
+per rod and a frame per edge, nodes reconstructed by a running sum) a node's position
+depends on every frame before it on its rod, so every joint or support constraint is a dense
+row over a rod prefix and the KKT matrix of a gridshell has dense blocks per rod (the dense
+path's ``O(n^3)``). Here the Newton iteration runs on *maximal* coordinates instead: every
+node position ``X_k`` (m) and every edge's Cayley vector ``phi_e`` are unknowns, tied by the
+closure constraints
+
+    X[hi(e)] - X[lo(e)] - h_e d3(q_e) = 0        (3 per edge, multipliers mu_e),
+
+next to the model's own constraints ``c(X, q) = 0`` (multipliers ``lambda``), on the same
+energy (:func:`jaxdeploy.rods.spatial.energy_of`). Every term is now local: the KKT matrix
+has ``O(1)`` entries per row (below), and its equilibria are those of the reduced system
+(the closure constraints parametrise exactly the reduced configurations; the model's
+multipliers are the same numbers). Inextensibility holds to the closure residual: the
+largest axial strain is reported (``edge_strain`` of the solved ``X``; ``<= 1e-8`` whenever
+the solve converged, since the closure rows are part of the residual).
+
+Scaling: the Lagrangian is divided by the stiffness scale ``s = max(B / l)`` over the bending
+pairs (J), so the residual's force and moment rows are ``O(1)`` and one tolerance serves
+every scene; multipliers are returned in physical units (times ``s``).
+
+Sparsity pattern (:func:`spatial_kkt_pattern`), read off the stencil of each term, with the
+unknowns ordered ``[X (3 n_nodes), phi (3 E), mu (3 E), lambda (m)]``:
+
+- Hessian: a 3 x 3 block per edge (closure, twist/bending self terms); bending pairs couple
+  ``phi_a, phi_b`` (a clamp's fixed frame couples nothing new); a scissor joint's two
+  normal constraints couple the frames of the (up to four) edges at its node; a rigid
+  joint the two edges it ties. Node positions enter only linearly (gravity, loads, every
+  constraint), so they add no Hessian entry.
+- Closure row ``(e, c)``: component ``c`` of ``X[lo(e)]`` and ``X[hi(e)]``, and ``phi_e``;
+  fixed components: one node; joint positions: one component of two nodes; scissor rows: the four edges' frames; rigid rows: two frames.
+
+The pattern is coloured and factored by :mod:`jaxdeploy.rods.sparse` (``Pattern``,
+``SparseKLU``: KLU inside ``jit`` for small systems, SciPy SuperLU through a callback for
+large ones; its transposed solve serves the implicit adjoint), the Newton iteration is the
+planar solver's :class:`jaxdeploy.rods.solve.DampedNewton`, and the stability verdict comes
+from the inertia of the KKT factorisation (:func:`jaxdeploy.rods.sparse.inertia_verdict`).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxdeploy.rods.sparse import Pattern, make_pattern
+from jaxdeploy.rods.spatial._frames import cayley, directors, qmul
+from jaxdeploy.rods.spatial._model import SpatialModel, constraints_of, energy_of, ix
+
+__all__ = ["n_ext", "n_ext_primal", "energy_scale", "to_extended", "from_extended", "ext_residual",
+           "spatial_kkt_pattern"]
+
+_CACHE: dict = {}
+
+
+def n_ext_primal(model: SpatialModel) -> int:
+    """Primal unknowns of the maximal coordinates: ``3 n_nodes + 3 E``."""
+    return 3 * model.n_nodes + 3 * model.n_edges
+
+
+def n_ext(model: SpatialModel) -> int:
+    """Unknowns plus multipliers of the maximal-coordinate KKT system."""
+    return n_ext_primal(model) + 3 * model.n_edges + model.n_constraints
+
+
+def energy_scale(model: SpatialModel):
+    """``s = max(B / l)`` over the bending pairs (J): the unit of the scaled Lagrangian
+    (gradient-stopped: the equilibrium does not depend on it)."""
+    return jax.lax.stop_gradient(jnp.max(model.pair_B / model.pair_len))
+
+
+def _split(model, y):
+    Nn, E = model.n_nodes, model.n_edges
+    o1, o2, o3 = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
+    return y[:o1].reshape(Nn, 3), y[o1:o2].reshape(E, 3), y[o2:o3].reshape(E, 3), y[o3:]
+
+
+def closure(model: SpatialModel, X, q):
+    """``X[hi] - X[lo] - h d3(q)`` (E, 3) m: zero on every reduced configuration."""
+    d3 = directors(q)[2]
+    return X[ix(model.edge_hi)] - X[ix(model.edge_lo)] - model.h[:, None] * d3
+
+
+def ext_residual(y, model: SpatialModel):
+    """KKT residual of the scaled Lagrangian ``U / s + mu . closure + lambda . c`` in the
+    maximal coordinates ``y = (X, phi, mu, lambda)`` (module docstring)."""
+    X, phi, mu, lam = _split(model, y)
+    s = energy_scale(model)
+
+    def lagrangian(X, phi):
+        q = qmul(cayley(phi), model.q_ref)
+        return (energy_of(model, X, phi, q) / s + jnp.sum(mu * closure(model, X, q))
+                + jnp.dot(lam, constraints_of(model, X, q)))
+
+    gX, gphi = jax.grad(lagrangian, argnums=(0, 1))(X, phi)
+    q = qmul(cayley(phi), model.q_ref)
+    return jnp.concatenate([gX.ravel(), gphi.ravel(), closure(model, X, q).ravel(), constraints_of(model, X, q)])
+
+
+def to_extended(model: SpatialModel, x, lam, X):
+    """Maximal-coordinate vector from reduced unknowns ``x``, physical multipliers ``lam`` and
+    the nodes ``X`` they give (closure multipliers start at zero: the residual is linear in them)."""
+    phi = x[3 * model.n_rods:]
+    return jnp.concatenate([X.ravel(), phi, jnp.zeros(3 * model.n_edges, x.dtype), lam / energy_scale(model)])
+
+
+def from_extended(model: SpatialModel, y):
+    """``(x, lam, X, phi)``: reduced unknowns (rod starts and Cayley vectors), physical
+    multipliers, nodes (n_nodes, 3) and Cayley vectors (E, 3) of a maximal-coordinate vector."""
+    X, phi, _, lam = _split(model, y)
+    starts = np.asarray([k for k in range(model.n_nodes) if k == 0 or model.node_rod[k] != model.node_rod[k - 1]])
+    x = jnp.concatenate([X[starts].ravel(), phi.ravel()])
+    return x, lam * energy_scale(model), X, phi
+
+
+def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
+    """The :class:`~jaxdeploy.rods.sparse.Pattern` of :func:`ext_residual`'s Jacobian (module
+    docstring; cached per topology). A superset of the structural nonzeros at every state
+    (tested against the dense Jacobian on random scenes in ``tests/test_spatial_sparse.py``)."""
+    key = jax.tree_util.tree_structure(model)
+    if key in _CACHE:
+        return _CACHE[key]
+    Nn, E = model.n_nodes, model.n_edges
+    o_phi, o_mu, o_lam = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
+    n = o_lam + model.n_constraints
+    R, C = [], []
+
+    def block(rows, cols):
+        rows, cols = np.asarray(rows, np.int64).ravel(), np.asarray(cols, np.int64).ravel()
+        R.append(np.repeat(rows, cols.size))
+        C.append(np.tile(cols, rows.size))
+
+    def sym(rows, cols):
+        block(rows, cols)
+        block(cols, rows)
+
+    Xi = lambda k: 3 * np.asarray(k, np.int64)[..., None] + np.arange(3)  # noqa: E731
+    Pi = lambda e: o_phi + 3 * np.asarray(e, np.int64)[..., None] + np.arange(3)  # noqa: E731
+
+    # Hessian: a 3 x 3 block per edge; bending pairs between edges (vectorised by pair)
+    e = np.arange(E)
+    blk = Pi(e)  # (E, 3)
+    R.append(np.repeat(blk, 3, axis=1).ravel())
+    C.append(np.tile(blk, (1, 3)).ravel())
+    pa, pb = np.asarray(model.pair_a, np.int64), np.asarray(model.pair_b, np.int64)
+    both = (pa < E) & (pb < E)
+    A, B = Pi(pa[both]), Pi(pb[both])
+    for U, W in ((A, B), (B, A)):
+        R.append(np.repeat(U, 3, axis=1).ravel())
+        C.append(np.tile(W, (1, 3)).ravel())
+    # closure rows (component c of edge e): X[lo, c], X[hi, c], phi_e
+    lo, hi = np.asarray(model.edge_lo, np.int64), np.asarray(model.edge_hi, np.int64)
+    mu = (o_mu + 3 * e[:, None] + np.arange(3)).ravel()  # (3E,)
+    xcols = np.stack([Xi(lo), Xi(hi)], axis=-1).reshape(-1, 2)  # (3E, 2): same component
+    cols = np.concatenate([xcols, np.repeat(Pi(e), 3, axis=0)], axis=1)  # (3E, 5)
+    R.append(np.repeat(mu, 5))
+    C.append(cols.ravel())
+    R.append(cols.ravel())
+    C.append(np.repeat(mu, 5))
+    # model constraints, in constraints_of's order
+    row = o_lam
+    for k in model.fix_node:
+        sym([row], Xi(k))
+        row += 1
+    for a, b in zip(model.match_a, model.match_b):
+        for c in range(3):  # component c of X[a] - X[b]
+            sym([row + c], [3 * a + c, 3 * b + c])
+        row += 3
+    n_sh = len(model.share_a[0])
+    for j in range(n_sh):
+        edges = [v[j] for v in (*model.share_a, *model.share_b) if v[j] >= 0]
+        s = Pi(edges).ravel()
+        block(s, s)
+        sym([row + j, row + n_sh + j], s)
+    row += 2 * n_sh
+    for a, b in zip(model.rigid_a, model.rigid_b):
+        s = np.concatenate([Pi(a), Pi(b)])
+        block(s, s)
+        sym(row + np.arange(3), s)
+        row += 3
+    assert row == n, (row, n)
+    p = make_pattern(np.concatenate(R), np.concatenate(C), n, dense_row=n)
+    _CACHE[key] = p
+    return p
