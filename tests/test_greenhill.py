@@ -106,7 +106,8 @@ def test_the_torque_is_semi_tangential():
         return 2 * q[1:] / q[0]
 
     m = jax.jacfwd(gibbs_after)(jnp.zeros(3)).T @ M
-    np.testing.assert_allclose(np.asarray(m - M), np.asarray(0.5 * jnp.cross(phi, M)), atol=3e-4 * 0.03)
+    second = 0.2 * float(jnp.sum(phi**2)) * float(jnp.linalg.norm(M))  # O(theta^2) remainder
+    np.testing.assert_allclose(np.asarray(m - M), np.asarray(0.5 * jnp.cross(phi, M)), rtol=0, atol=second)
     # and not the axial (m = M) or the follower (m = M + phi x M) torque
     assert float(jnp.linalg.norm(m - M)) > 0.4 * float(jnp.linalg.norm(jnp.cross(phi, M)))
 
