@@ -119,6 +119,7 @@ def test_closed_form_limits():
     assert critical_torque(T) < 2 * B * math.sqrt((math.pi / L) ** 2 - T / B)
 
 
+@pytest.mark.slow
 def test_stability_verdict_brackets_the_critical_torque():
     """At 40 edges the discrete critical torque is 2.1 % above the closed form (module docstring):
     the verdict is stable 1 % below it and unstable 3 % above (the axial torque's value is 31 %
