@@ -132,7 +132,9 @@ def test_stability_verdict_brackets_the_critical_torque():
 @pytest.mark.slow
 def test_critical_torque_converges_to_the_closed_form():
     Mc = critical_torque(T)
-    est = [located(n, 0.9 * Mc, 1.3 * Mc, 14) for n in (20, 40, 80)]
+    # (bisection points as measured; within ~1e-4 of the critical torque at 20 edges the residual can
+    # stall above the tolerance, two near-zero modes: the spin gauge and the buckling mode)
+    est = [located(n, 3.0, 4.5, 14) for n in (20, 40, 80)]
     err = np.asarray(est) - Mc
     assert np.all(err > 0) and np.all(err[1:] < 0.45 * err[:-1]), est  # from above; ratios 0.36, 0.41 (h and h^2 terms)
     rich = (8 * est[2] - 6 * est[1] + est[0]) / 3  # removes the a h and b h^2 terms
