@@ -103,7 +103,7 @@ def test_implicit_adjoint_matches_optimistix_adjoint(frame, linear_solver):
         eq = S.solve(m, stability=False, adjoint=adjoint, linear_solver=linear_solver)
         return eq.nodes[-1, -1, 1]
 
-    g = {a: jax.grad(tip)(jnp.asarray(5e4), a) for a in ("optimistix", "implicit")}
+    g = {a: jax.jit(jax.grad(tip), static_argnums=1)(jnp.asarray(5e4), a) for a in ("optimistix", "implicit")}
     assert np.isfinite(float(g["implicit"])) and float(g["implicit"]) != 0.0
     np.testing.assert_allclose(g["implicit"], g["optimistix"], rtol=1e-9)
     with pytest.raises(ValueError, match="adjoint"):
