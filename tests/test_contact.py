@@ -310,6 +310,19 @@ def test_loop_with_contact_never_crosses(li):
 
 
 @pytest.mark.slow
+def test_a_crossed_loop_is_never_reported_converged():
+    """Where the homotopy ends crossed (l_i/l_o = 0.65 at 16 segments, the known failure above)
+    the row says so: ``crossed`` and not ``converged``; every row is consistent with its gap."""
+    from jaxdeploy.rods.scenes.loop import CROSSING_TOL, loop_sweep
+
+    rows = loop_sweep(0.65, [100.0, 1.0, 0.01], n_segments=16, contact_radius=1.75e-3)
+    for r in rows:
+        assert r["crossed"] == (r["min_gap_over_lo"] < -CROSSING_TOL)
+        assert not (r["crossed"] and r["converged"]), r
+    assert any(r["crossed"] for r in rows)  # the known failure is still there: update the docs when fixed
+
+
+@pytest.mark.slow
 def test_rod_scene_cli_reports_contact_forces(tmp_path, capsys):
     """A cantilever pushed onto the ground: the ground carries part of the tip load (a
     moment balance about the clamp bounds it by the load), nothing penetrates."""

@@ -57,7 +57,7 @@ def _loop(args) -> int:
         print(dump_json(with_schema("loop", rows)))
     else:
         for r in rows:
-            extra = (f"  gap/l_o = {r['min_gap_over_lo']:.3g}  in_contact={r['in_contact']}"
+            extra = (f"  gap/l_o = {r['min_gap_over_lo']:.3g}  in_contact={r['in_contact']}  crossed={r['crossed']}"
                      if "min_gap_over_lo" in r else "")
             print(f"B_o/B_i = {r['stiffness_ratio']:10.4g}  a/l_o = {r['amplitude_over_lo']:.5f}  "
                   f"chord/l_o = {r['chord_over_lo']:.5f}  converged={r['converged']}  stable={r['stable']}{extra}")
@@ -150,7 +150,7 @@ def register(subparsers) -> None:
     p.add_argument("--l-o", type=float, default=0.175, help="outer length, m")
     p.add_argument("--n-segments", type=int, default=32, help="segments per element (even)")
     p.add_argument("--contact", action="store_true",
-                   help="elements touch instead of crossing (rows gain min_gap_over_lo, in_contact, contact_force_n)")
+                   help="elements touch instead of crossing (rows gain min_gap_over_lo, in_contact, contact_force_n, crossed)")
     p.add_argument("--contact-radius", type=_positive_float, default=None,
                    help="tube (shell) radius for --contact, m (default 0.01 l_o)")
     p.add_argument("--plot", action="store_true", help="also write a figure to --out")

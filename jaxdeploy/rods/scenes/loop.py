@@ -204,6 +204,10 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
     return cat, sweep_models, sweep_y, all_ok
 
 
+#: ``min_gap_over_lo`` below ``-CROSSING_TOL``: the elements' tubes overlap (``crossed``).
+CROSSING_TOL = 1e-8
+
+
 def loop_sweep(
     li_over_lo, stiffness_ratios, l_o=0.175, n_segments=32, imperfection=1e-3, return_nodes=False, max_step_decades=0.5,
     contact_radius=None, contact_margin=None,
@@ -224,7 +228,8 @@ def loop_sweep(
     ``min_gap_over_lo`` (smallest centre-line distance between the two elements minus
     ``2 contact_radius``, over ``l_o``, outside the joints' neighbourhoods), ``in_contact``
     (a contact force between the two elements above ``1e-9 B_ref/L_ref^2``) and
-    ``contact_force_n`` (their total, N; each element's self-contact excluded) and
+    ``contact_force_n`` (their total, N; each element's self-contact excluded), ``crossed``
+    (``min_gap_over_lo < -CROSSING_TOL``: the tubes overlap; such a row is never ``converged``) and
     ``converged`` also requires a valid candidate list.
     """
     ratios = np.asarray(stiffness_ratios, float).reshape(-1)
@@ -259,7 +264,11 @@ def loop_sweep(
             row["min_gap_over_lo"] = element_gap(models[k], ys[k], "inner", "outer") / l_o
             row["in_contact"] = bool(f > 1e-9 * B_ref / L_ref**2)
             row["contact_force_n"] = float(f)
-            row["converged"] = row["converged"] and ok and rep["candidates_ok"]
+            # a state whose centre lines cross solves no contact problem (a node that passed
+            # through its segment satisfies the one-sided node-segment gap on the wrong side):
+            # it is never reported converged
+            row["crossed"] = bool(row["min_gap_over_lo"] < -CROSSING_TOL)
+            row["converged"] = row["converged"] and ok and rep["candidates_ok"] and not row["crossed"]
     if return_nodes:
         return out, np.asarray(eqs.nodes)[where]
     return out
