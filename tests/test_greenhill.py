@@ -45,9 +45,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
-from jaxdeploy.rods.spatial import TWIST_RATIO, Load3, Rod3, Support3, Torque3, assemble, solve3
+from jaxdeploy.rods.spatial import TWIST_RATIO, solve3
+from jaxdeploy.rods.spatial import greenhill
 from jaxdeploy.rods.spatial._frames import cayley, qmul
 
 B, L = 1.0, 1.0
@@ -56,28 +56,12 @@ T = 0.5 * math.pi**2 * B / L**2
 
 
 def critical_torque(T, B=B, L=L):
-    """Smallest ``M > 0`` of the semi-tangential Greenhill condition (module docstring)."""
-    def g(M):
-        k = M / (2 * B)
-        d = math.sqrt(k * k + T / B)
-        return (T / B) * L * d * math.sin(d * L) - 2 * k * k * (math.cos(k * L) - math.cos(d * L))
-
-    Ms = np.linspace(1e-3, 20 * B / L, 4000)
-    v = np.array([g(m) for m in Ms])
-    i = int(np.nonzero(v[:-1] * v[1:] < 0)[0][0])
-    return brentq(g, Ms[i], Ms[i + 1], xtol=1e-14)
+    return greenhill.critical_torque(T, B, L)
 
 
 def column(M, n):
     """``n`` edges; pinned bottom, roller top (free along z), load ``T``, torques ``-M``, ``+M``."""
-    h = L / n
-    u = brentq(lambda u: 2 * u * (1 + u * u) - M * h / C, 0.0, 10.0)  # C k3 sec^2(db/2) / h = M, k3 = 2 tan(db/2)
-    beta = 2 * math.atan(u) * np.arange(n)
-    pts = np.stack([np.zeros(n + 1), np.zeros(n + 1), np.linspace(0, L, n + 1)], axis=1)
-    rod = Rod3(pts, B, C=C, normal=np.stack([np.cos(beta), np.sin(beta), 0 * beta], axis=1))
-    sup = [Support3("pinned", 0, 0, np.zeros(3)), Support3("roller", 0, n, np.array([0, 0, L]), axis=np.array([0, 0, 1.0]))]
-    return assemble([rod], sup, loads=[Load3(0, n, np.array([0, 0, -T]))],
-                    torques=[Torque3(0, 0, np.array([0, 0, -M])), Torque3(0, n, np.array([0, 0, M]))], segments=1)
+    return greenhill.twisted_column(M, T, n, B, L, C)
 
 
 def stable(M, n):

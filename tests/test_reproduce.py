@@ -25,7 +25,8 @@ def test_registry_entries_and_missing_panels():
     assert len(keys) == len(set(keys))
     missing = {s.key: s.missing for s in SECTIONS if not s.available}
     assert missing == {}
-    assert {s.key: s.builder for s in SECTIONS if s.quick_skip} == {"fig4": "gridshells:fig4"}  # full run only
+    assert {s.key: s.builder for s in SECTIONS if s.quick_skip} == {"fig4": "gridshells:fig4",  # full run only
+                                                                      "greenhill": "closed_forms:greenhill"}
     for s in SECTIONS:
         if s.available:  # every builder resolves to a function of the package
             module, func = s.builder.split(":")

@@ -119,3 +119,54 @@ def elastica(ctx: Context) -> SectionOutput:
     write_csv(ctx, "elastica", {"end_slope_rad": slopes, "amplitude_over_L_solver": a_num,
                                 "amplitude_over_L_closed_form": a_cf}, out)
     return out
+
+
+def greenhill(ctx: Context) -> SectionOutput:
+    """Greenhill's torsional buckling of the spatial rod (``jaxdeploy.rods.spatial.greenhill``):
+    at ``T = pi^2 B / (2 L^2)`` the stability verdict of the spatial solve, bisected on the end
+    torque, against the semi-tangential closed form ``M L / B = 3.3907``; the discrete value
+    converges from above as ``a h + b h^2`` (the torque acts on the end edge)."""
+    import matplotlib.pyplot as plt
+
+    from jaxdeploy.rods.spatial import solve3
+    from jaxdeploy.rods.spatial.greenhill import critical_torque, twisted_column
+
+    out = SectionOutput()
+    T = 0.5 * np.pi**2
+    Mc = critical_torque(T)
+    sizes = ctx.pick((20, 40), (20, 40, 80))
+    verdicts = []
+
+    def stable(M, n):
+        eq = solve3(twisted_column(M, T, n), linear_solver="sparse", stability=True)
+        ok = bool(eq.converged)
+        verdicts.append(ok)
+        return ok and bool(eq.stable)
+
+    est = []
+    for n in sizes:
+        lo, hi = 3.0, 4.5
+        for _ in range(ctx.pick(10, 14)):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if stable(mid, n) else (lo, mid)
+        est.append(0.5 * (lo + hi))
+    est = np.asarray(est)
+    err = (est - Mc) / Mc
+    out.rows.append(check(
+        f"Greenhill: a twisted, compressed rod (T = pi^2 B / 2L^2) buckles at the semi-tangential critical torque "
+        f"M L / B = {Mc:.4f} (the classical axial-torque value 4.4429 is for a non-conservative torque)",
+        "Greenhill (1883); Ziegler, Principles of Structural Stability (1968); derivation in docs/theory/gridshells.md",
+        "M_c L / B from the stability verdict: " + ", ".join(f"{e:.4f} ({n} edges)" for e, n in zip(est, sizes)),
+        all(verdicts) and bool(np.all(err > 0)) and bool(np.all(np.diff(err) < 0)) and err[-1] < 0.03,
+        "from above, decreasing with refinement, within 3 % at the finest; every solve converged"))
+    fig, ax = plt.subplots(figsize=(5.0, 3.6))
+    ax.loglog(1.0 / np.asarray(sizes), err, "o-", color="tab:red", label="spatial rod, stability verdict")
+    ax.set_xlabel("edge length h / L")
+    ax.set_ylabel("relative error of M_c")
+    ax.set_title(f"Greenhill, semi-tangential torque: M_c L / B = {Mc:.4f}", fontsize=9)
+    ax.legend(fontsize=8)
+    save_figure(fig, ctx, "greenhill", out, "Greenhill's buckling: the critical end torque located by the "
+                "spatial solve's stability verdict converges to the semi-tangential closed form.")
+    write_csv(ctx, "greenhill", {"edges": np.asarray(sizes, float), "critical_torque_ML_over_B": est,
+                                 "closed_form": np.full(len(sizes), Mc)}, out)
+    return out
