@@ -34,6 +34,8 @@ from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E
 R = 0.25
 SCIPY_MAX_N = 3  # SLSQP's dense QP on ~10^3 variables runs for many minutes beyond this
 DENSE_MAX_N = 4  # the dense path: 0.9 s at N = 4, 11 s at N = 8
+DESIGN_MAX_N = 8  # the correction design's time per iteration is measured up to this N
+DESIGN_ITERATIONS = 5
 
 
 def _t(f, *a):
@@ -93,6 +95,14 @@ def main(Ns):
             dense = f"{dw:>14.3f}{dw / warm:>14.1f}"
         print(f"{N:<3}{n:>9}{n_ext(sh.model):>10}{first:>9.2f}{warm:>8.3f}{int(eq.steps):>7}{gt:>8.3f}{gt / warm:>12.2f}"
               f"{bool(eq.converged)!s:>11}{dense}", flush=True)
+        if N <= DESIGN_MAX_N:  # the correction design (jaxdeploy.design.gridshell): one value and gradient per iteration
+            from jaxdeploy.design.gridshell import correct_lengths
+
+            cr = correct_lengths(sh, net, s, iterations=DESIGN_ITERATIONS)
+            print(f"   correction design: {cr.seconds_per_iteration:.3f} s per iteration "
+                  f"({cr.seconds_per_iteration / warm:.2f} warm solves), RMS {cr.rms_distance_before * 1e3:.3f} -> "
+                  f"{cr.rms_distance_after * 1e3:.3f} mm in {cr.iterations} iterations, converged={cr.converged}",
+                  flush=True)
         if N <= SCIPY_MAX_N:
             st, ok, e = scipy_baseline(sh)
             print(f"   scipy SLSQP: {st:.2f} s = {st / warm:.1f} x the warm Newton solve (success={ok}, "
