@@ -64,7 +64,8 @@ def dump_json(obj: Any) -> str:
 
 
 def _refuse_constant(name):
-    raise ValueError(f"{name} is not allowed in strict JSON (use null for a missing value)")
+    raise ValueError(f"non-finite literal {name} is not allowed in strict JSON (numbers must be finite; "
+                     "use null for a missing value)")
 
 
 def loads_strict(text: str, what: str = "JSON") -> Any:
@@ -72,10 +73,8 @@ def loads_strict(text: str, what: str = "JSON") -> Any:
     ``ValueError`` naming ``what`` (e.g. the file)."""
     try:
         return json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as err:
+    except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
         raise ValueError(f"{what} is not valid JSON: {err}") from err
-    except ValueError as err:
-        raise ValueError(f"{what}: {err}") from err
 
 
 def _alive(pid: int) -> bool:

@@ -61,7 +61,7 @@ import math
 import os
 import re
 
-from jaxdeploy.jsonio import write_atomic
+from jaxdeploy.jsonio import load_json_file, loads_strict, write_atomic
 
 __all__ = ["DesignSpec", "load_spec", "parse_spec", "SPEC_FORMAT", "OBJECTIVE_KINDS", "FAMILIES"]
 
@@ -95,10 +95,6 @@ _UNITS = {
 
 
 # -- small validators ----------------------------------------------------------------------
-def _refuse_constant(name):
-    raise ValueError(f"non-finite literal {name} is not allowed in a design spec (JSON numbers must be finite)")
-
-
 def _check_keys(where, d, allowed, required=()):
     if not isinstance(d, dict):
         raise ValueError(f"{where} must be an object, got {d!r}")
@@ -276,19 +272,7 @@ def _tube(t):
 
 def load_spec(path) -> DesignSpec:
     """Read and validate a spec file (module docstring); relative paths are read from its folder."""
-    if not os.path.exists(path):
-        raise ValueError(f"design spec {str(path)!r} does not exist")
-    if os.path.isdir(path):
-        raise ValueError(f"design spec {str(path)!r} is a folder, not a JSON file")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"design spec {str(path)!r} cannot be read: {getattr(err, 'strerror', None) or err}") from err
-    try:
-        d = json.loads(text, parse_constant=_refuse_constant)
-    except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
-        raise ValueError(f"design spec {str(path)!r} is not valid JSON: {err}") from None
+    d = load_json_file(path, "design spec")
     return parse_spec(d, os.path.dirname(os.path.abspath(path)))
 
 
@@ -313,11 +297,8 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
     else:
         full = _path("spec.scene", d["scene"], base_dir)
         where = f"spec.scene {d['scene']!r}"
-        with open(full) as fh:
-            try:
-                raw = json.loads(fh.read(), parse_constant=_refuse_constant)
-            except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
-                raise ValueError(f"{where} is not valid JSON: {err}") from None
+        with open(full, encoding="utf-8") as fh:
+            raw = loads_strict(fh.read(), where)
         out["scene"] = full
     try:
         scene = Scene.from_dict(raw)
