@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 
 import numpy as np
 
 from jaxdeploy.design.params import DesignSpace
-from jaxdeploy.jsonio import write_atomic
+from jaxdeploy.jsonio import load_json_file, write_atomic
 
 __all__ = ["DesignResult"]
 
@@ -118,14 +117,7 @@ class DesignResult:
 
     @classmethod
     def load(cls, path) -> "DesignResult":
-        if not os.path.exists(path):
-            raise ValueError(f"result file {str(path)!r} does not exist")
-        with open(path) as fh:
-            try:
-                d = json.load(fh)
-            except json.JSONDecodeError as err:
-                raise ValueError(f"result file {str(path)!r} is not valid JSON: {err}") from err
-        return cls.from_dict(d)
+        return cls.from_dict(load_json_file(path, "result file"))
 
     def summary(self) -> str:
         vals = ", ".join(f"{k}={v:.6g}" for k, v in self.values.items())
