@@ -13,7 +13,8 @@ phase (host, between solves) and the contact constraints (traced) share one form
   (clamped parameters, the standard two-clamp algorithm, e.g. Ericson, *Real-Time Collision
   Detection*, 2005, sec. 5.1.9); parallel segments handled by fixing one parameter. In the
   plane, for segments that do not cross, it equals the smallest of the four endpoint-to-segment
-  distances; in space the closest points of skew segments may both be interior.
+  distances; in space the closest points of skew segments may both be interior
+  (:func:`segment_closest_parameters` gives them).
 * :func:`candidate_segment_pairs`: all pairs of segments (from a list of polylines) whose
   distance is below a threshold, by a uniform grid on segment bounding boxes (cell = the
   largest inflated box, each segment hashed by its box centre, neighbours in ``3^d`` cells):
@@ -27,7 +28,7 @@ import itertools
 
 import numpy as np
 
-__all__ = ["point_segment_distance", "segment_distance", "candidate_segment_pairs"]
+__all__ = ["point_segment_distance", "segment_distance", "segment_closest_parameters", "candidate_segment_pairs"]
 
 _TINY = 1e-300
 
@@ -42,6 +43,15 @@ def point_segment_distance(x, a, b, xp=np):
 
 def segment_distance(p0, p1, q0, q1, xp=np):
     """Distance between segments ``[p0, p1]`` and ``[q0, q1]`` (broadcast over ``(..., d)``)."""
+    s, t = segment_closest_parameters(p0, p1, q0, q1, xp)
+    w = p0 + s[..., None] * (p1 - p0) - q0 - t[..., None] * (q1 - q0)
+    return xp.sqrt(xp.sum(w * w, axis=-1) + _TINY)
+
+
+def segment_closest_parameters(p0, p1, q0, q1, xp=np):
+    """``(s, t)`` in ``[0, 1]``: the closest points ``p0 + s (p1 - p0)`` and ``q0 + t (q1 - q0)``
+    of two segments (the two-clamp algorithm of :func:`segment_distance`; ``s = 0`` first for
+    parallel segments)."""
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a = xp.sum(d1 * d1, axis=-1)
     e = xp.sum(d2 * d2, axis=-1)
@@ -57,9 +67,7 @@ def segment_distance(p0, p1, q0, q1, xp=np):
     # clamp t and recompute s for the clamped t
     t_c = xp.clip(t, 0.0, 1.0)
     s = xp.where(t != t_c, xp.clip((b * t_c - c) / a_, 0.0, 1.0), s)
-    t = t_c
-    w = p0 + s[..., None] * d1 - q0 - t[..., None] * d2
-    return xp.sqrt(xp.sum(w * w, axis=-1) + _TINY)
+    return s, t_c
 
 
 def candidate_segment_pairs(polylines, reach, allowed=None):

@@ -73,6 +73,15 @@ def _vec2(name, x):
     return _f(x)
 
 
+def _point(name, x):
+    """A point or direction of the plane (2 components) or of space (3: the 3D scene's)."""
+    V.finite(name, x)
+    a = np.asarray(x, float) if V.is_concrete(x) else None
+    if a is not None and a.shape not in ((2,), (3,)):
+        raise ValueError(f"{name} must have 2 components (planar scene) or 3 (3D scene), got {a.tolist()}")
+    return _f(x)
+
+
 def _frac(name, f):
     V.in_range(name, f, 0.0, 1.0)
     return float(f)
@@ -286,7 +295,8 @@ class Contact(eqx.Module):
     elements share, are not checked (the tubes are fused there).
     ``kind`` "plane": a rigid half-plane (ground, wall) through ``point`` (m) with outward
     ``normal`` (towards the free side, any length): every listed element keeps
-    ``normal_hat . (x - point) >= r``.
+    ``normal_hat . (x - point) >= r``. ``point`` and ``normal`` have 2 components in a planar
+    :class:`Scene`, 3 in a :class:`jaxdeploy.rods.scene3d.Scene3D` (one declaration type for both).
     """
 
     name: str = eqx.field(static=True)
@@ -317,8 +327,11 @@ class Contact(eqx.Module):
         if kind == "plane":
             if point is None or normal is None:
                 raise ValueError(f"contact {name!r} of kind 'plane' needs a point and a normal")
-            self.point = _vec2(f"contact {name!r} point", point)
-            self.normal = _vec2(f"contact {name!r} normal", normal)
+            self.point = _point(f"contact {name!r} point", point)
+            self.normal = _point(f"contact {name!r} normal", normal)
+            if np.shape(self.point) != np.shape(self.normal):
+                raise ValueError(f"contact {name!r} point and normal must have the same number of components, "
+                                 f"got {np.shape(self.point)[0]} and {np.shape(self.normal)[0]}")
             nn = np.asarray(normal, float) if V.is_concrete(normal) else None
             if nn is not None and not np.linalg.norm(nn) > 0:
                 raise ValueError(f"contact {name!r} normal must be a non-zero vector, got {nn.tolist()}")
@@ -557,6 +570,9 @@ def _check_scene(s: Scene) -> None:
     for x in s.torques:
         ref(f"torque {x.name!r}", x.element)
     for c in s.contact:
+        if c.kind == "plane" and np.shape(c.point) != (2,):
+            raise ValueError(f"contact {c.name!r} point must be a pair (x, y) in a planar scene, got "
+                             f"{np.shape(c.point)[0]} components")
         for e in (c.elements if c.elements is not None else tuple(names)):
             el = s.elements[ref(f"contact {c.name!r}", e)]
             if el.radius is None and c.radius is None:

@@ -8,7 +8,11 @@ Conventions (SI units; see :mod:`jaxdeploy.rods.scene` for the planar counterpar
   element's ``supply`` and stiffness ``law`` (``B = law(P)``, twist ``C = (2/3) B``,
   ``docs/theory/gridshells.md#spatial-rods``). ``normal``: layout hint for the material ``d1``; ``curvature``:
   natural Darboux vector (3,) in material components (1/m; None: not compiled); ``weight``
-  (N/m, along -z; None: no gravity compiled).
+  (N/m, along -z; None: no gravity compiled); ``radius`` (m): contact radius (the shell radius
+  ``R_s``), used only by a declared contact.
+* Contact (only if listed: ``contact``): :class:`jaxdeploy.rods.scene.Contact` items, the planar
+  scene's declaration with 3-vector ``point`` / ``normal`` for planes
+  (``docs/theory/contact.md#spatial``).
 * A point of an element is ``(element name, node)``, ``node`` the index of a layout point.
 * Joints: ``"ball"`` (positions coincide), ``"scissor"`` (two members: positions coincide and
   the two rods share the joint's normal; only the crossing angle is free), ``"rigid"``
@@ -30,11 +34,12 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import load_json_file, write_atomic
-from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, SpatialModel, Support3, assemble
-from jaxdeploy.rods.scene import sections_from_dict
+from jaxdeploy.rods.scene import Contact, sections_from_dict
+from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, assemble, with_contact
 from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_to_dict
 
-__all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d"]
+__all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d",
+           "contact_items"]
 
 JOINT_KINDS = ("ball", "scissor", "rigid")
 SUPPORT_KINDS = ("clamped", "pinned", "roller")
@@ -79,8 +84,10 @@ class Element3(eqx.Module):
     normal: np.ndarray
     curvature: np.ndarray | None
     weight: float | None
+    radius: float | None
 
-    def __init__(self, name, points, supply, law, lengths=None, normal=(0.0, 0.0, 1.0), curvature=None, weight=None):
+    def __init__(self, name, points, supply, law, lengths=None, normal=(0.0, 0.0, 1.0), curvature=None, weight=None,
+                 radius=None):
         self.name = _name("Element3.name", name)
         V.finite(f"element {name!r} points", points)
         P = np.asarray(points, float)
@@ -107,6 +114,10 @@ class Element3(eqx.Module):
             V.nonnegative(f"element {name!r} weight", weight)
             weight = float(weight)
         self.weight = weight
+        if radius is not None:
+            V.positive(f"element {name!r} radius", radius)
+            radius = float(radius)
+        self.radius = radius
 
 
 class Supply3(eqx.Module):
@@ -180,11 +191,12 @@ class LoadSpec3(eqx.Module):
 
 
 _FIELDS = {
-    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight")),
+    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight", "radius")),
     "supplies": (Supply3, ("name", "pressure"), ()),
     "joints": (JointSpec3, ("name", "kind", "members"), ()),
     "supports": (SupportSpec3, ("name", "kind", "element", "node", "position"), ("tangent", "normal", "axis")),
     "loads": (LoadSpec3, ("name", "element", "node", "force"), ()),
+    "contact": (Contact, ("name", "kind"), ("elements", "radius", "point", "normal", "exclusion")),
 }
 
 
@@ -196,10 +208,12 @@ class Scene3D(eqx.Module):
     joints: tuple
     supports: tuple
     loads: tuple
+    contact: tuple
 
-    def __init__(self, elements, supplies, joints=(), supports=(), loads=()):
+    def __init__(self, elements, supplies, joints=(), supports=(), loads=(), contact=()):
         self.elements, self.supplies = tuple(elements), tuple(supplies)
         self.joints, self.supports, self.loads = tuple(joints), tuple(supports), tuple(loads)
+        self.contact = tuple(contact)
         _check(self)
 
     def to_dict(self) -> dict:
@@ -208,7 +222,7 @@ class Scene3D(eqx.Module):
         for e in self.elements:
             d = {"name": e.name, "points": fl(e.points), "supply": e.supply, "law": law_to_dict(e.law),
                  "normal": fl(e.normal)}
-            for k in ("lengths", "curvature", "weight"):
+            for k in ("lengths", "curvature", "weight", "radius"):
                 if getattr(e, k) is not None:
                     d[k] = fl(getattr(e, k))
             els.append(d)
@@ -219,7 +233,7 @@ class Scene3D(eqx.Module):
                 if getattr(s, k) is not None:
                     d[k] = fl(getattr(s, k))
             sup.append(d)
-        return {
+        out = {
             "elements": els,
             "supplies": [{"name": s.name, "pressure": s.pressure} for s in self.supplies],
             "joints": [{"name": j.name, "kind": j.kind, "members": [list(m) for m in j.members]} for j in self.joints],
@@ -227,6 +241,13 @@ class Scene3D(eqx.Module):
             "loads": [{"name": ld.name, "element": ld.element, "node": ld.node, "force": fl(ld.force)}
                       for ld in self.loads],
         }
+        if self.contact:  # written only when declared (the planar scene's rule)
+            out["contact"] = [{"name": c.name, "kind": c.kind, "exclusion": c.exclusion,
+                               **({"elements": list(c.elements)} if c.elements is not None else {}),
+                               **({"radius": float(c.radius)} if c.radius is not None else {}),
+                               **({"point": fl(c.point), "normal": fl(c.normal)} if c.kind == "plane" else {})}
+                              for c in self.contact]
+        return out
 
     def save(self, path) -> None:
         """Write the scene as strict JSON to ``path`` (atomically)."""
@@ -245,7 +266,7 @@ class Scene3D(eqx.Module):
 
 def _check(s: Scene3D) -> None:
     for label, items in (("element", s.elements), ("supply", s.supplies), ("joint", s.joints),
-                         ("support", s.supports), ("load", s.loads)):
+                         ("support", s.supports), ("load", s.loads), ("contact", s.contact)):
         names = [it.name for it in items]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
@@ -272,6 +293,18 @@ def _check(s: Scene3D) -> None:
         ref(f"support {p.name!r}", p.element, p.node)
     for ld in s.loads:
         ref(f"load {ld.name!r}", ld.element, ld.node)
+    for c in s.contact:
+        if not isinstance(c, Contact):
+            raise ValueError(f"contact items must be Contact declarations, got {c!r}")
+        if c.kind == "plane" and np.shape(c.point) != (3,):
+            raise ValueError(f"contact {c.name!r} point must be a 3-vector (x, y, z) in a 3D scene, got "
+                             f"{np.asarray(c.point).tolist()}")
+        for e in (c.elements if c.elements is not None else tuple(els)):
+            if e not in els:
+                raise ValueError(f"contact {c.name!r} refers to unknown element {e!r}; elements are {sorted(els)}")
+            if els[e].radius is None and c.radius is None:
+                raise ValueError(f"contact {c.name!r} needs a radius for element {e!r}: give the element a radius "
+                                 "(its shell radius R_s, m) or the contact a default radius")
     # every connected group needs a support
     parent = {n: n for n in els}
 
@@ -291,8 +324,27 @@ def _check(s: Scene3D) -> None:
         raise ValueError(f"elements {free} belong to a group with no support: add a support or a joint")
 
 
-def assemble_scene3d(scene: Scene3D, segments: int = 4) -> SpatialModel:
-    """The :class:`SpatialModel` of ``scene`` with ``segments`` edges per sub-element."""
+def contact_items(scene: Scene3D) -> tuple:
+    """The scene's contact declarations in index form (:class:`~jaxdeploy.rods.spatial.ContactItem3`)."""
+    idx = {e.name: i for i, e in enumerate(scene.elements)}
+    out = []
+    for c in scene.contact:
+        names = c.elements if c.elements is not None else tuple(e.name for e in scene.elements)
+        rods = tuple(idx[n] for n in names)
+        radii = tuple(float(scene.elements[r].radius if scene.elements[r].radius is not None else c.radius)
+                      for r in rods)
+        pt = None if c.point is None else tuple(float(v) for v in np.asarray(c.point))
+        nr = None if c.normal is None else tuple(float(v) for v in np.asarray(c.normal))
+        out.append(ContactItem3(c.name, c.kind, rods, radii, pt, nr, float(c.exclusion)))
+    return tuple(out)
+
+
+def assemble_scene3d(scene: Scene3D, segments: int = 4, *, contact_shapes=None, contact_margin=None) -> SpatialModel:
+    """The :class:`SpatialModel` of ``scene`` with ``segments`` edges per sub-element. A
+    declared ``contact`` is compiled with candidates from ``contact_shapes`` (node arrays
+    ``(n_nodes, 3)`` m; default the layout) within ``contact_margin`` (m; default a tenth of
+    the mean element length); without one there are no contact rows
+    (:func:`jaxdeploy.rods.spatial.with_contact`, ``docs/theory/contact.md``)."""
     if not isinstance(scene, Scene3D):
         raise ValueError(f"scene must be a Scene3D, got {scene!r}")
     idx = {e.name: i for i, e in enumerate(scene.elements)}
@@ -307,4 +359,10 @@ def assemble_scene3d(scene: Scene3D, segments: int = 4) -> SpatialModel:
            for p in scene.supports]
     jts = [Joint3(j.kind, tuple((idx[el], node) for el, node in j.members)) for j in scene.joints]
     lds = [Load3(idx[ld.element], ld.node, ld.force) for ld in scene.loads]
-    return assemble(rods, sup, jts, lds, segments=segments)
+    model = assemble(rods, sup, jts, lds, segments=segments)
+    if scene.contact:
+        return with_contact(model, contact_items(scene), [e.name for e in scene.elements], contact_shapes,
+                            contact_margin)
+    if contact_shapes is not None or contact_margin is not None:
+        raise ValueError("contact_shapes/contact_margin given, but the scene declares no contact")
+    return model

@@ -5,9 +5,12 @@ pinned / roller supports, dead point loads, optional gravity and natural curvatu
 
 ``_frames``: quaternions and the discrete Darboux vector; ``_model``: unknowns, energies and
 constraints over index arrays; ``_assemble``: index-based specifications -> model;
-``_solve``: KKT Newton (optimistix, lineax), stability, implicit gradients.
+``_solve``: KKT Newton (optimistix, lineax), stability, implicit gradients; ``_contact``: declared
+frictionless contact (candidates, node-segment / segment-segment / node-plane gaps, report).
 """
 
+from jaxdeploy.rods.spatial._contact import (ContactItem3, ContactSet3, SegmentCandidate, contact_gaps3,
+                                             contact_report3, refresh_contact3, with_contact)
 from jaxdeploy.rods.spatial._assemble import TWIST_RATIO, Joint3, Load3, Rod3, Support3, Torque3, assemble, initial_guess
 from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, frame_from_tangent, qmul, qrotate
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, constraints_of, energy, energy_of,
@@ -20,4 +23,6 @@ __all__ = [
     "SpatialModel", "axial_strain", "constraints", "constraints_of", "energy", "energy_of", "frames", "nodes",
     "torque_energy",
     "Equilibrium3", "kkt_residual", "solve3", "stability3",
+    "ContactItem3", "ContactSet3", "SegmentCandidate", "contact_gaps3", "contact_report3", "refresh_contact3",
+    "with_contact",
 ]

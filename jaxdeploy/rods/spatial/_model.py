@@ -21,7 +21,9 @@ Constraints ``c(x) = 0`` (Lagrange multipliers in the solve): fixed node compone
 scissor and rigid joints), shared normals (scissor: ``d1_A . t_B = d1_B . t_A = 0`` with the
 node's mean tangent ``t`` and mean ``d1`` over its two edges, so both rods' ``d1`` lie along
 the common normal ``t_A x t_B``) and a fixed relative frame (rigid joint: the Darboux
-vector between the two rods' edges keeps its layout value).
+vector between the two rods' edges keeps its layout value). Declared contact (``contact``, a
+``ContactSet3``) adds inequalities ``g(X) <= 0`` on the node positions
+(:mod:`jaxdeploy.rods.spatial._contact`, ``docs/theory/contact.md``).
 """
 
 from __future__ import annotations
@@ -82,6 +84,8 @@ class SpatialModel(eqx.Module):
     rigid_a: tuple = eqx.field(static=True, default=None)
     rigid_b: tuple = eqx.field(static=True, default=None)
     rigid_k: jnp.ndarray | None = None
+    # declared contact (a ContactSet3, jaxdeploy.rods.spatial._contact; None: not compiled)
+    contact: object | None = None
 
     @property
     def n_x(self) -> int:
@@ -103,7 +107,14 @@ class SpatialModel(eqx.Module):
             out.append("point_loads")
         if len(self.torque_edge):
             out.append("end_torques")
+        if self.contact is not None:
+            out.append("contact")
         return tuple(out)
+
+    @property
+    def n_contacts(self) -> int:
+        """Contact candidates (inequality rows; 0 without a declared contact)."""
+        return 0 if self.contact is None else self.contact.n
 
     @property
     def n_nodes(self) -> int:

@@ -15,7 +15,9 @@
   Float64 only. Stability from the inertia of the KKT factorisation (no eigenvalue) above
   ``DENSE_STABILITY_MAX`` reduced unknowns (no eigenvalue, ``min_eigenvalue`` NaN), from the dense reduced Hessian below.
 * ``"auto"`` (default): sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS` reduced unknowns plus
-  multipliers on, in float64.
+  multipliers on, in float64; dense for a model with a declared contact (its smoothed
+  Fischer-Burmeister rows, :mod:`jaxdeploy.rods.spatial._contact`, are assembled on the dense
+  path only so far; ``"sparse"`` with contact is refused).
 
 Both paths give the same equilibrium and gradients to round-off (``tests/test_spatial_sparse.py``).
 Measured costs: ``benchmarks/RESULTS_gridshell.md``.
@@ -33,6 +35,7 @@ import optimistix as optx
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, KLU_MAX_UNKNOWNS, DampedNewton
 from jaxdeploy.rods.sparse import SparseKLU, inertia_verdict, sparse_jacobian_values
+from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._assemble import initial_guess
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, edge_strain, energy, energy_of,
@@ -45,16 +48,28 @@ __all__ = ["Equilibrium3", "kkt_residual", "solve3", "stability3", "AUTO_SPARSE_
 AUTO_SPARSE_MIN_UNKNOWNS = 150
 
 
-def lagrangian(x, lam, model):
-    return energy(x, model) + jnp.dot(lam, constraints(x, model))
+def lagrangian(x, lam, model, mu=None):
+    """``U + lambda . c`` (J), plus the contact term ``(B_ref / L_ref) mu . g / L_ref`` when declared."""
+    out = energy(x, model) + jnp.dot(lam, constraints(x, model))
+    if model.contact is not None:
+        out = out + C.contact_lagrangian(model, nodes(model, x), mu)
+    return out
+
+
+def _split(model, y):
+    nx, m = model.n_x, model.n_constraints
+    return y[:nx], y[nx:nx + m], y[nx + m:]
 
 
 def kkt_residual(y, model: SpatialModel):
-    """``(dL/dx, c(x))`` for ``y = (x, lambda)``."""
-    nx = model.n_x
-    x, lam = y[:nx], y[nx:]
-    g = jax.grad(lagrangian)(x, lam, model)
-    return jnp.concatenate([g, constraints(x, model)])
+    """``(dL/dx, c(x))`` for ``y = (x, lambda)``; with a declared contact ``y = (x, lambda, mu)``
+    (``mu`` dimensionless, ``force / F_ref``) and the Fischer-Burmeister rows appended."""
+    x, lam, mu = _split(model, y)
+    g = jax.grad(lagrangian)(x, lam, model, mu)
+    parts = [g, constraints(x, model)]
+    if model.contact is not None:
+        parts.append(C.contact_fb_rows(model, nodes(model, x), mu))
+    return jnp.concatenate(parts)
 
 
 class Equilibrium3(eqx.Module):
@@ -62,7 +77,8 @@ class Equilibrium3(eqx.Module):
     (of the model's constraints, physical units), ``nodes`` (n, 3) m, ``frames`` (E, 4),
     ``energy`` J; ``result``: a :class:`jaxdeploy.results.RESULTS` member (``successful``; or
     the Newton iteration's failure such as ``max_steps_reached`` or ``singular``,
-    ``residual_too_large``, ``nonfinite``), ``converged`` derived from it; ``residual``
+    ``residual_too_large``, ``nonfinite``), ``converged`` derived from it; ``contact_forces``
+    (N, one per contact candidate; None without a declared contact); ``residual``
     (max-norm of the KKT residual: in J per unit of the unknowns on the dense path,
     dimensionless (scaled by ``max B / l``) on the sparse path), ``steps`` (Newton plus any
     fallback steps), ``max_axial_strain``; when asked ``stable`` and ``min_eigenvalue`` (of the
@@ -80,6 +96,7 @@ class Equilibrium3(eqx.Module):
     max_axial_strain: jnp.ndarray
     stable: jnp.ndarray | None = None
     min_eigenvalue: jnp.ndarray | None = None
+    contact_forces: jnp.ndarray | None = None  # (n_contacts,) N, with a declared contact
 
     @property
     def converged(self) -> jnp.ndarray:
@@ -107,6 +124,33 @@ def stability3(model: SpatialModel, x, lam, tol=1e-8):
     return lo > -tol * scale, lo
 
 
+def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
+    """``(stable, min_eigenvalue)`` with a declared contact: the Hessian of the Lagrangian
+    (contact term included) on the null space of the equalities and the *touching* contacts
+    (``g > -1e-8 L_ref`` or ``mu > 1e-8``). Touching node-segment gaps are redundant (line
+    contact, a shared closest point), so the null space comes from an SVD with a rank
+    tolerance (``1e-8`` of the largest singular value) rather than a QR; the range directions
+    are shifted far above the spectrum so that the smallest eigenvalue is the null space's."""
+    H = jax.hessian(lagrangian)(x, lam, model, mu)
+    X = lambda z: nodes(model, z)  # noqa: E731
+    Jc = jax.jacfwd(constraints)(x, model)
+    Jg = jax.jacfwd(lambda z: C.contact_gaps3(model, X(z)))(x)
+    L, _ = C.contact_scales(model)
+    act = (C.contact_gaps3(model, X(x)) > -1e-8 * L) | (mu > 1e-8)
+    J = jnp.concatenate([Jc, jnp.where(act[:, None], Jg / L, 0.0)])
+    n = x.shape[0]
+    _, sv, vt = jnp.linalg.svd(J, full_matrices=True)
+    rank_tol = 1e-8 * jnp.maximum(jnp.max(sv, initial=0.0), 1e-300)
+    null = jnp.concatenate([sv <= rank_tol, jnp.ones(max(0, n - sv.shape[0]), bool)])[:n]
+    Hv = vt @ H @ vt.T
+    w = null.astype(H.dtype)
+    Hn = w[:, None] * Hv * w[None, :]
+    scale = jnp.max(jnp.abs(Hn))
+    ev = jnp.linalg.eigvalsh(0.5 * (Hn + Hn.T) + (1.0 - w) * (10.0 * scale + 1.0) * jnp.eye(n, dtype=H.dtype))
+    lo = ev[0]
+    return lo > -tol * jnp.maximum(scale, 1e-300), lo
+
+
 @eqx.filter_jit
 def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
     sol = optx.root_find(
@@ -127,8 +171,7 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
 
     y, lm_ok, lm_steps = jax.lax.cond(newton_ok, lambda _: (sol.value, jnp.array(True), sol.stats["num_steps"] * 0),
                                       fallback, None)
-    nx = model.n_x
-    x, lam = y[:nx], y[nx:]
+    x, lam, mu = _split(model, y)
     r = kkt_residual(y, model)
     res = jnp.max(jnp.abs(r)) if r.size else jnp.zeros(())
     q = frames(model, x)
@@ -139,11 +182,17 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
     result = where(jnp.all(jnp.isfinite(y)) & jnp.isfinite(res), result, RESULTS.nonfinite)
     stable = lo = None
     if stability:
-        stable, lo = stability3(model, jax.lax.stop_gradient(x), jax.lax.stop_gradient(lam))
+        sg = jax.lax.stop_gradient
+        if model.contact is None:
+            stable, lo = stability3(model, sg(x), sg(lam))
+        else:
+            stable, lo = stability3_contact(model, sg(x), sg(lam), sg(mu))
         stable = stable & is_successful(result)
+    forces = None if model.contact is None else mu * C.contact_scales(model)[1]
     return Equilibrium3(x=x, multipliers=lam, nodes=nodes(model, x, q), frames=q, energy=energy(x, model),
                         result=result, residual=res, steps=sol.stats["num_steps"] + lm_steps,
-                        max_axial_strain=axial_strain(model, x), stable=stable, min_eigenvalue=lo)
+                        max_axial_strain=axial_strain(model, x), stable=stable, min_eigenvalue=lo,
+                        contact_forces=forces)
 
 
 #: Diagonal regularisation of the sparse Newton matrix (scaled units; + on the primal rows, -
@@ -216,12 +265,21 @@ def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps
     if guess is None:
         guess = initial_guess(model)
     if isinstance(guess, Equilibrium3):
-        guess = (guess.x, guess.multipliers)
-    x0, lam0 = guess if isinstance(guess, tuple) else (guess, jnp.zeros(model.n_constraints, guess.dtype))
-    x0, lam0 = jnp.asarray(x0), jnp.asarray(lam0)
-    if x0.shape != (model.n_x,) or lam0.shape != (model.n_constraints,):
-        raise ValueError(f"guess must hold x of shape ({model.n_x},) and multipliers of shape "
-                         f"({model.n_constraints},), got {x0.shape} and {lam0.shape}")
+        mu = None if guess.contact_forces is None or model.contact is None else \
+            guess.contact_forces / C.contact_scales(model)[1]
+        guess = (guess.x, guess.multipliers) if mu is None else (guess.x, guess.multipliers, mu)
+    if not isinstance(guess, tuple):
+        guess = (guess,)
+    if not 1 <= len(guess) <= 3:
+        raise ValueError(f"guess must be x, (x, multipliers) or (x, multipliers, contact multipliers), "
+                         f"got a tuple of {len(guess)}")
+    x0 = jnp.asarray(guess[0])
+    lam0 = jnp.asarray(guess[1]) if len(guess) > 1 else jnp.zeros(model.n_constraints, x0.dtype)
+    mu0 = jnp.asarray(guess[2]) if len(guess) > 2 else jnp.zeros(model.n_contacts, x0.dtype)
+    if x0.shape != (model.n_x,) or lam0.shape != (model.n_constraints,) or mu0.shape != (model.n_contacts,):
+        raise ValueError(f"guess must hold x of shape ({model.n_x},), multipliers of shape "
+                         f"({model.n_constraints},) and contact multipliers of shape ({model.n_contacts},), "
+                         f"got {x0.shape}, {lam0.shape} and {mu0.shape}")
     f64 = jnp.dtype(x0.dtype) == jnp.float64
     if isinstance(linear_solver, str):
         if linear_solver not in _LINEAR_SOLVERS:
@@ -230,10 +288,13 @@ def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps
             raise ValueError(f"linear_solver='sparse' needs float64 (KLU is double precision), got dtype {x0.dtype}")
         if linear_solver == "auto":
             big = model.n_x + model.n_constraints >= AUTO_SPARSE_MIN_UNKNOWNS
-            linear_solver = "sparse" if (f64 and big) else "dense"
+            linear_solver = "sparse" if (f64 and big and model.contact is None) else "dense"
+        if linear_solver == "sparse" and model.contact is not None:
+            raise ValueError("linear_solver='sparse' does not assemble contact rows yet; a model with a declared "
+                             "contact solves on the dense path (linear_solver='dense', 'auto' or a lineax solver)")
     if linear_solver == "sparse":
         y0 = S.to_extended(model, x0, lam0, nodes(model, x0))
         return _solve_sparse(model, y0, rtol, atol, max_steps, stability)
     if linear_solver == "dense":
         linear_solver = lx.LU()
-    return _solve(model, jnp.concatenate([x0, lam0]), rtol, atol, max_steps, linear_solver, stability)
+    return _solve(model, jnp.concatenate([x0, lam0, mu0]), rtol, atol, max_steps, linear_solver, stability)
