@@ -73,7 +73,7 @@ def _vec2(name, x):
     return _f(x)
 
 
-def _point(name, x):
+def _vec23(name, x):
     """A point or direction of the plane (2 components) or of space (3: the 3D scene's)."""
     V.finite(name, x)
     a = np.asarray(x, float) if V.is_concrete(x) else None
@@ -327,8 +327,8 @@ class Contact(eqx.Module):
         if kind == "plane":
             if point is None or normal is None:
                 raise ValueError(f"contact {name!r} of kind 'plane' needs a point and a normal")
-            self.point = _point(f"contact {name!r} point", point)
-            self.normal = _point(f"contact {name!r} normal", normal)
+            self.point = _vec23(f"contact {name!r} point", point)
+            self.normal = _vec23(f"contact {name!r} normal", normal)
             if np.shape(self.point) != np.shape(self.normal):
                 raise ValueError(f"contact {name!r} point and normal must have the same number of components, "
                                  f"got {np.shape(self.point)[0]} and {np.shape(self.normal)[0]}")

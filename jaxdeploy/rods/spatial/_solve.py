@@ -151,8 +151,20 @@ def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
     return lo > -tol * jnp.maximum(scale, 1e-300), lo
 
 
+def _contact_root(model, y0, rtol, atol, max_steps, linear_solver):
+    """With a declared contact: the planar solver's :class:`~jaxdeploy.rods.solve.DampedNewton`
+    (full Newton steps, then a line-searched restart; the complementarity's kinks make undamped
+    steps overshoot), its implicit adjoint through the same linear solver (``SVD`` for scenes
+    with exact symmetries)."""
+    ls = None if isinstance(linear_solver, lx.LU) else linear_solver
+    return optx.root_find(kkt_residual, DampedNewton(rtol, atol, linear_solver=ls), y0, args=model,
+                          max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=linear_solver))
+
+
 @eqx.filter_jit
 def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
+    if model.contact is not None:
+        return _finish(model, _contact_root(model, y0, rtol, atol, max_steps, linear_solver), rtol, atol, stability)
     sol = optx.root_find(
         kkt_residual, optx.Newton(rtol=rtol, atol=atol, linear_solver=linear_solver), y0, args=model,
         max_steps=max_steps, throw=False,
@@ -171,6 +183,16 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
 
     y, lm_ok, lm_steps = jax.lax.cond(newton_ok, lambda _: (sol.value, jnp.array(True), sol.stats["num_steps"] * 0),
                                       fallback, None)
+    return _finish(model, sol, rtol, atol, stability, y, lm_ok, lm_steps, newton_ok)
+
+
+def _finish(model, sol, rtol, atol, stability, y=None, lm_ok=None, lm_steps=0, newton_ok=None):
+    """The :class:`Equilibrium3` of a root find (``y``, ``lm_ok``, ``newton_ok``: the dense
+    path's Levenberg-Marquardt fallback, when it ran)."""
+    if y is None:
+        y = sol.value
+        newton_ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(y))
+        lm_ok = jnp.asarray(False)
     x, lam, mu = _split(model, y)
     r = kkt_residual(y, model)
     res = jnp.max(jnp.abs(r)) if r.size else jnp.zeros(())
