@@ -12,6 +12,13 @@ Scenes (``docs/theory/contact.md``):
   neighbours) against the same comb without it. Reported: candidates, unknowns, the host broad
   phase (``assemble``), the warm solve from the layout (sparse), and the compile time.
 
+- 3D rods (``jaxdeploy.rods.spatial``, dense path): two perpendicular cantilevers ``L = 1 m``,
+  ``B = 1 N m^2``, crossing at mid-span with a centre-line gap of ``1e-3 m`` beyond
+  ``r_a + r_b`` (``r = 0.01 m``), the upper tip loaded by ``0.05 N`` (five times the load that
+  closes the gap; ``tests/test_contact3d.py``), 15 edges each; with the declared contact
+  against the same scene without it: one solve from the layout, stability off
+  (``--spatial-only`` reruns just this section and rewrites it in the results file).
+
 Times are CPU seconds (``time.process_time``) of the fastest of ``--repeat`` calls on a shared
 2-core machine (loaded: ratios within one run are what to read). Run:
 ``python benchmarks/bench_contact.py [--quick]``; writes ``benchmarks/RESULTS_contact.md``.
@@ -128,11 +135,62 @@ def comb_rows(Ms, n, repeat):
     return rows
 
 
+def crossing_scene3d(contact, F=0.05, r=0.01, gap=1e-3, k=5):
+    from jaxdeploy.rods.scene3d import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3
+
+    xs = np.linspace(0.0, 1.0, k + 1)
+    U = np.stack([xs, 0 * xs, 0 * xs + 2 * r + gap], 1)
+    D = np.stack([0 * xs + 0.5, xs - 0.5, 0 * xs], 1)
+    return Scene3D([Element3("upper", U, "p", ConstantStiffness(1.0), radius=r),
+                    Element3("lower", D, "p", ConstantStiffness(1.0), radius=r)], [Supply3("p", 0.0)], [],
+                   [SupportSpec3("cu", "clamped", "upper", 0, U[0], tangent=(1, 0, 0)),
+                    SupportSpec3("cd", "clamped", "lower", 0, D[0], tangent=(0, 1, 0))],
+                   [LoadSpec3("F", "upper", k, (0, 0, -F))], [Contact("touch", "elements")] if contact else [])
+
+
+def spatial_rows(repeat, segments=3):
+    from jaxdeploy.rods.scene3d import assemble_scene3d
+    from jaxdeploy.rods.spatial import contact_report3, solve3
+
+    rows = []
+    for contact in (False, True):
+        m = assemble_scene3d(crossing_scene3d(contact), segments)
+        fn = lambda: solve3(m, linear_solver="dense").x  # noqa: E731
+        comp = _compile_time(fn)
+        t = _best(fn, repeat)
+        eq = solve3(m, linear_solver="dense")
+        force = contact_report3(m, eq)["total_force_n"] if contact else 0.0
+        rows.append(("with" if contact else "without", m.n_contacts, m.n_x + m.n_constraints + m.n_contacts,
+                     int(eq.steps), bool(eq.converged), force, t, comp))
+        print(rows[-1], flush=True)
+    return rows
+
+
+def spatial_lines(rows, segments=3):
+    lines = [f"## 3D rods: two crossing cantilevers, {5 * segments} edges each (dense): contact against none", "",
+             "| contact | candidates | unknowns | Newton steps | converged | contact force | solve | compile |",
+             "|---|---:|---:|---:|---|---:|---:|---:|"]
+    for c, nc, ny, it, conv, f, t, comp in rows:
+        lines.append(f"| {c} | {nc} | {ny} | {it} | {conv} | {f:.4g} N | {t * 1e3:.3g} ms | {comp:.3g} s |")
+    return lines
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--spatial-only", action="store_true")
     args = ap.parse_args()
+    out = ROOT / "benchmarks" / "RESULTS_contact.md"
+    if args.spatial_only:
+        load = os.getloadavg()[0]
+        head = out.read_text().split("\n## 3D rods")[0].rstrip("\n") if out.exists() else "# Contact"
+        lines = [head, "", *spatial_lines(spatial_rows(args.repeat)), "",
+                 f"(3D section: `python benchmarks/bench_contact.py --spatial-only` on "
+                 f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, load average {load:.1f} at start.)"]
+        out.write_text("\n".join(lines) + "\n")
+        print("\n".join(lines))
+        return
     n = 16 if args.quick else 32
     Ms = [2, 4, 8] if args.quick else [2, 4, 8, 16, 32]
     load = os.getloadavg()[0]
@@ -170,7 +228,7 @@ def main():
         Mv, tv = np.log([m for m, _ in with_c]), np.log([t for _, t in with_c])
         p = np.polyfit(Mv[1:], tv[1:], 1)[0]
         lines += ["", f"Fitted exponent of the warm solve with contact, time ~ M^p (M >= {with_c[1][0]}): p = {p:.2f}."]
-    out = ROOT / "benchmarks" / "RESULTS_contact.md"
+    lines += ["", *spatial_lines(spatial_rows(args.repeat))]
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
