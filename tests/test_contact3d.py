@@ -79,8 +79,9 @@ def test_a_scene_without_contact_has_no_contact_rows():
     assert free.contact is None and "contact" not in free.effects and free.n_contacts == 0
     assert "contact" in touching.effects and touching.n_contacts > 0
     y = lambda m: jnp.zeros(m.n_x + m.n_constraints + m.n_contacts)  # noqa: E731
-    assert kkt_residual(y(free), free).shape == (free.n_x + free.n_constraints,)
-    assert kkt_residual(y(touching), touching).shape == (touching.n_x + touching.n_constraints + touching.n_contacts,)
+    shape = lambda m: jax.eval_shape(kkt_residual, y(m), m).shape  # noqa: E731
+    assert shape(free) == (free.n_x + free.n_constraints,)
+    assert shape(touching) == (touching.n_x + touching.n_constraints + touching.n_contacts,)
     # the skew crossing is one interior segment-segment candidate (edge 2 of each rod)
     assert touching.contact.segments == (SegmentCandidate(0, 2, 1, 2, 0),)
     with pytest.raises(ValueError, match="declares no contact"):
