@@ -187,7 +187,8 @@ def main():
         head = out.read_text().split("\n## 3D rods")[0].rstrip("\n") if out.exists() else "# Contact"
         lines = [head, "", *spatial_lines(spatial_rows(args.repeat)), "",
                  f"(3D section: `python benchmarks/bench_contact.py --spatial-only` on "
-                 f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, load average {load:.1f} at start.)"]
+                 f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
+                 f"load average {load:.1f} at start.)"]
         out.write_text("\n".join(lines) + "\n")
         print("\n".join(lines))
         return

@@ -48,6 +48,7 @@ from jaxdeploy import _validate as V
 from jaxdeploy.rods.contact_candidates import PairCandidate, PlaneCandidate, _nearest
 from jaxdeploy.rods.proximity import (candidate_segment_pairs, point_segment_distance, segment_closest_parameters,
                                       segment_distance)
+from jaxdeploy.rods.solve import _FB_EPS, CONTACT_COMPLIANCE
 
 __all__ = ["SKEW_MIN_SIN", "INTERIOR", "SegmentCandidate", "ContactItem3", "ContactSet3", "with_contact",
            "contact_candidates3", "contact_gaps3", "contact_scales", "contact_lagrangian", "contact_fb_rows",
@@ -153,7 +154,6 @@ def _excluded(model, rods, item, seg):
     gap = np.maximum(0.0, np.maximum(sb0 - sa1, sa0 - sb1))
     out = (a == b) & (gap < np.pi * ra)
     # joints: nodes that coincide (match_a[i] == match_b[i]); local (rod, arc) of each
-    node_rod = np.asarray(model.node_rod, int)
     where = {}
     for r, (nid, _, s) in enumerate(rods):
         for j, g in enumerate(nid):
@@ -165,7 +165,6 @@ def _excluded(model, rods, item, seg):
             sel = (a == e1) & (b == e2)
             if sel.any():
                 out |= sel & (_interval_gap(sa0, sa1, t1) < reach) & (_interval_gap(sb0, sb1, t2) < reach)
-    del node_rod
     return out
 
 
@@ -209,10 +208,6 @@ def contact_candidates3(model, items, shapes, margin: float, per_node: int | Non
             padded = np.stack([np.concatenate([p, np.repeat(p[-1:], width - len(p), 0)]) for p in polys])
             pairs |= _nearest(found, padded, per_node)
     return tuple(sorted(pairs)), tuple(sorted(segs)), tuple(sorted(planes))
-
-
-def _items_of(model):
-    return model.contact.items, model.contact.element_names
 
 
 def with_contact(model, items, element_names, shapes=None, margin=None):
@@ -296,8 +291,6 @@ def contact_lagrangian(model, X, mu):
 def contact_fb_rows(model, X, mu):
     """Smoothed Fischer-Burmeister rows ``FB(mu, c mu - g / L_ref)`` (dimensionless), with the
     planar solver's compliance ``c`` and ``eps``."""
-    from jaxdeploy.rods.solve import _FB_EPS, CONTACT_COMPLIANCE
-
     L, _ = contact_scales(model)
     b = CONTACT_COMPLIANCE * mu - contact_gaps3(model, X) / L
     return mu + b - jnp.sqrt(mu**2 + b**2 + _FB_EPS**2)

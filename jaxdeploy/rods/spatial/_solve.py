@@ -158,7 +158,8 @@ def _contact_root(model, y0, rtol, atol, max_steps, linear_solver):
     with exact symmetries)."""
     ls = None if isinstance(linear_solver, lx.LU) else linear_solver
     return optx.root_find(kkt_residual, DampedNewton(rtol, atol, linear_solver=ls), y0, args=model,
-                          max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=linear_solver))
+                          max_steps=max_steps, throw=False,
+                          adjoint=optx.ImplicitAdjoint(linear_solver=linear_solver))
 
 
 @eqx.filter_jit
