@@ -320,3 +320,16 @@ def test_elastica_in_a_tilted_v_groove_matches_the_planar_wall_force():
     assert (f["face0"] + f["face1"]) / np.sqrt(2) == pytest.approx(Q_MID, rel=1e-2)
     mid = [p for p in rep["planes"] if p["force_n"] > 1e-6]
     assert {p["node"] for p in mid} == {n // 2}
+
+
+@pytest.mark.slow
+def test_sparse_path_matches_the_dense_one_with_contact(crossing):
+    """The maximal-coordinate sparse KKT (contact rows in its stencil pattern) gives the dense
+    path's state, forces and stability verdict."""
+    models, eqs, _ = crossing
+    m, dense = models[2], eqs[2]
+    sparse = solve3(m, linear_solver="sparse", stability=True)
+    assert bool(sparse.converged) and bool(sparse.stable)
+    np.testing.assert_allclose(np.asarray(sparse.nodes), np.asarray(dense.nodes), atol=1e-12)
+    np.testing.assert_allclose(np.asarray(sparse.contact_forces), np.asarray(dense.contact_forces), atol=1e-10)
+    assert float(sparse.min_eigenvalue) == pytest.approx(float(dense.min_eigenvalue), rel=1e-8)

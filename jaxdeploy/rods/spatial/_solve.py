@@ -15,9 +15,11 @@
   Float64 only. Stability from the inertia of the KKT factorisation (no eigenvalue) above
   ``DENSE_STABILITY_MAX`` reduced unknowns (no eigenvalue, ``min_eigenvalue`` NaN), from the dense reduced Hessian below.
 * ``"auto"`` (default): sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS` reduced unknowns plus
-  multipliers on, in float64; dense for a model with a declared contact (its smoothed
-  Fischer-Burmeister rows, :mod:`jaxdeploy.rods.spatial._contact`, are assembled on the dense
-  path only so far; ``"sparse"`` with contact is refused).
+  multipliers (contact multipliers included) on, in float64.
+
+A declared contact (:mod:`jaxdeploy.rods.spatial._contact`) adds its multipliers and smoothed
+Fischer-Burmeister rows to either path's residual; on the dense path the solve is then the planar
+solver's :class:`~jaxdeploy.rods.solve.DampedNewton` too.
 
 Both paths give the same equilibrium and gradients to round-off (``tests/test_spatial_sparse.py``).
 Measured costs: ``benchmarks/RESULTS_gridshell.md``.
@@ -244,7 +246,13 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
     op = lx.linearise(lx.JacobianLinearOperator(lambda z, a: S.ext_residual(z, a), y, model))
     vals = sparse_jacobian_values(op.mv, op.transpose().mv, pattern, y.dtype)
     npr = S.n_ext_primal(model)
-    return inertia_verdict(pattern, vals, npr, jnp.arange(pattern.n) >= npr, tol)
+    active = jnp.arange(pattern.n) >= npr
+    if model.contact is not None:  # touching contacts count as constraints, the others not
+        X, mu_c = S.from_extended(model, y)[2], S.contact_multipliers(model, y)
+        L, _ = C.contact_scales(model)
+        touching = (C.contact_gaps3(model, X) > -1e-8 * L) | (mu_c > 1e-8)
+        active = active & jnp.concatenate([jnp.ones(pattern.n - model.n_contacts, bool), touching])
+    return inertia_verdict(pattern, vals, npr, active, tol)
 
 
 @eqx.filter_jit
@@ -259,17 +267,22 @@ def _solve_sparse(model, y0, rtol, atol, max_steps, stability):
     result = where(sol.result == optx.RESULTS.successful, result, from_optimistix(sol.result))
     result = where(jnp.all(jnp.isfinite(y)) & jnp.isfinite(res), result, RESULTS.nonfinite)
     x, lam, X, phi = S.from_extended(model, y)
+    mu_c = S.contact_multipliers(model, y)
     q = frames(model, x)
     stable = lo = None
     if stability:
-        if model.n_x <= DENSE_STABILITY_MAX:
+        sg = jax.lax.stop_gradient
+        if model.n_x <= DENSE_STABILITY_MAX and model.contact is not None:
+            stable, lo = stability3_contact(model, sg(x), sg(lam), sg(mu_c))
+        elif model.n_x <= DENSE_STABILITY_MAX:
             stable, lo = stability3(model, jax.lax.stop_gradient(x), jax.lax.stop_gradient(lam))
         else:
             stable, lo = sparse_stability3(model, y) == 1, jnp.asarray(jnp.nan, y.dtype)
         stable = stable & is_successful(result)
+    forces = None if model.contact is None else mu_c * C.contact_scales(model)[1]
     return Equilibrium3(x=x, multipliers=lam, nodes=X, frames=q, energy=energy_of(model, X, phi, q), result=result,
                         residual=res, steps=sol.stats["num_steps"], max_axial_strain=edge_strain(model, X),
-                        stable=stable, min_eigenvalue=lo)
+                        stable=stable, min_eigenvalue=lo, contact_forces=forces)
 
 
 _LINEAR_SOLVERS = ("auto", "dense", "sparse")
@@ -310,13 +323,10 @@ def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps
         if linear_solver == "sparse" and not f64:
             raise ValueError(f"linear_solver='sparse' needs float64 (KLU is double precision), got dtype {x0.dtype}")
         if linear_solver == "auto":
-            big = model.n_x + model.n_constraints >= AUTO_SPARSE_MIN_UNKNOWNS
-            linear_solver = "sparse" if (f64 and big and model.contact is None) else "dense"
-        if linear_solver == "sparse" and model.contact is not None:
-            raise ValueError("linear_solver='sparse' does not assemble contact rows yet; a model with a declared "
-                             "contact solves on the dense path (linear_solver='dense', 'auto' or a lineax solver)")
+            big = model.n_x + model.n_constraints + model.n_contacts >= AUTO_SPARSE_MIN_UNKNOWNS
+            linear_solver = "sparse" if (f64 and big) else "dense"
     if linear_solver == "sparse":
-        y0 = S.to_extended(model, x0, lam0, nodes(model, x0))
+        y0 = S.to_extended(model, x0, lam0, nodes(model, x0), mu0)
         return _solve_sparse(model, y0, rtol, atol, max_steps, stability)
     if linear_solver == "dense":
         linear_solver = lx.LU()

@@ -29,9 +29,12 @@ unknowns ordered ``[X (3 n_nodes), phi (3 E), mu (3 E), lambda (m)]``:
   ``phi_a, phi_b`` (a clamp's fixed frame couples nothing new); a scissor joint's two
   normal constraints couple the frames of the (up to four) edges at its node; a rigid
   joint the two edges it ties. Node positions enter only linearly (gravity, loads, every
-  constraint), so they add no Hessian entry.
+  constraint), so they add no Hessian entry, except through a declared contact (below).
 - Closure row ``(e, c)``: component ``c`` of ``X[lo(e)]`` and ``X[hi(e)]``, and ``phi_e``;
   fixed components: one node; joint positions: one component of two nodes; scissor rows: the four edges' frames; rigid rows: two frames.
+- Declared contact (multipliers last): each candidate's row against the coordinates of the
+  nodes its gap reads (3 for node-segment, 4 for segment-segment, 1 for a plane), and their
+  Hessian block (the gaps are nonlinear in the nodes).
 
 The pattern is coloured and factored by :mod:`jaxdeploy.rods.sparse` (``Pattern``,
 ``SparseKLU``: KLU inside ``jit`` for small systems, SciPy SuperLU through a callback for
@@ -47,11 +50,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.rods.sparse import Pattern, make_pattern
+from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial._frames import cayley, directors, qmul
 from jaxdeploy.rods.spatial._model import SpatialModel, constraints_of, energy_of, ix
 
-__all__ = ["n_ext", "n_ext_primal", "energy_scale", "to_extended", "from_extended", "ext_residual",
-           "spatial_kkt_pattern"]
+__all__ = ["n_ext", "n_ext_primal", "energy_scale", "to_extended", "from_extended", "contact_multipliers",
+           "ext_residual", "spatial_kkt_pattern"]
 
 _CACHE: dict = {}
 
@@ -62,8 +66,8 @@ def n_ext_primal(model: SpatialModel) -> int:
 
 
 def n_ext(model: SpatialModel) -> int:
-    """Unknowns plus multipliers of the maximal-coordinate KKT system."""
-    return n_ext_primal(model) + 3 * model.n_edges + model.n_constraints
+    """Unknowns plus multipliers of the maximal-coordinate KKT system (contact multipliers last)."""
+    return n_ext_primal(model) + 3 * model.n_edges + model.n_constraints + model.n_contacts
 
 
 def energy_scale(model: SpatialModel):
@@ -75,7 +79,8 @@ def energy_scale(model: SpatialModel):
 def _split(model, y):
     Nn, E = model.n_nodes, model.n_edges
     o1, o2, o3 = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
-    return y[:o1].reshape(Nn, 3), y[o1:o2].reshape(E, 3), y[o2:o3].reshape(E, 3), y[o3:]
+    o4 = o3 + model.n_constraints
+    return y[:o1].reshape(Nn, 3), y[o1:o2].reshape(E, 3), y[o2:o3].reshape(E, 3), y[o3:o4], y[o4:]
 
 
 def closure(model: SpatialModel, X, q):
@@ -87,33 +92,47 @@ def closure(model: SpatialModel, X, q):
 def ext_residual(y, model: SpatialModel):
     """KKT residual of the scaled Lagrangian ``U / s + mu . closure + lambda . c`` in the
     maximal coordinates ``y = (X, phi, mu, lambda)`` (module docstring)."""
-    X, phi, mu, lam = _split(model, y)
+    X, phi, mu, lam, mu_c = _split(model, y)
     s = energy_scale(model)
 
     def lagrangian(X, phi):
         q = qmul(cayley(phi), model.q_ref)
-        return (energy_of(model, X, phi, q) / s + jnp.sum(mu * closure(model, X, q))
-                + jnp.dot(lam, constraints_of(model, X, q)))
+        out = (energy_of(model, X, phi, q) / s + jnp.sum(mu * closure(model, X, q))
+               + jnp.dot(lam, constraints_of(model, X, q)))
+        if model.contact is not None:
+            out = out + C.contact_lagrangian(model, X, mu_c) / s
+        return out
 
     gX, gphi = jax.grad(lagrangian, argnums=(0, 1))(X, phi)
     q = qmul(cayley(phi), model.q_ref)
-    return jnp.concatenate([gX.ravel(), gphi.ravel(), closure(model, X, q).ravel(), constraints_of(model, X, q)])
+    parts = [gX.ravel(), gphi.ravel(), closure(model, X, q).ravel(), constraints_of(model, X, q)]
+    if model.contact is not None:
+        parts.append(C.contact_fb_rows(model, X, mu_c))
+    return jnp.concatenate(parts)
 
 
-def to_extended(model: SpatialModel, x, lam, X):
-    """Maximal-coordinate vector from reduced unknowns ``x``, physical multipliers ``lam`` and
-    the nodes ``X`` they give (closure multipliers start at zero: the residual is linear in them)."""
+def to_extended(model: SpatialModel, x, lam, X, mu_c=None):
+    """Maximal-coordinate vector from reduced unknowns ``x``, physical multipliers ``lam``, the
+    nodes ``X`` they give and the contact multipliers ``mu_c`` (dimensionless; zero when None)
+    (closure multipliers start at zero: the residual is linear in them)."""
     phi = x[3 * model.n_rods:]
-    return jnp.concatenate([X.ravel(), phi, jnp.zeros(3 * model.n_edges, x.dtype), lam / energy_scale(model)])
+    mu_c = jnp.zeros(model.n_contacts, x.dtype) if mu_c is None else mu_c
+    return jnp.concatenate([X.ravel(), phi, jnp.zeros(3 * model.n_edges, x.dtype), lam / energy_scale(model), mu_c])
 
 
 def from_extended(model: SpatialModel, y):
     """``(x, lam, X, phi)``: reduced unknowns (rod starts and Cayley vectors), physical
-    multipliers, nodes (n_nodes, 3) and Cayley vectors (E, 3) of a maximal-coordinate vector."""
-    X, phi, _, lam = _split(model, y)
+    multipliers, nodes (n_nodes, 3) and Cayley vectors (E, 3) of a maximal-coordinate vector
+    (the contact multipliers: :func:`contact_multipliers`)."""
+    X, phi, _, lam, _ = _split(model, y)
     starts = np.asarray([k for k in range(model.n_nodes) if k == 0 or model.node_rod[k] != model.node_rod[k - 1]])
     x = jnp.concatenate([X[starts].ravel(), phi.ravel()])
     return x, lam * energy_scale(model), X, phi
+
+
+def contact_multipliers(model: SpatialModel, y):
+    """The contact multipliers (dimensionless, force over ``F_ref``) of a maximal-coordinate vector."""
+    return _split(model, y)[4]
 
 
 def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
@@ -125,7 +144,8 @@ def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
         return _CACHE[key]
     Nn, E = model.n_nodes, model.n_edges
     o_phi, o_mu, o_lam = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
-    n = o_lam + model.n_constraints
+    o_c = o_lam + model.n_constraints
+    n = o_c + model.n_contacts
     R, C = [], []
 
     def block(rows, cols):
@@ -181,6 +201,18 @@ def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
         block(s, s)
         sym(row + np.arange(3), s)
         row += 3
+    assert row == o_c, (row, o_c)
+    if model.contact is not None:  # a gap couples the nodes it reads (Hessian) and its row
+        cs = model.contact
+        lo_, hi_ = np.asarray(model.edge_lo, np.int64), np.asarray(model.edge_hi, np.int64)
+        reads = ([[p, lo_[e], hi_[e]] for p, e in zip(cs.pair_node, cs.pair_edge)]
+                 + [[lo_[a], hi_[a], lo_[b], hi_[b]] for a, b in zip(cs.seg_a, cs.seg_b)]
+                 + [[p] for p in cs.plane_node])
+        for i, nd in enumerate(reads):
+            xs = Xi(np.asarray(nd)).ravel()
+            block(xs, xs)
+            sym([o_c + i], xs)
+        row = n
     assert row == n, (row, n)
     p = make_pattern(np.concatenate(R), np.concatenate(C), n, dense_row=n)
     _CACHE[key] = p
