@@ -12,7 +12,7 @@ Scenes (``docs/theory/contact.md``):
   neighbours) against the same comb without it. Reported: candidates, unknowns, the host broad
   phase (``assemble``), the warm solve from the layout (sparse), and the compile time.
 
-- 3D rods (``jaxdeploy.rods.spatial``, dense path): two perpendicular cantilevers ``L = 1 m``,
+- 3D rods (``jaxdeploy.rods.spatial``, dense and sparse paths): two perpendicular cantilevers ``L = 1 m``,
   ``B = 1 N m^2``, crossing at mid-span with a centre-line gap of ``1e-3 m`` beyond
   ``r_a + r_b`` (``r = 0.01 m``), the upper tip loaded by ``0.05 N`` (five times the load that
   closes the gap; ``tests/test_contact3d.py``), 15 edges each; with the declared contact
@@ -153,25 +153,29 @@ def spatial_rows(repeat, segments=3):
     from jaxdeploy.rods.spatial import contact_report3, solve3
 
     rows = []
-    for contact in (False, True):
-        m = assemble_scene3d(crossing_scene3d(contact), segments)
-        fn = lambda: solve3(m, linear_solver="dense").x  # noqa: E731
-        comp = _compile_time(fn)
-        t = _best(fn, repeat)
-        eq = solve3(m, linear_solver="dense")
-        force = contact_report3(m, eq)["total_force_n"] if contact else 0.0
-        rows.append(("with" if contact else "without", m.n_contacts, m.n_x + m.n_constraints + m.n_contacts,
-                     int(eq.steps), bool(eq.converged), force, t, comp))
-        print(rows[-1], flush=True)
+    for ls in ("dense", "sparse"):
+        for contact in (False, True):
+            m = assemble_scene3d(crossing_scene3d(contact), segments)
+            fn = lambda: solve3(m, linear_solver=ls).x  # noqa: E731
+            comp = _compile_time(fn)
+            t = _best(fn, repeat)
+            eq = solve3(m, linear_solver=ls)
+            force = contact_report3(m, eq)["total_force_n"] if contact else 0.0
+            rows.append((ls, "with" if contact else "without", m.n_contacts, m.n_x + m.n_constraints + m.n_contacts,
+                         int(eq.steps), bool(eq.converged), force, t, comp))
+            print(rows[-1], flush=True)
     return rows
 
 
 def spatial_lines(rows, segments=3):
-    lines = [f"## 3D rods: two crossing cantilevers, {5 * segments} edges each (dense): contact against none", "",
-             "| contact | candidates | unknowns | Newton steps | converged | contact force | solve | compile |",
-             "|---|---:|---:|---:|---|---:|---:|---:|"]
-    for c, nc, ny, it, conv, f, t, comp in rows:
-        lines.append(f"| {c} | {nc} | {ny} | {it} | {conv} | {f:.4g} N | {t * 1e3:.3g} ms | {comp:.3g} s |")
+    lines = [f"## 3D rods: two crossing cantilevers, {5 * segments} edges each: contact against none", "",
+             "(one solve from the layout; the contact force's closed form is 0.0505 N, "
+             "the discretisation's O(h^2) apart)", "",
+             "| linear solver | contact | candidates | unknowns | Newton steps | converged | contact force | solve "
+             "| compile |",
+             "|---|---|---:|---:|---:|---|---:|---:|---:|"]
+    for ls, c, nc, ny, it, conv, f, t, comp in rows:
+        lines.append(f"| {ls} | {c} | {nc} | {ny} | {it} | {conv} | {f:.4g} N | {t * 1e3:.3g} ms | {comp:.3g} s |")
     return lines
 
 
