@@ -28,7 +28,6 @@ inextensible, the deflections here ~1e-2 L so the geometric nonlinearity is ~1e-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
 import numpy as np
 import pytest
 
@@ -287,11 +286,12 @@ def test_unconverged_contact_solve_is_reported_without_nan():
 @pytest.mark.slow
 def test_elastica_in_a_tilted_v_groove_matches_the_planar_wall_force():
     """The point-contact phase of the planar wall check (``tests/test_contact.py``) through the
-    3D rods: the two faces' forces are equal and their resultant is the planar ``Q``."""
-    from test_contact import H, P_MID, P_TOUCH, Q_MID
-
+    3D rods: the two faces' forces are equal and their resultant is the planar ``Q``, at
+    ``beta = beta*/2`` and ``beta = 0.9 beta*`` (``P = 0.85 P*``)."""
     from scipy.spatial.transform import Rotation
+    from test_contact import BETA_STAR, H, P_MID, P_TOUCH, Q_MID, point_contact
 
+    P_09, Q_09 = point_contact(0.9 * BETA_STAR)
     Rm = Rotation.from_euler("xz", [30, 20], degrees=True).as_matrix()
     e1, e2, e3 = Rm[:, 0], Rm[:, 1], Rm[:, 2]
     n = 32
@@ -308,18 +308,21 @@ def test_elastica_in_a_tilted_v_groove_matches_the_planar_wall_force():
 
     th = 0.6 * np.cos(np.pi * (np.arange(n) + 0.5) / n)
     guess = jnp.concatenate([jnp.zeros(3), jnp.asarray((2 * np.tan(th / 2)[:, None] * e3).ravel())])
-    # the uniform twist of a pinned-pinned rod is an exact symmetry: minimum-norm steps
-    for P in np.linspace(1.02 * P_TOUCH, P_MID, 5):
+    loads = [*np.linspace(1.02 * P_TOUCH, P_MID, 5), 0.5 * (P_MID + P_09), P_09]
+    reps = {}
+    for P in loads:
         m = assemble_scene3d(scene(P), n, contact_margin=0.5)
-        guess = solve3(m, guess, stability=True, linear_solver=lx.SVD(rcond=1e-10))
-        assert bool(guess.converged) and bool(guess.stable)
-    rep = contact_report3(m, guess)
-    f = rep["plane_forces_n"]
-    assert rep["candidates_ok"] and rep["max_penetration_m"] < 1e-8
-    assert f["face0"] == pytest.approx(f["face1"], rel=1e-8)
-    assert (f["face0"] + f["face1"]) / np.sqrt(2) == pytest.approx(Q_MID, rel=1e-2)
-    mid = [p for p in rep["planes"] if p["force_n"] > 1e-6]
-    assert {p["node"] for p in mid} == {n // 2}
+        # the sparse path (its diagonal shift copes with the pinned rod's exact twist symmetry)
+        guess = solve3(m, guess, stability=True, linear_solver="sparse")
+        assert bool(guess.converged) and bool(guess.stable), P
+        reps[P] = contact_report3(m, guess)
+    for P, Q in ((P_MID, Q_MID), (P_09, Q_09)):
+        rep = reps[P]
+        f = rep["plane_forces_n"]
+        assert rep["candidates_ok"] and rep["max_penetration_m"] < 1e-8
+        assert f["face0"] == pytest.approx(f["face1"], rel=1e-8)
+        assert (f["face0"] + f["face1"]) / np.sqrt(2) == pytest.approx(Q, rel=1e-2)
+        assert {p["node"] for p in rep["planes"] if p["force_n"] > 1e-6} == {n // 2}
 
 
 @pytest.mark.slow
