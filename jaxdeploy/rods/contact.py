@@ -9,6 +9,7 @@ inequalities over a static candidate list; this module reads the result back in 
   candidate list penetrates (by more than ``1e-9 L_ref``) in this shape. False means the list
   went stale (the shape moved beyond the margin it was built with): rebuild it with
   :func:`refresh_contact` and solve again.
+* :func:`candidates_ok`: that check alone (host NumPy, for a loop over frames).
 * :func:`element_gap`: the smallest centre-line distance minus ``r_a + r_b`` (m) between two
   elements over all their segment pairs outside the excluded neighbourhoods (not only the
   candidates), by the exact segment-segment distance: negative when they overlap or cross.
@@ -24,11 +25,19 @@ from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.contact_candidates import contact_candidates, contact_radii, excluded_pairs
 from jaxdeploy.rods.proximity import point_segment_distance, segment_distance
 
-__all__ = ["contact_report", "element_gap", "refresh_contact"]
+__all__ = ["contact_report", "candidates_ok", "element_gap", "refresh_contact"]
 
 
 def _y(eq_or_y):
     return np.asarray(getattr(eq_or_y, "y", eq_or_y), float)
+
+
+def _nodes(model, eq_or_y):
+    """Node positions (m): an Equilibrium's own ``nodes``, else from the state vector."""
+    nodes = getattr(eq_or_y, "nodes", None)
+    if nodes is not None:
+        return np.asarray(nodes, float)
+    return np.asarray(R.node_positions(model, R.split_state(model, _y(eq_or_y))[0]))
 
 
 def _check(model):
@@ -63,10 +72,18 @@ def contact_report(model: R.Model, eq_or_y) -> dict:
     totals = {c.name: 0.0 for c in sc.contact if c.kind == "plane"}
     for p in planes:
         totals[p["contact"]] += p["force_n"]
-    nodes = np.asarray(R.node_positions(model, q))
-    ok = _candidates_ok(model, nodes, 1e-9 * L_ref)
+    ok = _candidates_ok(model, _nodes(model, eq_or_y), 1e-9 * L_ref)
     return {"pairs": pairs, "planes": planes, "plane_forces_n": totals,
             "max_penetration_m": float(max(0.0, np.max(g, initial=0.0) * L_ref)), "candidates_ok": bool(ok)}
+
+
+def candidates_ok(model: R.Model, eq_or_y) -> bool:
+    """Whether no node-segment or node-plane gap outside ``model``'s candidate list penetrates
+    (by more than ``1e-9 L_ref``) in the shape of ``eq_or_y`` (host NumPy; the
+    ``candidates_ok`` of :func:`contact_report` without its gaps and forces)."""
+    _check(model)
+    L_ref = float(R.scales(model)[0])
+    return bool(_candidates_ok(model, _nodes(model, eq_or_y), 1e-9 * L_ref))
 
 
 def _candidates_ok(model, nodes, tol):
@@ -105,8 +122,7 @@ def element_gap(model: R.Model, eq_or_y, a: str, b: str) -> float:
     if not items:
         raise ValueError(f"no contact item of kind 'elements' covers elements {a!r} and {b!r}")
     c = items[0]
-    q = R.split_state(model, _y(eq_or_y))[0]
-    nodes = np.asarray(R.node_positions(model, q))
+    nodes = _nodes(model, eq_or_y)
     n = model.n
     k, l = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     seg = np.stack([np.full(k.size, ia), k.ravel(), np.full(k.size, ib), l.ravel()], axis=1)

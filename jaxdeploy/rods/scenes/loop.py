@@ -31,6 +31,7 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy._roots import bracketed_root
+from jaxdeploy.results import RESULTS
 from jaxdeploy.rods.discrete import (Model, assemble, node_positions, scales, split_state, state_from_shape,
                                      with_contact_candidates)
 from jaxdeploy.rods.scene import Contact, Element, Joint, Scene, Supply, Support
@@ -150,58 +151,149 @@ def _fill_path(ratios, max_step_decades):
 #: the stiff-outer ratio where the drop-and-arch guess is close.
 _LI_START = 0.45
 _RATIO_START = 100.0
+_DEBUG = None
+#: Knots of the contact homotopy's ``l_i/l_o`` stage (equal steps from ``_LI_START``).
+_LI_KNOTS = 8
+#: Halvings of a homotopy step (``docs/theory/contact.md#the-loop``) before a knot is given up.
+MAX_HALVINGS = 8
+#: Candidate-list rebuilds of one contact sweep (each one recompiles the solve once).
+MAX_REBUILDS = 6
 
 
-def _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage):
-    """Scenes of the contact homotopy (``docs/theory/contact.md#the-loop``): at the first
-    ratio ``path[0]`` (100, stiff outer), ``l_i/l_o`` grows from 0.45 (started from :func:`loop_guess`, whose
-    arch does not cross the drop) to its value, then the ratio sweep; stages of ``n_stage``
-    steps (one compiled continuation serves them all)."""
+def _knots(li_over_lo, path):
+    """Knots ``(l_i/l_o, B_o/B_i)`` of the contact homotopy (``docs/theory/contact.md#the-loop``):
+    at the first ratio ``path[0]`` (100, stiff outer) ``l_i/l_o`` grows from 0.45 to its value
+    in ``_LI_KNOTS`` equal steps, then the ratio sweep follows ``path``."""
     li0 = min(_LI_START, li_over_lo)
-    stages = [[loop_scene(l_o, li, path[0], imperfection=imperfection, contact_radius=radius)
-               for li in np.linspace(li0, li_over_lo, n_stage)]]
-    sweep = [loop_scene(l_o, li_over_lo, r, imperfection=imperfection, contact_radius=radius) for r in path]
-    # the sweep in chunks of n_stage (the last one padded by repeating its final scene)
-    for i in range(0, len(sweep), n_stage):
-        chunk = sweep[i: i + n_stage]
-        stages.append(chunk + [chunk[-1]] * (n_stage - len(chunk)))
-    return stages, li0
+    lis = np.linspace(li0, li_over_lo, _LI_KNOTS + 1) if li_over_lo > li0 else np.asarray([li0])
+    return [(float(li), float(path[0])) for li in lis] + [(float(li_over_lo), float(r)) for r in path[1:]]
 
 
-def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin, n_stage=8, max_rebuilds=3):
-    """Contact sweep over ``path``: ``(eqs over path, models over path)``; see :func:`loop_sweep`."""
-    from jaxdeploy.rods.contact import contact_report
+def _between(a, b, t):
+    """The point ``t`` in [0, 1] of the way from knot ``a`` to knot ``b`` (linear in ``l_i``,
+    geometric in the ratio)."""
+    return a[0] + t * (b[0] - a[0]), float(np.exp(np.log(a[1]) + t * (np.log(b[1]) - np.log(a[1]))))
 
-    stages, li0 = _contact_path(li_over_lo, path, l_o, imperfection, radius, n_stage)
-    # candidate shapes: contact-free sweeps from l_i/l_o = 0.45 to the target (union)
+
+def _rescale(y, m_old, m_new):
+    """Warm start across a change of the scales ``(L_ref, B_ref)``: the element origins keep
+    their positions (m) and the multipliers their forces (N; all of the loop's equalities and
+    contacts are position rows, multipliers in ``B_ref / L_ref^2``)."""
+    (L0, B0), (L1, B1) = ((float(v) for v in scales(m)) for m in (m_old, m_new))
+    y = np.array(y, float)
+    E, n = m_new.n_elements, m_new.n
+    y[E * n: E * n + 2 * E] *= L0 / L1
+    y[m_new.n_q:] *= (B0 / L0**2) / (B1 / L1**2)
+    return jnp.asarray(y)
+
+
+def _carry(y, old, new):
+    """``y`` of model ``old`` as a state of ``new`` (same scene, rebuilt candidate list): the
+    multipliers of the candidates present in both lists are kept, new ones start at zero."""
+    q, lam, mu = split_state(old, np.asarray(y))
+    nt = len(old.ties)
+    have = dict(zip(old.contact_pairs + old.contact_planes, np.asarray(mu[nt:]).tolist()))
+    mu_c = [have.get(c, 0.0) for c in new.contact_pairs + new.contact_planes]
+    return jnp.asarray(np.concatenate([np.asarray(q), np.asarray(lam), np.asarray(mu[:nt]), np.asarray(mu_c, float)]))
+
+
+def _frame_gap(model, eq):
+    """Smallest gap (m) of the frame: inner against outer, and the outer against itself."""
+    from jaxdeploy.rods.contact import element_gap
+
+    return min(element_gap(model, eq, "inner", "outer"), element_gap(model, eq, "outer", "outer"))
+
+
+def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin,
+                        max_halvings=None, max_rebuilds=None):
+    """Contact sweep over ``path`` by the adaptive homotopy of ``docs/theory/contact.md#the-loop``.
+
+    Returns ``(eqs, models, stats)``: per ratio of ``path`` the :class:`Equilibrium` (with its
+    stability verdict) and the model it solves, and counters (``solves``, ``halvings``,
+    ``rebuilds``, ``failed_knots``). A step from the last accepted state is accepted when it
+    converges, crosses nothing (:func:`_frame_gap` ``>= -CROSSING_TOL l_o``) and its candidate
+    list is still valid; a stale list is rebuilt with that shape added (one recompilation) and
+    the step retried; any other failure halves the step, at most ``max_halvings`` times, after
+    which the knot is reported as it stands (not converged) and the sweep goes on from the last
+    accepted state."""
+    from jaxdeploy.rods.contact import candidates_ok
+    from jaxdeploy.rods.solve import solve
+
+    max_halvings = MAX_HALVINGS if max_halvings is None else max_halvings
+    max_rebuilds = MAX_REBUILDS if max_rebuilds is None else max_rebuilds
+    knots = _knots(li_over_lo, path)
+    scene = lambda k: loop_scene(l_o, k[0], k[1], imperfection=imperfection, contact_radius=radius)  # noqa: E731
+    # candidate shapes: contact-free sweeps from l_i/l_o = 0.45 to the target (their union)
+    li0 = knots[0][0]
     shapes = []
     for li in np.unique([li0, (li0 + li_over_lo) / 2, li_over_lo]):
         free = [assemble(loop_scene(l_o, li, r, imperfection=imperfection), n_segments) for r in path]
-        eqs = continuation(stack_models(free), loop_guess(free[0]))
-        shapes += list(np.asarray(eqs.nodes))
-    for _ in range(max_rebuilds + 1):
-        per_stage, y = [], None
-        ref = assemble(stages[-1][-1], n_segments, contact_shapes=shapes, contact_margin=margin)
-        for k, scenes in enumerate(stages):
-            models = [with_contact_candidates(assemble(sc, n_segments), like=ref) for sc in scenes]
-            if y is None:
-                y = loop_guess(models[0])
-            eqs = continuation(stack_models(models), y)
-            y = eqs.y[-1]
-            per_stage.append((models, eqs))
-        sweep_models = [m for models, _ in per_stage[1:] for m in models][: len(path)]
-        sweep_y = np.concatenate([np.asarray(e.y) for _, e in per_stage[1:]])[: len(path)]
-        all_ok = True
-        for models, eqs in per_stage:
-            for m, yy in zip(models, np.asarray(eqs.y)):
-                if not contact_report(m, yy)["candidates_ok"]:
-                    all_ok = False
-                    shapes.append(np.asarray(node_positions(m, split_state(m, yy)[0])))
-        if all_ok:
-            break
-    eqs_path = [e for _, e in per_stage[1:]]
-    cat = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x)[: len(path)], *eqs_path)
-    return cat, sweep_models, sweep_y, all_ok
+        shapes += list(np.asarray(continuation(stack_models(free), loop_guess(free[0])).nodes))
+    ref = assemble(scene(knots[-1]), n_segments, contact_shapes=shapes, contact_margin=margin)
+    stats = {"solves": 0, "halvings": 0, "rebuilds": 0, "failed_knots": 0, "log": []}
+    tol = CROSSING_TOL * l_o
+
+    def attempt(k, y, m_prev):
+        """Solve at knot point ``k`` from ``y`` (a state of ``m_prev``): ``(verdict, model, eq)``."""
+        nonlocal ref
+        while True:
+            m = ref.with_scene(scene(k))
+            guess = _rescale(_carry(y, m_prev, m) if m_prev.n_y != m.n_y or m_prev.contact_pairs != m.contact_pairs
+                             else y, m_prev, m)
+            eq = solve(m, guess, stability=False)
+            stats["solves"] += 1
+            if not bool(eq.converged):
+                return "unconverged", m, eq
+            if candidates_ok(m, eq):
+                if _frame_gap(m, eq) < -tol:
+                    if _DEBUG is not None:
+                        _DEBUG.append((m, eq, m_prev, y))
+                    return "crossed", m, eq
+                return "ok", m, eq
+            if stats["rebuilds"] >= max_rebuilds:
+                return "stale", m, eq
+            shapes.append(np.asarray(eq.nodes))
+            ref = with_contact_candidates(ref, shapes, margin)
+            stats["rebuilds"] += 1
+
+    m_acc = ref.with_scene(scene(knots[0]))
+    verdict, m_acc, eq_acc = attempt(knots[0], loop_guess(m_acc), m_acc)
+    stats["log"].append((knots[0], verdict, int(eq_acc.iterations)))
+    y_acc = eq_acc.y
+    at = [(m_acc, eq_acc, verdict == "ok")]
+    dt = 1.0
+    for a, b in zip(knots[:-1], knots[1:]):
+        t = 0.0
+        while t < 1.0:
+            tn = min(1.0, t + dt)
+            verdict, m, eq = attempt(_between(a, b, tn), y_acc, m_acc)
+            stats["log"].append((_between(a, b, tn), verdict, int(eq.iterations)))
+            if verdict == "ok":
+                t, m_acc, eq_acc, y_acc = tn, m, eq, eq.y
+                dt = min(1.0, 2 * dt)
+            elif dt > 2.0**-max_halvings:
+                dt = (tn - t) / 2
+                stats["halvings"] += 1
+            else:  # give up on this knot: report it as it stands, go on from the last accepted state
+                stats["failed_knots"] += 1
+                break
+        if t < 1.0:
+            at.append((m, eq, False))
+        else:
+            at.append((m_acc, eq_acc, True))
+    # the reported rows: the knots of the ratio sweep (the first one ends the l_i stage), with
+    # the stability verdict, on the final candidate list
+    first = len(knots) - len(path)
+    eqs, models = [], []
+    for m, eq, ok in at[first:]:
+        m2 = ref.with_scene(m.scene)
+        eq2 = solve(m2, _carry(eq.y, m, m2) if m2.contact_pairs != m.contact_pairs else eq.y)
+        stats["solves"] += 1
+        if not ok:  # a failed knot stays failed (its state is not on the followed branch)
+            eq2 = eqx.tree_at(lambda e: e.result, eq2, RESULTS.not_converged)
+        eqs.append(eq2)
+        models.append(m2)
+    return eqs, models, stats
 
 
 #: ``min_gap_over_lo`` below ``-CROSSING_TOL``: the elements' tubes overlap (``crossed``).
@@ -242,8 +334,9 @@ def loop_sweep(
         margin = 0.03 * l_o if contact_margin is None else contact_margin
         V.positive("contact_margin", margin)
         full = _fill_path(np.append(path, _RATIO_START), max_step_decades)  # start stiff, sweep down
-        eqs, models, ys, ok = _loop_contact_sweep(li_over_lo, full, l_o, n_segments, imperfection,
-                                                  contact_radius, margin)
+        eq_list, models, _ = _loop_contact_sweep(li_over_lo, full, l_o, n_segments, imperfection, contact_radius,
+                                                 margin)
+        eqs = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *eq_list)
         where = [int(np.flatnonzero(full == r)[0]) for r in ratios]
     else:
         models = [assemble(loop_scene(l_o, li_over_lo, r, imperfection=imperfection), n_segments) for r in path]
@@ -258,17 +351,17 @@ def loop_sweep(
         from jaxdeploy.rods.contact import contact_report, element_gap
 
         for row, k in zip(out, where):
-            rep = contact_report(models[k], ys[k])
+            rep = contact_report(models[k], eq_list[k])
             f = sum(p["force_n"] for p in rep["pairs"] if p["element_a"] != p["element_b"])
             L_ref, B_ref = (float(v) for v in scales(models[k]))
-            row["min_gap_over_lo"] = element_gap(models[k], ys[k], "inner", "outer") / l_o
+            row["min_gap_over_lo"] = element_gap(models[k], eq_list[k], "inner", "outer") / l_o
             row["in_contact"] = bool(f > 1e-9 * B_ref / L_ref**2)
             row["contact_force_n"] = float(f)
             # a state whose centre lines cross solves no contact problem (a node that passed
             # through its segment satisfies the one-sided node-segment gap on the wrong side):
             # it is never reported converged
             row["crossed"] = bool(row["min_gap_over_lo"] < -CROSSING_TOL)
-            row["converged"] = row["converged"] and ok and rep["candidates_ok"] and not row["crossed"]
+            row["converged"] = row["converged"] and rep["candidates_ok"] and not row["crossed"]
     if return_nodes:
         return out, np.asarray(eqs.nodes)[where]
     return out
