@@ -38,6 +38,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
+from jaxdeploy.rods.contact import candidates_ok  # noqa: E402
 from jaxdeploy.rods.discrete import assemble, with_contact_candidates  # noqa: E402
 from jaxdeploy.rods.scene import Contact, Element, PointLoad, Scene, Supply, Support  # noqa: E402
 from jaxdeploy.rods.scenes.loop import loop_scene, loop_sweep  # noqa: E402
@@ -73,8 +74,9 @@ def loop_rows(n, repeat):
     from jaxdeploy.rods.scenes import loop as LP
 
     path = LP._fill_path(np.asarray([1.0, LP._RATIO_START]), 0.5)  # as loop_sweep: from 100 down to 1
-    eqs, models, ys, ok = LP._loop_contact_sweep(0.6, path, L_O, n, 1e-3, radius, 0.03 * L_O)
-    cmodel, cy = models[-1], jnp.asarray(ys[-1])
+    eqs, models, _ = LP._loop_contact_sweep(0.6, path, L_O, n, 1e-3, radius, 0.03 * L_O)
+    cmodel, cy = models[-1], eqs[-1].y
+    ok = candidates_ok(cmodel, eqs[-1])
     for label, model, y in (("without contact", free_model, free_eq.y), ("with contact", cmodel, cy)):
         y_pert = y.at[: 2 * n].add(1e-3)
         for ls in ("dense", "sparse"):
@@ -83,6 +85,27 @@ def loop_rows(n, repeat):
             eq = solve(model, y_pert, linear_solver=ls, stability=False)
             rows.append((label, ls, model.n_contacts, model.n_y, int(eq.iterations), bool(eq.converged), t, comp))
     return rows, ok
+
+
+def sweep_rows(n, lis):
+    """The whole contact sweep (``loop_sweep(li, CLI ratios, contact_radius=0.01 l_o)``'s
+    homotopy, ``docs/theory/contact.md#the-loop``), cold (compiles included): CPU s, solves,
+    halvings, candidate rebuilds, rows converged and not crossed."""
+    from jaxdeploy.rods.contact import element_gap
+    from jaxdeploy.rods.scenes import loop as LP
+
+    ratios = np.logspace(-2, 2, 9)
+    full = LP._fill_path(np.append(LP._fill_path(ratios, 0.5), LP._RATIO_START), 0.5)
+    rows = []
+    for li in lis:
+        t = time.process_time()
+        eqs, models, st = LP._loop_contact_sweep(li, full, L_O, n, 1e-3, 0.01 * L_O, 0.03 * L_O)
+        t = time.process_time() - t
+        good = sum(bool(e.converged) and bool(e.stable) and element_gap(m, e, "inner", "outer") >= -1e-8 * L_O
+                   for m, e in zip(models, eqs))
+        rows.append((li, n, t, st["solves"], st["halvings"], st["rebuilds"], good, len(eqs)))
+        print(rows[-1], flush=True)
+    return rows
 
 
 def _free_state(n):
@@ -138,6 +161,7 @@ def main():
     load = os.getloadavg()[0]
     lr, ok = loop_rows(n, args.repeat)
     cr = comb_rows(Ms, 8, args.repeat)
+    sr = sweep_rows(n, [0.65] if args.quick else [0.55, 0.6, 0.65])
     lines = [
         "# Contact: cost against its absence, and time against the number of elements",
         "",
@@ -170,6 +194,15 @@ def main():
         Mv, tv = np.log([m for m, _ in with_c]), np.log([t for _, t in with_c])
         p = np.polyfit(Mv[1:], tv[1:], 1)[0]
         lines += ["", f"Fitted exponent of the warm solve with contact, time ~ M^p (M >= {with_c[1][0]}): p = {p:.2f}."]
+    lines += [
+        "",
+        f"## Loop sweep with contact ({n} segments, the CLI's 9 ratios 1e-2..1e2, radius 0.01 l_o): the adaptive homotopy, cold",
+        "",
+        "| l_i/l_o | segments | CPU (compiles included) | solves | halvings | candidate rebuilds | good rows / frames |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for li, nn, t, ns, nh, nr, good, tot in sr:
+        lines.append(f"| {li} | {nn} | {t:.3g} s | {ns} | {nh} | {nr} | {good} / {tot} |")
     out = ROOT / "benchmarks" / "RESULTS_contact.md"
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

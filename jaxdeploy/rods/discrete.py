@@ -308,7 +308,7 @@ def with_contact_candidates(model: Model, shapes=None, margin=None, *, like: Mod
         margin = 0.1 * float(np.mean([float(e.length) for e in sc.elements]))
     V.nonnegative("contact_margin", margin)
     if shapes is None:
-        shapes = [np.asarray(node_positions(model, split_state(model, initial_guess(model))[0]))]
+        shapes = [_layout_nodes(model)]
     elif isinstance(shapes, (np.ndarray, jnp.ndarray)) and np.ndim(shapes) == 3:
         shapes = [shapes]
     shapes = [np.asarray(s, float) for s in shapes]
@@ -318,6 +318,19 @@ def with_contact_candidates(model: Model, shapes=None, margin=None, *, like: Mod
                              f"got {s.shape}")
     pairs, planes = contact_candidates(sc, model.n, shapes, float(margin))
     return _with_candidates(model, pairs, planes)
+
+
+def _layout_nodes(model: Model) -> np.ndarray:
+    """Node positions (m) of the scene layout, by NumPy on the host: ``x_0 + h sum_k t_k`` as
+    :func:`node_positions` (eager JAX there compiled one kernel per op and shape, seconds
+    per new scene size: ``benchmarks/RESULTS_contact.md``)."""
+    E, n = model.n_elements, model.n
+    y = np.asarray(initial_guess(model), float)
+    L = np.asarray([float(np.asarray(e.length)) for e in model.scene.elements])
+    theta = y[: E * n].reshape(E, n)
+    start = y[E * n: E * n + 2 * E].reshape(E, 2) * np.mean(L)
+    steps = (L / n)[:, None, None] * np.cumsum(np.stack([np.cos(theta), np.sin(theta)], axis=-1), axis=1)
+    return np.concatenate([np.zeros_like(steps[:, :1]), steps], axis=1) + start[:, None, :]
 
 
 def _with_candidates(model, pairs, planes):
@@ -376,7 +389,27 @@ def _scene_arrays(model: Model, xp=jnp) -> dict:
         out["torque"] = xp.stack([xp.asarray(t.torque) for t in sc.torques])
     if sc.ties:
         out["tie_length"] = xp.stack([xp.asarray(t.length) for t in sc.ties])
+    if "contact" in model.effects:
+        out.update(_contact_arrays(sc, dtype, xp))
     return out
+
+
+def _contact_arrays(sc: Scene, dtype, xp) -> dict:
+    """Contact parameters (SI): ``contact_radius`` (E, C), element ``e``'s radius under item
+    ``c`` (its own, else the item's; 0 where neither is set: not a member); ``plane_point``,
+    ``plane_normal`` (C, d), zeros for items of kind "elements". Part of the stacked arrays so
+    that the host-packed solve (``jaxdeploy.rods.solve.PACK_MIN_LEAVES``) reads them too."""
+    zero = xp.asarray(0.0, dtype)
+
+    def radius(e, it):
+        v = e.radius if e.radius is not None else it.radius
+        return zero if v is None else xp.asarray(v, dtype)
+
+    d = next((int(np.shape(it.point)[-1]) for it in sc.contact if it.point is not None), 2)
+    flat = lambda v: xp.zeros((d,), dtype) if v is None else xp.asarray(v, dtype)  # noqa: E731
+    return {"contact_radius": xp.stack([xp.stack([radius(e, it) for it in sc.contact]) for e in sc.elements]),
+            "plane_point": xp.stack([flat(it.point) for it in sc.contact]),
+            "plane_normal": xp.stack([flat(it.normal) for it in sc.contact])}
 
 
 def with_arrays(model: Model) -> Model:
@@ -578,27 +611,16 @@ def _nodes(c: _Ctx):
     return jnp.concatenate([jnp.zeros_like(steps[:, :1]), steps], axis=1) + c.start[:, None, :]
 
 
-def _contact_radius_table(model: Model, records, elem_of, dtype):
-    """Per-record contact radius (m): one stacked leaf per distinct (element, contact item)
-    and a static gather (a per-record stack made the graph grow with the candidate count)."""
-    sc = model.scene
-    keys = sorted({(elem_of(r), r.contact) for r in records})
-    pos = {k: i for i, k in enumerate(keys)}
-    vals = []
-    for e, ci in keys:
-        el = sc.elements[e]
-        vals.append(jnp.asarray(el.radius if el.radius is not None else sc.contact[ci].radius, dtype))
-    return jnp.stack(vals)[np.asarray([pos[(elem_of(r), r.contact)] for r in records], int)]
-
-
 def _contact_gaps(c: _Ctx):
     """Contact gaps ``g <= 0`` (dimensionless): pairs (``r_a + r_b - dist``), then planes
-    (``r - n_hat . (x - p)``)."""
+    (``r - n_hat . (x - p)``); parameters from the stacked arrays (:func:`_contact_arrays`:
+    one gather each, so the graph does not grow with the candidate count)."""
     m = c.model
     dtype = c.theta.dtype
     if not m.n_contacts:
         return jnp.zeros((0,), dtype)
     X = _nodes(c)
+    rad = c.a["contact_radius"] / c.L_ref  # (E, C)
     out = []
     if m.contact_pairs:
         P = m.contact_pairs
@@ -606,22 +628,18 @@ def _contact_gaps(c: _Ctx):
         nd = np.asarray([p.node for p in P], int)
         eb = np.asarray([p.element_b for p in P], int)
         sg = np.asarray([p.segment for p in P], int)
+        ci = np.asarray([p.contact for p in P], int)
         dist = point_segment_distance(X[ea, nd], X[eb, sg], X[eb, sg + 1], xp=jnp)
-        rad = (_contact_radius_table(m, P, lambda p: p.element_a, dtype)
-               + _contact_radius_table(m, P, lambda p: p.element_b, dtype)) / c.L_ref
-        out.append(rad - dist)
+        out.append(rad[ea, ci] + rad[eb, ci] - dist)
     if m.contact_planes:
         Q = m.contact_planes
-        items = sorted({p.contact for p in Q})
-        at = {ci: i for i, ci in enumerate(items)}
-        sc = m.scene
-        pts = jnp.stack([jnp.asarray(sc.contact[ci].point, dtype) for ci in items]) / c.L_ref
-        nrm = jnp.stack([jnp.asarray(sc.contact[ci].normal, dtype) for ci in items])
+        k = np.asarray([p.contact for p in Q], int)
+        e = np.asarray([p.element for p in Q], int)
+        nrm = c.a["plane_normal"][k]
         nrm = nrm / jnp.sqrt(jnp.sum(nrm**2, axis=1, keepdims=True))
-        k = np.asarray([at[p.contact] for p in Q], int)
-        x = X[np.asarray([p.element for p in Q], int), np.asarray([p.node for p in Q], int)]
-        height = jnp.sum((x - pts[k]) * nrm[k], axis=1)
-        out.append(_contact_radius_table(m, Q, lambda p: p.element, dtype) / c.L_ref - height)
+        x = X[e, np.asarray([p.node for p in Q], int)]
+        height = jnp.sum((x - c.a["plane_point"][k] / c.L_ref) * nrm, axis=1)
+        out.append(rad[e, k] - height)
     return jnp.concatenate(out)
 
 

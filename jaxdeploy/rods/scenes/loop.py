@@ -35,7 +35,7 @@ from jaxdeploy.results import RESULTS
 from jaxdeploy.rods.discrete import (Model, assemble, node_positions, scales, split_state, state_from_shape,
                                      with_contact_candidates)
 from jaxdeploy.rods.scene import Contact, Element, Joint, Scene, Supply, Support
-from jaxdeploy.rods.solve import continuation, stack_models
+from jaxdeploy.rods.solve import continuation, solve, stack_models
 from jaxdeploy.rods.stiffness import LinearStiffness
 from jaxdeploy.rods.scenes.elastica import chord_amplitude
 
@@ -147,24 +147,22 @@ def _fill_path(ratios, max_step_decades):
     return np.unique(np.concatenate([ratios, np.geomspace(hi, lo, n_fill)]))[::-1]
 
 
-#: Start of the contact homotopy: a length ratio whose contact-free loop does not cross, at
-#: the stiff-outer ratio where the drop-and-arch guess is close.
-_LI_START = 0.45
+#: Starts of the contact homotopy, tried in turn (:func:`_start`): length ratios whose
+#: contact-free loop may be apart, at the stiff-outer ratio where the drop-and-arch guess is close.
+_LI_STARTS = (0.45, 0.4, 0.35, 0.3)
 _RATIO_START = 100.0
-_DEBUG = None
-#: Knots of the contact homotopy's ``l_i/l_o`` stage (equal steps from ``_LI_START``).
+#: Knots of the contact homotopy's ``l_i/l_o`` stage (equal steps from the start, :func:`_start`).
 _LI_KNOTS = 8
 #: Halvings of a homotopy step (``docs/theory/contact.md#the-loop``) before a knot is given up.
 MAX_HALVINGS = 8
 #: Candidate-list rebuilds of one contact sweep (each one recompiles the solve once).
-MAX_REBUILDS = 6
+MAX_REBUILDS = 10
 
 
-def _knots(li_over_lo, path):
+def _knots(li0, li_over_lo, path):
     """Knots ``(l_i/l_o, B_o/B_i)`` of the contact homotopy (``docs/theory/contact.md#the-loop``):
-    at the first ratio ``path[0]`` (100, stiff outer) ``l_i/l_o`` grows from 0.45 to its value
+    at the first ratio ``path[0]`` (100, stiff outer) ``l_i/l_o`` grows from ``li0`` to its value
     in ``_LI_KNOTS`` equal steps, then the ratio sweep follows ``path``."""
-    li0 = min(_LI_START, li_over_lo)
     lis = np.linspace(li0, li_over_lo, _LI_KNOTS + 1) if li_over_lo > li0 else np.asarray([li0])
     return [(float(li), float(path[0])) for li in lis] + [(float(li_over_lo), float(r)) for r in path[1:]]
 
@@ -204,32 +202,52 @@ def _frame_gap(model, eq):
     return min(element_gap(model, eq, "inner", "outer"), element_gap(model, eq, "outer", "outer"))
 
 
+def _start(li_over_lo, ratio, l_o, n_segments, imperfection, radius):
+    """Start of the contact homotopy: ``(li0, y, nodes)``, the largest ``l_i/l_o`` of
+    ``_LI_STARTS`` (at most the target) whose contact-free loop at ``ratio`` converges with its
+    tubes apart (the gap of :func:`_frame_gap` ``>= 0``), its state and nodes (m). Its
+    contact problem has no active contact: the contact-free state solves it (at 32 segments
+    the contact-free loop at 0.45 already overlaps, at 0.4 it does not)."""
+    for li in dict.fromkeys([x for x in _LI_STARTS if x < li_over_lo] + [min(li_over_lo, min(_LI_STARTS))]):
+        free = assemble(loop_scene(l_o, li, ratio, imperfection=imperfection), n_segments)
+        eq = solve(free, loop_guess(free), stability=False)
+        probe = assemble(loop_scene(l_o, li, ratio, imperfection=imperfection, contact_radius=radius), n_segments,
+                         contact_shapes=[np.asarray(eq.nodes)], contact_margin=0.0)
+        if bool(eq.converged) and _frame_gap(probe, eq) >= 0.0:
+            break
+    return float(li), eq.y, np.asarray(eq.nodes)
+
+
 def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius, margin,
                         max_halvings=None, max_rebuilds=None):
     """Contact sweep over ``path`` by the adaptive homotopy of ``docs/theory/contact.md#the-loop``.
 
     Returns ``(eqs, models, stats)``: per ratio of ``path`` the :class:`Equilibrium` (with its
     stability verdict) and the model it solves, and counters (``solves``, ``halvings``,
-    ``rebuilds``, ``failed_knots``). A step from the last accepted state is accepted when it
+    ``rebuilds``, ``failed_knots``; ``log``: ``((l_i/l_o, ratio), verdict, Newton steps)`` per
+    attempted step). A step from the last accepted state is accepted when it
     converges, crosses nothing (:func:`_frame_gap` ``>= -CROSSING_TOL l_o``) and its candidate
     list is still valid; a stale list is rebuilt with that shape added (one recompilation) and
     the step retried; any other failure halves the step, at most ``max_halvings`` times, after
     which the knot is reported as it stands (not converged) and the sweep goes on from the last
     accepted state."""
     from jaxdeploy.rods.contact import candidates_ok
-    from jaxdeploy.rods.solve import solve
 
     max_halvings = MAX_HALVINGS if max_halvings is None else max_halvings
     max_rebuilds = MAX_REBUILDS if max_rebuilds is None else max_rebuilds
-    knots = _knots(li_over_lo, path)
     scene = lambda k: loop_scene(l_o, k[0], k[1], imperfection=imperfection, contact_radius=radius)  # noqa: E731
-    # candidate shapes: contact-free sweeps from l_i/l_o = 0.45 to the target (their union)
-    li0 = knots[0][0]
-    shapes = []
+    li0, y_free, free_nodes = _start(li_over_lo, path[0], l_o, n_segments, imperfection, radius)
+    knots = _knots(li0, li_over_lo, path)
+    # candidate shapes: the start, and contact-free sweeps from li0 to the target (their union)
+    shapes = [free_nodes]
     for li in np.unique([li0, (li0 + li_over_lo) / 2, li_over_lo]):
         free = [assemble(loop_scene(l_o, li, r, imperfection=imperfection), n_segments) for r in path]
         shapes += list(np.asarray(continuation(stack_models(free), loop_guess(free[0])).nodes))
-    ref = assemble(scene(knots[-1]), n_segments, contact_shapes=shapes, contact_margin=margin)
+    # the list is built for the scene it serves: its joint neighbourhoods are arc lengths, so the
+    # excluded segment pairs depend on l_i (a list from a longer inner element checks pairs that
+    # lie in the fused joint of a shorter one); l_i only grows, so a list excludes at least the
+    # pairs of every later scene, and candidates_ok catches what it lacks
+    ref = assemble(scene(knots[0]), n_segments, contact_shapes=shapes, contact_margin=margin)
     stats = {"solves": 0, "halvings": 0, "rebuilds": 0, "failed_knots": 0, "log": []}
     tol = CROSSING_TOL * l_o
 
@@ -246,18 +264,17 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
                 return "unconverged", m, eq
             if candidates_ok(m, eq):
                 if _frame_gap(m, eq) < -tol:
-                    if _DEBUG is not None:
-                        _DEBUG.append((m, eq, m_prev, y))
                     return "crossed", m, eq
                 return "ok", m, eq
             if stats["rebuilds"] >= max_rebuilds:
                 return "stale", m, eq
             shapes.append(np.asarray(eq.nodes))
-            ref = with_contact_candidates(ref, shapes, margin)
+            ref = with_contact_candidates(m, shapes, margin)
             stats["rebuilds"] += 1
 
     m_acc = ref.with_scene(scene(knots[0]))
-    verdict, m_acc, eq_acc = attempt(knots[0], loop_guess(m_acc), m_acc)
+    y0 = jnp.concatenate([y_free, jnp.zeros((m_acc.n_y - y_free.shape[0],), y_free.dtype)])
+    verdict, m_acc, eq_acc = attempt(knots[0], y0, m_acc)
     stats["log"].append((knots[0], verdict, int(eq_acc.iterations)))
     y_acc = eq_acc.y
     at = [(m_acc, eq_acc, verdict == "ok")]
@@ -284,6 +301,10 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
     # the reported rows: the knots of the ratio sweep (the first one ends the l_i stage), with
     # the stability verdict, on the final candidate list
     first = len(knots) - len(path)
+    if float(ref.scene.elements[1].length) != float(at[-1][0].scene.elements[1].length):  # the reported l_i's list
+        ref = with_contact_candidates(ref.with_scene(scene(knots[-1])),
+                                      shapes + [np.asarray(e.nodes) for _, e, _ in at[first:]], margin)
+        stats["rebuilds"] += 1
     eqs, models = [], []
     for m, eq, ok in at[first:]:
         m2 = ref.with_scene(m.scene)
