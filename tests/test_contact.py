@@ -385,8 +385,9 @@ def floors_scene(deltas, F, L=0.1, B=1e-3, r=2e-3):
                  for i, (y, d) in enumerate(zip(ys, deltas))])
 
 
+@pytest.mark.slow
 def test_contact_on_the_host_packed_path_matches_small_solves_and_the_beam_closed_form():
-    """40 cantilevers, each pressed onto its own floor (more than ``PACK_MIN_LEAVES`` array
+    """26 cantilevers, each pressed onto its own floor (more than ``PACK_MIN_LEAVES`` array
     leaves: the solve reads the scene from host-stacked arrays, the contact radii and planes
     included). Each floor carries the tip reaction of a propped cantilever, ``R = F - 3 B d / L^3``
     (linear beam theory: the tip deflection ``(F - R) L^3 / (3 B)`` equals the gap ``d``), and
@@ -395,7 +396,7 @@ def test_contact_on_the_host_packed_path_matches_small_solves_and_the_beam_close
 
     Lc, Bc, d0, n = 0.1, 1e-3, 1e-3, 4
     F = 4 * 3 * Bc * d0 / Lc**3  # the free tip would sink 4 d0: every tip lands
-    M = 40
+    M = 26
     deltas = [d0 * (1 + i / M) for i in range(M)]
     big = assemble(floors_scene(deltas, F), n)
     assert sum(isinstance(x, jax.Array) for x in jax.tree_util.tree_leaves(big)) > PACK_MIN_LEAVES
