@@ -10,7 +10,11 @@ Scenes (``docs/theory/contact.md``):
   at a pitch of ``2.5 r`` (``r = 4 mm``), each pushed sideways at its tip by ``0.2 N`` so that it
   leans onto its neighbour; contact (all pairs declared, the broad phase keeps the
   neighbours) against the same comb without it. Reported: candidates, unknowns, the host broad
-  phase (``assemble``), the warm solve from the layout (sparse), and the compile time.
+  phase (``assemble``), the warm solve from the layout (sparse), and the compile time;
+- the loop's whole contact sweep (``loop_sweep(li, 9 ratios 1e-2..1e2, contact_radius=0.01 l_o)``,
+  the adaptive homotopy of ``docs/theory/contact.md#the-loop``), cold: CPU seconds with its
+  compilations, solves, halvings, candidate rebuilds and the rows converged, stable and uncrossed
+  (``--quick``: l_i/l_o = 0.65 at 16 segments; else 0.55, 0.6, 0.65 at 32).
 
 Times are CPU seconds (``time.process_time``) of the fastest of ``--repeat`` calls on a shared
 2-core machine (loaded: ratios within one run are what to read). Run:

@@ -32,7 +32,7 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy._roots import bracketed_root
 from jaxdeploy.results import RESULTS
-from jaxdeploy.rods.discrete import (Model, assemble, node_positions, scales, split_state, state_from_shape,
+from jaxdeploy.rods.discrete import (Model, assemble, scales, split_state, state_from_shape,
                                      with_contact_candidates)
 from jaxdeploy.rods.scene import Contact, Element, Joint, Scene, Supply, Support
 from jaxdeploy.rods.solve import continuation, solve, stack_models
@@ -335,9 +335,10 @@ def loop_sweep(
     request such as ``[0.01, 1, 100]`` follows the branch as a dense sweep would.
 
     ``contact_radius`` (m, e.g. :data:`SHELL_RADIUS`): solve with contact between the
-    elements (``docs/theory/contact.md#the-loop``: a homotopy from a loop that does not
-    cross, candidates from contact-free shapes within ``contact_margin`` (m, default
-    ``0.03 l_o``), rebuilt while a frame finds them stale); each row then also has
+    elements (``docs/theory/contact.md#the-loop``: an adaptive homotopy from a loop whose
+    tubes are apart, each step accepted only if it converges, crosses nothing and its
+    candidate list (from contact-free shapes within ``contact_margin``, m, default
+    ``0.03 l_o``) is still valid, else the list is rebuilt or the step halved); each row then also has
     ``min_gap_over_lo`` (smallest centre-line distance between the two elements minus
     ``2 contact_radius``, over ``l_o``, outside the joints' neighbourhoods), ``in_contact``
     (a contact force between the two elements above ``1e-9 B_ref/L_ref^2``) and
