@@ -138,11 +138,11 @@ def comb_rows(Ms, n, repeat):
     for M in Ms:
         for contact in (False, True):
             sc = comb_scene(M, contact)
-            t0 = time.process_time()
-            model = assemble(sc, n)
             if contact:  # candidates from a leaning shape: every rod rotated by its tip load
-                free = assemble(comb_scene(M, False), n)
-                eq_free = solve(free, load_steps=4, stability=False)
+                eq_free = solve(assemble(comb_scene(M, False), n), load_steps=4, stability=False)
+            t0 = time.process_time()  # assembly and broad phase only (the leaning shape's solve is not timed)
+            model = assemble(sc, n)
+            if contact:
                 model = with_contact_candidates(model, [np.asarray(eq_free.nodes)], 0.5 * 4e-3)
             t_asm = time.process_time() - t0
             fn = lambda: solve(model, load_steps=4, stability=False, linear_solver="sparse").y  # noqa: E731
