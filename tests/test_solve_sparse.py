@@ -258,5 +258,5 @@ def test_host_packed_solve_equals_traced(monkeypatch):
     monkeypatch.setattr(S, "PACK_MIN_LEAVES", 4)
     packed = S.solve(m, linear_solver="sparse", load_steps=2, stability=False)
     assert bool(traced.converged) and bool(packed.converged)
-    assert any(k[-1] for k in S._DISPATCH)  # the packed variant was compiled
+    assert any(e.packed for e in S._DISPATCH.values())  # the packed variant was compiled
     np.testing.assert_allclose(np.asarray(packed.y), np.asarray(traced.y), rtol=0, atol=1e-12)

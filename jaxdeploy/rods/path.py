@@ -305,7 +305,8 @@ def _with_verdict(model, eq, tol):
     ``solve(..., stability=True)`` computes it), compiled once per topology."""
     lmin, mode, ok = _verdict(model, eq.y, float(tol))
     stable = jnp.logical_and(eq.converged, ok)
-    return eqx.tree_at(lambda e: (e.stable, e.min_eigenvalue, e.mode), eq, (stable, lmin, mode))
+    return eqx.tree_at(lambda e: (e.stable, e.min_eigenvalue, e.mode), eq, (stable, lmin, mode),
+                       is_leaf=lambda x: x is None)
 
 
 def _snap_cause(nucleated) -> str:

@@ -223,7 +223,9 @@ class Equilibrium(eqx.Module):
     ``converged`` is derived from it; ``iterations``: Newton steps of both
     phases; ``residual_norm``: max-norm of the dimensionless KKT residual; ``stable``;
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
-    coordinates (zero if stability was not computed). On the sparse path above
+    coordinates. With ``solve(..., stability=False)`` nothing was computed: ``min_eigenvalue``
+    and ``mode`` are ``None`` (empty PyTree nodes, so the result still jits, vmaps and scans)
+    and ``stable`` is ``False``; :attr:`stability_computed` tells the two cases apart. On the sparse path above
     ``DENSE_STABILITY_MAX`` primal unknowns the verdict comes from the factorisation's inertia
     and ``min_eigenvalue``, ``mode`` from shift-invert Lanczos (:func:`sparse_min_eig`).
     """
@@ -234,8 +236,13 @@ class Equilibrium(eqx.Module):
     iterations: jnp.ndarray
     residual_norm: jnp.ndarray
     stable: jnp.ndarray
-    min_eigenvalue: jnp.ndarray
-    mode: jnp.ndarray
+    min_eigenvalue: jnp.ndarray | None
+    mode: jnp.ndarray | None
+
+    @property
+    def stability_computed(self) -> bool:
+        """Whether the stability verdict was computed (``solve(..., stability=True)``)."""
+        return self.min_eigenvalue is not None
 
     @property
     def converged(self) -> jnp.ndarray:
@@ -249,8 +256,9 @@ def _host_reduced_min_eig(H, A):
     A = np.asarray(A)
     n = H.shape[0]
     if not (np.all(np.isfinite(H)) and np.all(np.isfinite(A))):
-        # a diverged state (NaN/inf): no verdict, and LAPACK's SVD would raise on it
-        return np.asarray(np.nan, H.dtype), np.zeros(n, H.dtype)
+        # a diverged state (NaN/inf): not stable (-inf, as the sparse path), and LAPACK's SVD
+        # would raise on it
+        return np.asarray(-np.inf, H.dtype), np.zeros(n, H.dtype)
     if A.shape[0]:
         _, s, vt = np.linalg.svd(A, full_matrices=True)
         tol = np.finfo(H.dtype).eps ** 0.5 * max(float(s.max(initial=0.0)), 1.0)
@@ -429,8 +437,8 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
         lmin, mode = stability(model, y)
         mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
         stable = converged & (lmin > -stability_tol)
-    else:
-        lmin, mode = jnp.asarray(jnp.nan, dtype), jnp.zeros((model.n_q,), dtype)
+    else:  # not computed: no value at all (None), rather than a NaN that reads like a result
+        lmin, mode = None, None
         stable = jnp.asarray(False)
     iters = sol.stats["num_steps"]
     return Equilibrium(y, nodes, result, iters, rnorm, stable, lmin, mode)
@@ -455,39 +463,65 @@ def _host_arrays(treedef, leaves):
     return {k: jnp.asarray(v) for k, v in R._scene_arrays(host, np).items()}
 
 
-def _dispatch(model, y0, opts):
+class _Compiled:
+    """One compiled solve per topology and options (an entry of ``_DISPATCH``): the jitted
+    function of the model's array leaves and the guess, with the topology's facts that a
+    warm call needs (``n_y``, the linear solver picked), read once."""
+
+    __slots__ = ("fn", "mask", "packed", "treedef", "n_y", "kind")
+
+    def __init__(self, fn, mask, packed, treedef, n_y, kind):
+        self.fn, self.mask, self.packed, self.treedef, self.n_y, self.kind = fn, mask, packed, treedef, n_y, kind
+
+
+def _compile_entry(model, treedef, mask, statics, opts, packed, kind):
+    if packed:  # the scene's array leaves enter as empty tuples (no leaves: nothing to trace,
+        # and any use of one raises): only the packed arrays are read
+        holders = [()] * sum(mask)
+    full_opts = opts[:-1] + (kind,)
+
+    def run(arrays, y0):
+        it = iter(holders if packed else arrays)
+        st = iter(statics)
+        full = [next(it) if a else next(st) for a in mask]
+        m = jax.tree_util.tree_unflatten(treedef, full)
+        if packed:
+            m = eqx.tree_at(lambda mm: mm.arrays, m, arrays, is_leaf=lambda x: x is None)
+        return _solve_impl(m, y0, *full_opts)
+
+    return _Compiled(jax.jit(run), mask, packed, treedef, model.n_y, kind)
+
+
+def _entry(model, leaves, treedef, opts, dtype):
+    """The :class:`_Compiled` for this flattened model, ``opts`` (its last item the
+    *requested* ``linear_solver``) and the guess's dtype; built on first use."""
+    mask = tuple(isinstance(x, (jax.Array, np.ndarray)) for x in leaves)
+    statics = tuple(x for x, a in zip(leaves, mask) if not a)
+    packed = (sum(mask) > PACK_MIN_LEAVES and model.arrays is None
+              and not any(isinstance(x, jax.core.Tracer) for x in leaves))
+    key = (treedef, mask, statics, opts, packed, jnp.dtype(dtype))
+    ent = _DISPATCH.get(key)
+    if ent is None:
+        kind = _pick_linear_solver(model, jnp.zeros((0,), dtype), opts[-1])
+        ent = _DISPATCH[key] = _compile_entry(model, treedef, mask, statics, opts, packed, kind)
+    return ent
+
+
+def _dispatch(model, y0, opts, leaves=None, treedef=None, ent=None):
     """Call the compiled solve for ``model``'s topology and ``opts`` with the model's array
     leaves only: one ``tree_flatten`` and a plain ``jax.jit`` call (its C++ fast path).
 
     Why not ``eqx.filter_jit``: it partitions and hashes the whole model PyTree on every call,
-    ~1.3 ms of Python at 100 segments against ~0.4 ms of compiled work (profile in
-    benchmarks/bench_rods.py, "dispatch"). Non-array leaves are part of the cache key (as
-    filter_jit would treat them); weakly typed array leaves are made strong (as ``_strong``).
+    ~1.3 ms of Python at 100 segments against ~0.3 ms of compiled work (profile:
+    benchmarks/PROFILE_rods.md). Non-array leaves are part of the cache key (as filter_jit
+    would treat them); weakly typed array leaves are made strong (as ``_strong``).
     """
-    leaves, treedef = jax.tree_util.tree_flatten(model)
-    mask = tuple(isinstance(x, (jax.Array, np.ndarray)) for x in leaves)
-    statics = tuple(x for x, a in zip(leaves, mask) if not a)
-    arrays = [x.astype(x.dtype) if getattr(x, "weak_type", False) else x for x, a in zip(leaves, mask) if a]
-    packed = (len(arrays) > PACK_MIN_LEAVES and model.arrays is None
-              and not any(isinstance(x, jax.core.Tracer) for x in arrays))
-    key = (treedef, mask, statics, opts, packed)
-    fn = _DISPATCH.get(key)
-    if fn is None:
-        if packed:  # the scene's array leaves enter as empty tuples (no leaves: nothing to trace,
-            # and any use of one raises): only the packed arrays are read
-            holders = [()] * len(arrays)
-
-        def run(arrays, y0):
-            it = iter(holders if packed else arrays)
-            st = iter(statics)
-            full = [next(it) if a else next(st) for a in mask]
-            m = jax.tree_util.tree_unflatten(treedef, full)
-            if packed:
-                m = eqx.tree_at(lambda mm: mm.arrays, m, arrays, is_leaf=lambda x: x is None)
-            return _solve_impl(m, y0, *opts)
-
-        fn = _DISPATCH[key] = jax.jit(run)
-    return fn(_host_arrays(treedef, leaves) if packed else arrays, y0)
+    if leaves is None:
+        leaves, treedef = jax.tree_util.tree_flatten(model)
+    if ent is None:
+        ent = _entry(model, leaves, treedef, opts, y0.dtype)
+    arrays = [x.astype(x.dtype) if getattr(x, "weak_type", False) else x for x, a in zip(leaves, ent.mask) if a]
+    return ent.fn(_host_arrays(treedef, leaves) if ent.packed else arrays, y0)
 
 
 def _strong(tree):
@@ -496,28 +530,58 @@ def _strong(tree):
     return jax.tree_util.tree_map(lambda x: x.astype(x.dtype) if eqx.is_inexact_array(x) else x, tree)
 
 
-def _prepare_guess(model, guess):
+def _guess_array(model, guess):
+    """``guess`` as a JAX array (``None``: the scene layout; an :class:`Equilibrium`: its
+    ``y``), refused if it is not an array-like of floats; shape checked by :func:`_check_guess`."""
     if guess is None:
         return R.initial_guess(model)
     if isinstance(guess, Equilibrium):
         guess = guess.y
-    allowed = f"an Equilibrium or a flat float vector of shape ({model.n_y},)"
     if isinstance(guess, (str, bytes)) or not hasattr(guess, "shape") and not isinstance(guess, (list, tuple)):
-        raise ValueError(f"guess must be {allowed}, got {type(guess).__name__}")
-    g = jnp.asarray(guess)
-    if g.shape != (model.n_y,):
-        raise ValueError(f"guess must be {allowed}, got shape {g.shape}")
-    if not jnp.issubdtype(g.dtype, jnp.floating):
-        raise ValueError(f"guess must be {allowed}, got dtype {g.dtype}")
-    if V.is_concrete(g):  # on the host: no kernel to compile for the check
-        bad = int(np.sum(~np.isfinite(np.asarray(g))))
-        if bad:
-            raise ValueError(f"guess must be finite, got {bad} non-finite entries")
+        raise ValueError(f"guess must be an Equilibrium or a flat float vector of shape ({model.n_y},), "
+                         f"got {type(guess).__name__}")
+    g = guess if isinstance(guess, jax.Array) else jnp.asarray(guess)
+    if g.weak_type:
+        g = g.astype(g.dtype)
     return g
 
 
+def _check_guess(g, n_y):
+    """Shape, dtype and (when concrete, on the host) finiteness of the guess array."""
+    if g.shape != (n_y,) or not jnp.issubdtype(g.dtype, jnp.floating):
+        allowed = f"an Equilibrium or a flat float vector of shape ({n_y},)"
+        got = f"shape {g.shape}" if g.shape != (n_y,) else f"dtype {g.dtype}"
+        raise ValueError(f"guess must be {allowed}, got {got}")
+    if not isinstance(g, jax.core.Tracer):  # on the host: no kernel to compile for the check
+        h = np.asarray(g)
+        if not np.isfinite(h).all():
+            raise ValueError(f"guess must be finite, got {int(np.sum(~np.isfinite(h)))} non-finite entries")
+    return g
+
+
+def _prepare_guess(model, guess):
+    return _check_guess(_guess_array(model, guess), model.n_y)
+
+
 def _check_options(max_steps, rtol, atol, stability_tol, linear_solver=None):
-    """The options shared by :func:`solve` and :func:`continuation`, refused before tracing."""
+    """The options shared by :func:`solve` and :func:`continuation`, refused before tracing
+    (a valid combination of hashable options is remembered: a warm call skips the checks)."""
+    key = (type(max_steps), max_steps, type(rtol), rtol, type(atol), atol, type(stability_tol), stability_tol,
+           linear_solver)
+    try:
+        if key in _VALID_OPTIONS:
+            return
+    except TypeError:  # unhashable (an array tolerance): check every time
+        key = None
+    _check_options_now(max_steps, rtol, atol, stability_tol, linear_solver)
+    if key is not None and len(_VALID_OPTIONS) < 4096:
+        _VALID_OPTIONS.add(key)
+
+
+_VALID_OPTIONS: set = set()
+
+
+def _check_options_now(max_steps, rtol, atol, stability_tol, linear_solver=None):
     if not isinstance(max_steps, (int, np.integer)) or isinstance(max_steps, bool) or max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     for name, tol in (("rtol", rtol), ("atol", atol)):
@@ -588,8 +652,10 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     ``guess``: ``None`` (the scene layout), a previous :class:`Equilibrium` (warm start), or
     a flat vector. ``rtol``/``atol``: Newton tolerances on the dimensionless state and
     residual (default 1e-10 in float64, 1e-5 in float32). ``max_steps``: globalised Newton
-    steps. ``stability``: compute the reduced-Hessian verdict (an extra ``O(n^3)`` SVD and
-    eigendecomposition; switch off for speed inside optimisation loops). ``throw``: raise
+    steps. ``stability``: compute the reduced-Hessian verdict (dense: an extra ``O(n^3)`` SVD
+    and eigendecomposition; sparse: one symmetric factorisation and a few Lanczos solves;
+    switch off for speed inside optimisation loops: then ``min_eigenvalue`` and ``mode`` are
+    ``None``, see :class:`Equilibrium`). ``throw``: raise
     (``eqx.error_if``) instead of returning ``converged = False``. ``load_steps``: if > 1,
     first ramp all loads (forces, torques, weights) from the guess in that many equal
     steps (a ``lax.scan`` of solves, one more compiled solve): the robust cold start for
@@ -614,18 +680,20 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
     if adjoint not in ADJOINTS:
         raise ValueError(f"adjoint must be one of {ADJOINTS}, got {adjoint!r}")
-    y0 = _prepare_guess(model, guess)
-    if getattr(y0, "weak_type", False):
-        y0 = y0.astype(y0.dtype)
-    kind = _pick_linear_solver(model, y0, linear_solver)
-    opts = (rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, kind)
+    opts = (rtol, atol, max_steps, bool(stability), float(stability_tol), load_steps, linear_solver)
+    g = _guess_array(model, guess)
     if adjoint == "implicit":
-        eq = _dispatch(jax.lax.stop_gradient(model), y0, opts)
+        frozen = jax.lax.stop_gradient(model)
+        leaves, treedef = jax.tree_util.tree_flatten(frozen)
+        ent = _entry(frozen, leaves, treedef, opts, g.dtype)
+        eq = _dispatch(frozen, _check_guess(g, ent.n_y), opts, leaves, treedef, ent)
         dyn, static = eqx.partition(model, eqx.is_inexact_array)
-        y = _attach(static, kind, dyn, jax.lax.stop_gradient(eq.y))
+        y = _attach(static, ent.kind, dyn, jax.lax.stop_gradient(eq.y))
         eq = eqx.tree_at(lambda e: (e.y, e.nodes), eq, (y, R.node_positions(model, R.split_state(model, y)[0])))
     else:
-        eq = _dispatch(model, y0, opts)
+        leaves, treedef = jax.tree_util.tree_flatten(model)
+        ent = _entry(model, leaves, treedef, opts, g.dtype)
+        eq = _dispatch(model, _check_guess(g, ent.n_y), opts, leaves, treedef, ent)
     if throw:
         eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
     return eq
@@ -696,6 +764,9 @@ def perturb(model: R.Model, eq: Equilibrium, amplitude: float):
     if not isinstance(eq, Equilibrium):
         raise ValueError(f"eq must be an Equilibrium (from solve), got {type(eq).__name__}")
     V.finite("amplitude", amplitude)
+    if eq.mode is None:
+        raise ValueError("eq must carry a critical mode, got an Equilibrium without one (solved with "
+                         "stability=False); solve with stability=True")
     mode = eq.mode
     th = mode[: model.n_elements * model.n]
     scale = jnp.max(jnp.abs(th))

@@ -354,6 +354,60 @@ def _inertia_host(rows, cols, n, n_primal, vals, active, shift, delta):
 MAX_NEGATIVE_MODES = 6
 
 
+#: Most Lanczos steps of :func:`_lanczos` before it hands over to ARPACK.
+LANCZOS_MAX_STEPS = 60
+
+
+def _lanczos(apply, n, k, which, v0, tol=1e-10, max_steps=LANCZOS_MAX_STEPS):
+    """``k`` extreme eigenpairs of the symmetric operator ``apply`` (``which``: ``"LA"`` the
+    largest, ``"SA"`` the smallest), ascending, by Lanczos with full reorthogonalisation
+    (Golub & Van Loan, Matrix Computations, Sec. 10.1), or ``None`` if they have not
+    converged in ``max_steps`` steps. Converged: every wanted Ritz pair has the residual
+    bound ``|beta_j s_ji| <= tol max|theta|``. Why our own: ARPACK's reverse-communication
+    loop cost 1-15 ms per call beyond its ~11 triangular solves at 6,400 unknowns (measured,
+    benchmarks/PROFILE_rods.md), more than the solves and the factorisations together."""
+    m_max = min(n, max_steps)
+    Q = np.zeros((m_max + 1, n), v0.dtype)
+    alpha, beta = np.zeros(m_max), np.zeros(m_max)
+    Q[0] = v0 / np.linalg.norm(v0)
+    for j in range(m_max):
+        w = np.asarray(apply(Q[j]), v0.dtype)
+        alpha[j] = Q[j] @ w
+        w = w - Q[: j + 1].T @ (Q[: j + 1] @ w)  # full reorthogonalisation, twice is enough
+        w = w - Q[: j + 1].T @ (Q[: j + 1] @ w)
+        beta[j] = np.linalg.norm(w)
+        m = j + 1
+        if m < k and beta[j] > 0:
+            Q[j + 1] = w / beta[j]
+            continue
+        T = np.diag(alpha[:m]) + np.diag(beta[: m - 1], 1) + np.diag(beta[: m - 1], -1)
+        theta, S = np.linalg.eigh(T)
+        sel = slice(m - k, m) if which == "LA" else slice(0, k)
+        scale = max(float(np.max(np.abs(theta))), np.finfo(v0.dtype).tiny)
+        invariant = beta[j] <= np.finfo(v0.dtype).eps * scale * 10
+        if invariant or np.all(np.abs(beta[j] * S[-1, sel]) <= tol * scale):
+            th, Sv = theta[sel], S[:, sel]
+            return th, (Q[:m].T @ Sv)
+        Q[j + 1] = w / beta[j]
+    return None
+
+
+def _extreme_eigenpairs(apply, n, k, which, v0):
+    """:func:`_lanczos`, and ARPACK (``eigsh``, restarted) when it has not converged;
+    ``(w, v)`` may come back empty when neither converges (the caller keeps the verdict)."""
+    import scipy.sparse.linalg as spl
+
+    out = _lanczos(apply, n, k, which, v0)
+    if out is not None:
+        return out
+    op = spl.LinearOperator((n, n), matvec=apply, dtype=v0.dtype)
+    ncv = min(n - 1, max(10, 2 * k + 4))
+    try:
+        return spl.eigsh(op, k=k, which=which, v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
+    except spl.ArpackNoConvergence as err:  # keep what converged
+        return np.asarray(err.eigenvalues), np.asarray(err.eigenvectors).reshape(n, -1)
+
+
 def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     """Verdict, smallest eigenvalue and its mode of ``Z^T H Z`` by shift-invert Lanczos.
 
@@ -362,7 +416,7 @@ def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     with ``M = Z^T (H + shift I) Z`` (``Z`` an orthonormal null-space basis of ``C``): a
     symmetric operator whose nonzero eigenvalues are ``1 / (mu_i + shift)`` for the
     eigenvalues ``mu_i`` of the reduced Hessian, with eigenvectors ``Z v_i`` (the constraint
-    directions are its null space). ARPACK (``scipy.sparse.linalg.eigsh``) on it: when the
+    directions are its null space). Lanczos (:func:`_extreme_eigenpairs`) on it: when the
     inertia says no ``mu_i < -shift`` (stable), the largest eigenvalue gives ``mu_min``; when
     it counts ``k`` of them (``k <= MAX_NEGATIVE_MODES``), the ``k`` most negative give every
     ``mu_i < -shift`` and ``mu_min`` is their least. Exact (no penalty) and a few dozen sparse
@@ -391,28 +445,22 @@ def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     def apply(x):
         return lu.solve(np.concatenate([np.asarray(x, dt).ravel(), pad]))[:n_primal]
 
-    op = spl.LinearOperator((n_primal, n_primal), matvec=apply, dtype=dt)
-    v0 = np.ones(n_primal, dt)
-    # few Lanczos vectors: the wanted end of 1/(mu + shift) is well separated (measured: ncv 10
-    # converges in 11 solves, 0.6 ms at 1,200 unknowns; ncv 40 took 64 ms on this machine)
-    ncv = min(n_primal - 1, 10)
-    try:
-        if np.isnan(verdict):  # no inertia: the sign of the most negative eigenvalue decides
-            w, v = spl.eigsh(op, k=1, which="SA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
-            verdict, k_neg = (0.0, 1) if w[0] < 0 else (1.0, 0)
-        if k_neg == 0:
-            w, v = spl.eigsh(op, k=1, which="LA", v0=v0, ncv=ncv, tol=1e-10, maxiter=2000)
-            i = 0
-        else:
-            k = min(k_neg, MAX_NEGATIVE_MODES)
-            w, v = spl.eigsh(op, k=k, which="SA", v0=v0, ncv=min(n_primal - 1, max(ncv, 2 * k + 4)), tol=1e-10,
-                             maxiter=2000)
-            w = np.where(w < 0, w, -np.inf)  # only the negative ones are mu < -shift
-            i = int(np.argmax(w))  # least negative 1/(mu + shift): the most negative mu
-    except spl.ArpackNoConvergence as err:  # keep what converged; else the verdict alone
-        if len(err.eigenvalues) == 0:
-            return np.asarray(verdict, dt), np.asarray(-np.inf if verdict == 0 else np.inf, dt), zero
-        w, v, i = err.eigenvalues, err.eigenvectors, 0
+    # a fixed pseudo-random start: a constant vector can be exactly orthogonal to the wanted
+    # mode of a symmetric structure (then no Krylov method sees it)
+    v0 = np.random.default_rng(0).standard_normal(n_primal).astype(dt)
+    if np.isnan(verdict):  # no inertia: the sign of the most negative eigenvalue decides
+        w, v = _extreme_eigenpairs(apply, n_primal, 1, "SA", v0)
+        verdict, k_neg = (0.0, 1) if (w.size and w[0] < 0) else (1.0, 0)
+    if k_neg == 0:
+        w, v = _extreme_eigenpairs(apply, n_primal, 1, "LA", v0)
+        i = 0
+    else:
+        k = min(k_neg, MAX_NEGATIVE_MODES)
+        w, v = _extreme_eigenpairs(apply, n_primal, k, "SA", v0)
+        w = np.where(w < 0, w, -np.inf)  # only the negative ones are mu < -shift
+        i = int(np.argmax(w))  # least negative 1/(mu + shift): the most negative mu
+    if w.size == 0:  # nothing converged: the verdict alone
+        return np.asarray(verdict, dt), np.asarray(-np.inf if verdict == 0 else np.inf, dt), zero
     mu = 1.0 / w[i] - shift
     mode = v[:, i] / np.linalg.norm(v[:, i])
     return np.asarray(verdict, dt), np.asarray(mu, dt), mode.astype(dt)
