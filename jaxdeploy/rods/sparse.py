@@ -423,7 +423,6 @@ def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     triangular solves. Returns ``(verdict, mu_min, mode)``: verdict 1/0, ``mu_min`` finite
     (``-inf`` for a non-finite Hessian, ``inf`` when nothing is free), ``mode`` unit norm.
     """
-    import scipy.sparse as sp
     import scipy.sparse.linalg as spl
 
     vals = np.asarray(vals)
@@ -435,11 +434,11 @@ def _reduced_min_eig_host(rows, cols, n, n_primal, vals, active, shift, delta):
     if m >= n_primal:
         return np.asarray(1.0, dt), np.asarray(np.inf, dt), zero
     verdict, k_neg = _inertia_of(K, m)
-    S = (K + sp.diags(np.concatenate([np.zeros(n_primal), np.full(m, delta)]))).tocsc()  # the -delta block removed
+    S, _ = _saddle(rows, cols, n, n_primal, vals, active, shift, 0.0)  # the -delta block removed
     try:
         lu = spl.splu(S, permc_spec="COLAMD")
     except RuntimeError:  # exactly singular: mu = -shift is an eigenvalue (critical)
-        lu = spl.splu(S + sp.diags(np.r_[np.full(n_primal, 1e-12), np.zeros(m)]).tocsc(), permc_spec="COLAMD")
+        lu = spl.splu(_saddle(rows, cols, n, n_primal, vals, active, shift + 1e-12, 0.0)[0], permc_spec="COLAMD")
     pad = np.zeros(m, dt)
 
     def apply(x):

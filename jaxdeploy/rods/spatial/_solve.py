@@ -31,12 +31,17 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
-from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, KLU_MAX_UNKNOWNS, DampedNewton
+from jaxdeploy.rods.solve import KLU_MAX_UNKNOWNS, DampedNewton
 from jaxdeploy.rods.sparse import SparseKLU, inertia_verdict, sparse_jacobian_values
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._assemble import initial_guess
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, edge_strain, energy, energy_of,
                                            frames, nodes)
+
+#: Reduced unknowns above which the spatial verdict comes from the sparse inertia (its own
+#: switch: the planar one, :data:`jaxdeploy.rods.stability.DENSE_STABILITY_MAX`, was measured
+#: on the planar Lanczos path).
+DENSE_STABILITY_MAX = 400
 
 __all__ = ["Equilibrium3", "kkt_residual", "solve3", "stability3", "AUTO_SPARSE_MIN_UNKNOWNS"]
 
