@@ -288,6 +288,26 @@ def lattice_scene(N, n_cell=None, weight=0.05, stiffness=1.0, size=1.0):
     return Scene(els, [Supply("p", 0.0)], joints=joints, supports=supports)
 
 
+def bench_richardson_jit(n, repeats):
+    """Richardson pair (n, 2n segments, ``richardson_pair``) with both solves and the
+    extrapolated amplitude in one ``jax.jit``: the cheapest way to call the accuracy knob."""
+    from jaxdeploy.rods.richardson import richardson_pair
+    from jaxdeploy.rods.scenes import pinned_elastica
+    from jaxdeploy.rods.scenes.elastica import chord_amplitude
+
+    mc, gc = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
+    mf, gf = pinned_elastica(2 * n, force=FORCE, length=L, stiffness=B)
+
+    @jax.jit
+    def pair(mc, mf, gc, gf):
+        r = richardson_pair(lambda m, eq: chord_amplitude(eq.nodes[0]), mc, mf, gc, gf, stability=False)
+        return r.value, r.converged
+
+    (a, ok), _ = first_call(lambda: pair(mc, mf, gc, gf))
+    t_med, t_min = timed(lambda: pair(mc, mf, gc, gf), repeats)
+    return dict(n=n, err=float(a) - AMP, converged=bool(ok), warm=t_med, warm_min=t_min)
+
+
 def bench_scaling_rod(n, kind, repeats):
     """Warm public call of the pinned elastica with ``linear_solver=kind``."""
     from jaxdeploy.rods.scenes import pinned_elastica
@@ -523,7 +543,7 @@ def main(argv=None):
     segs = [10, 50, 100] if quick else [10, 20, 50, 100, 200, 400]
     newton_tols = [1e-4, 1e-8] if quick else [1e-4, 1e-6, 1e-8, 1e-10]
     cont_rtols = [1e-6, 1e-10] if quick else [1e-4, 1e-6, 1e-8, 1e-10, 1e-12]
-    bvp_tols = [1e-2, 1e-3, 1e-4, 1e-6] if quick else [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8]
+    bvp_tols = [1e-2, 1e-3, 2e-4, 1e-4, 1e-6] if quick else [1e-2, 1e-3, 5e-4, 2e-4, 1e-4, 1e-5, 1e-6, 1e-8]
     load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     out = []
 
@@ -617,6 +637,34 @@ def main(argv=None):
     emit()
     ref_err, ref_t = summary["discrete"]
     eq_bvp = next((r for r in brow if abs(r["err"]) <= abs(ref_err)), brow[-1])
+    # --- the solve_bvp target: amplitude accuracy 1e-5 of L, cheapest configuration of each
+    target = 1e-5 * L
+    emit(f"### At amplitude accuracy {target:.0e} m (1e-5 of L): the cheapest configuration of each")
+    emit()
+    emit("jaxdeploy: Richardson pair (n, 2n) with the smallest n that reaches it, both solves and the "
+         "extrapolation in one `jax.jit` (`jaxdeploy.rods.richardson.richardson_pair`); solve_bvp: the fastest "
+         "tolerance above that reaches it. Same run.")
+    emit()
+    emit("| solver | configuration | amplitude error [m] | time (median) | (min) |")
+    emit("|---|---|---:|---:|---:|")
+    rj = None
+    for n in range(10, 25):
+        r = bench_richardson_jit(n, reps)
+        if abs(r["err"]) <= target and r["converged"]:
+            rj = r
+            break
+    bt = min((r for r in brow if abs(r["err"]) <= target), key=lambda r: r["warm_min"], default=None)
+    if rj is not None:
+        emit(f"| jaxdeploy | Richardson n = {rj['n']}, {2 * rj['n']} | {rj['err']:+.3e} | {fmt_t(rj['warm'])} | "
+             f"{fmt_t(rj['warm_min'])} |")
+    if bt is not None:
+        emit(f"| solve_bvp | tol {bt['tol']:.0e}, {bt['nodes']} nodes | {bt['err']:+.3e} | {fmt_t(bt['warm'])} | "
+             f"{fmt_t(bt['warm_min'])} |")
+    r_bvp5 = bt["warm_min"] / rj["warm_min"] if (rj is not None and bt is not None) else None
+    emit()
+    if r_bvp5 is not None:
+        emit(f"Ratio (fastest calls): solve_bvp / jaxdeploy = {r_bvp5:.3g}.")
+        emit()
     # --- PyElastica
     emit("## PyElastica 1.0.0 (damped Cosserat dynamics to rest)")
     emit()
@@ -661,7 +709,11 @@ def main(argv=None):
     emit("| target | measured | met |")
     emit("|---|---:|---|")
     emit(f"| >= 1000x faster than PyElastica | {'>= ' if pe['capped'] else ''}{r_pe:.3g}x | {'yes' if r_pe >= 1000 else 'no'} |")
-    emit(f"| >= 10x faster than solve_bvp at equal accuracy | {r_bvp:.3g}x | {'yes' if r_bvp >= 10 else 'no'} |")
+    if r_bvp5 is not None:
+        emit(f"| >= 10x faster than solve_bvp at amplitude accuracy 1e-5 of L (cheapest of each) | {r_bvp5:.3g}x | "
+             f"{'yes' if r_bvp5 >= 10 else 'no'} |")
+    emit(f"| (same, discrete 100 segments against solve_bvp at its accuracy) | {r_bvp:.3g}x | "
+         f"{'yes' if r_bvp >= 10 else 'no'} |")
     emit(f"| gradient <= 3 solves | {ge:.2f} | {'yes' if ge <= 3 else 'no'} |")
     tj = summary.get("discrete_jit")
     inside = f" (inside `jax.jit`: {fmt_t(tj)})" if tj is not None else ""

@@ -25,7 +25,7 @@ from jaxdeploy.rods.discrete import Model, assemble
 from jaxdeploy.rods.scene import Scene
 from jaxdeploy.rods.solve import Equilibrium, solve
 
-__all__ = ["Richardson", "richardson"]
+__all__ = ["Richardson", "richardson", "richardson_pair"]
 
 
 class Richardson(eqx.Module):
@@ -53,11 +53,27 @@ def richardson(quantity: Callable[[Model, Equilibrium], jnp.ndarray], scene: Sce
         raise ValueError(f"n_segments must be an integer >= 2, got {n_segments!r}")
     if not callable(quantity):
         raise ValueError(f"quantity must be a function (model, eq) -> array, got {type(quantity).__name__}")
+    coarse, fine = assemble(scene, n_segments), assemble(scene, 2 * n_segments)
+    return richardson_pair(quantity, coarse, fine, None if guess is None else guess(coarse),
+                           None if guess is None else guess(fine), **solve_kw)
+
+
+def richardson_pair(quantity: Callable[[Model, Equilibrium], jnp.ndarray], coarse: Model, fine: Model,
+                    guess_coarse=None, guess_fine=None, **solve_kw) -> Richardson:
+    """:func:`richardson` on models already assembled at ``n`` (``coarse``) and ``2n``
+    (``fine``) segments per element: no assembly, so it can run inside the caller's
+    ``jax.jit`` (both solves and the extrapolation in one compiled call, the cheapest way to
+    evaluate the knob repeatedly; benchmarks/RESULTS_rods.md). ``guess_*``: as
+    :func:`jaxdeploy.rods.solve.solve`'s ``guess``."""
+    if not (isinstance(coarse, Model) and isinstance(fine, Model)):
+        raise ValueError(f"coarse and fine must be Models (see jaxdeploy.rods.assemble), got "
+                         f"{type(coarse).__name__} and {type(fine).__name__}")
+    if fine.n != 2 * coarse.n:
+        raise ValueError(f"fine must have twice the coarse segment count, got {fine.n} and {coarse.n}")
     out = []
     ok = jnp.asarray(True)
-    for n in (n_segments, 2 * n_segments):
-        m = assemble(scene, n)
-        eq = solve(m, None if guess is None else guess(m), **solve_kw)
+    for m, g in ((coarse, guess_coarse), (fine, guess_fine)):
+        eq = solve(m, g, **solve_kw)
         out.append(jnp.asarray(quantity(m, eq)))
         ok = ok & eq.converged
     qc, qf = out
