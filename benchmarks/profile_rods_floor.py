@@ -1,0 +1,106 @@
+"""Where a warm solve's microseconds go (pinned elastica, 25 and 100 segments): the public call,
+the same solve inside a user's ``jax.jit``, the compiled solve alone, the Python pieces of the
+public call, and the compiled work itself (XLA thunks and KLU calls per solve, from a
+``jax.profiler`` trace). Used for benchmarks/PROFILE_rods.md.
+
+Run: ``python benchmarks/profile_rods_floor.py [25 100]`` (add ``--trace`` for the XLA thunk
+count; it writes a profiler trace under /tmp).
+"""
+
+from __future__ import annotations
+
+import collections
+import glob
+import gzip
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxdeploy.rods import solve as S  # noqa: E402
+from jaxdeploy.rods.scenes import pinned_elastica  # noqa: E402
+
+FORCE = 11.36701704  # bench_rods.FORCE: end slope pi/3
+
+
+def fastest(fn, repeats=300):
+    """Fastest wall time [us] of ``fn()`` (blocked on), after one untimed call."""
+    jax.block_until_ready(fn())
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn())
+        best = min(best, time.perf_counter() - t)
+    return best * 1e6
+
+
+def thunks(fn, calls=100):
+    """XLA thunks and KLU (``ffi_call``) events per call of ``fn`` in a profiler trace."""
+    for _ in range(10):
+        jax.block_until_ready(fn())
+    d = tempfile.mkdtemp()
+    jax.profiler.start_trace(d, create_perfetto_trace=True)
+    for _ in range(calls):
+        jax.block_until_ready(fn())
+    jax.profiler.stop_trace()
+    ev = json.load(gzip.open(glob.glob(f"{d}/**/*.trace.json.gz", recursive=True)[0]))["traceEvents"]
+    skip = ("ThunkExecutor", "PjitFunction", "CommonPjRt", "ParseArguments", "$")
+    ops = [e for e in ev if e.get("ph") == "X" and not e["name"].startswith(skip)]
+    kinds = collections.Counter(e["name"].split(".")[0] for e in ops)
+    return len(ops) / calls, kinds["ffi_call"] / calls
+
+
+def main(ns, trace):
+    for n in ns:
+        m, g = pinned_elastica(n, force=FORCE)
+        for kind in ("dense", "sparse"):
+            pub = fastest(lambda: S.solve(m, g, stability=False, linear_solver=kind).y)
+
+            @jax.jit
+            def inner(m, g):
+                return S.solve(m, g, stability=False, linear_solver=kind).y
+
+            injit = fastest(lambda: inner(m, g))
+            forces = jnp.linspace(0.98, 1.02, 10)
+
+            @jax.jit
+            def ten(m, g):  # marginal cost of a solve inside a jit: 10 solves in one scan
+                def body(c, s):
+                    return c, S.solve(S.scale_loads(m, s), g, stability=False, linear_solver=kind).y[0]
+
+                return jax.lax.scan(body, 0.0, forces)[1]
+
+            marginal = fastest(lambda: ten(m, g), 100) / 10
+            leaves, treedef = jax.tree_util.tree_flatten(m)
+            opts = (None, None, 100, False, 1e-9, 1, kind)
+            ent = S._entry(m, leaves, treedef, opts, g.dtype)
+            arrays = [x for x in leaves if isinstance(x, jax.Array)]
+            raw = fastest(lambda: ent.fn(arrays, g).y)
+            empty = jax.jit(lambda a, y: y)
+            t_empty = fastest(lambda: empty(arrays, g))
+            flat = fastest(lambda: jax.tree_util.tree_flatten(m), 1000)
+            guess = fastest(lambda: S._check_guess(S._guess_array(m, g), m.n_y), 1000)
+            opt = fastest(lambda: S._check_options(100, None, None, 1e-9), 1000)
+            line = (f"n={n} {kind:6s} public {pub:7.1f} us | user's jit {injit:7.1f} | per solve in a jitted scan "
+                    f"{marginal:7.1f} | compiled solve alone {raw:7.1f} (empty jit {t_empty:5.1f}) | flatten {flat:5.1f} "
+                    f"guess checks {guess:5.1f} option checks {opt:5.1f}")
+            if trace:
+                th, klu = thunks(lambda: ent.fn(arrays, g).y)
+                line += f" | {th:.0f} thunks/solve, {klu:.0f} KLU calls"
+            print(line, flush=True)
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    main([int(a) for a in args] or [25, 100], "--trace" in sys.argv)
