@@ -358,6 +358,34 @@ class _Compiled:
         self.fn, self.mask, self.packed, self.treedef, self.n_y, self.kind = fn, mask, packed, treedef, n_y, kind
 
 
+class _OpaqueScene:
+    """A leafless (packed) scene held as PyTree *aux data*: the compiled solve reads only the
+    packed arrays and the scene's static structure, and every ``tree_flatten`` of the model
+    during tracing (optimistix, lineax and equinox flatten their arguments hundreds of times)
+    then skips the scene's thousands of module nodes. Measured: ~780 flattens of the 16 x 16
+    lattice's model took 2.1 s of a 4.3 s trace (benchmarks/PROFILE_rods.md). Attribute
+    access is forwarded to the scene; equality is identity (one wrapper per trace)."""
+
+    __slots__ = ("scene",)
+
+    def __init__(self, scene):
+        self.scene = scene
+
+    def __getattr__(self, name):  # only called for names that are not slots
+        if name == "scene":
+            raise AttributeError(name)
+        return getattr(self.scene, name)
+
+    def __hash__(self):
+        return id(self.scene)
+
+    def __eq__(self, other):
+        return isinstance(other, _OpaqueScene) and other.scene is self.scene
+
+
+jax.tree_util.register_pytree_node(_OpaqueScene, lambda s: ((), s.scene), lambda scene, _: _OpaqueScene(scene))
+
+
 def _compile_entry(model, treedef, mask, statics, opts, packed, kind):
     if packed:  # the scene's array leaves enter as empty tuples (no leaves: nothing to trace,
         # and any use of one raises): only the packed arrays are read
@@ -370,7 +398,8 @@ def _compile_entry(model, treedef, mask, statics, opts, packed, kind):
         full = [next(it) if a else next(st) for a in mask]
         m = jax.tree_util.tree_unflatten(treedef, full)
         if packed:
-            m = eqx.tree_at(lambda mm: mm.arrays, m, arrays, is_leaf=lambda x: x is None)
+            m = eqx.tree_at(lambda mm: (mm.scene, mm.arrays), m, (_OpaqueScene(m.scene), arrays),
+                            is_leaf=lambda x: x is None)
         return _solve_impl(m, y0, *full_opts)
 
     return _Compiled(jax.jit(run), mask, packed, treedef, model.n_y, kind)
