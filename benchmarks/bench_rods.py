@@ -422,8 +422,10 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     # --- stability cost
     emit("## Stability verdict and smallest eigenvalue: cost against the solve (pinned elastica, sparse)")
     emit()
-    emit("Above 400 primal unknowns: inertia of one symmetric sparse factorisation, then shift-invert "
-         "Lanczos (ARPACK) on one sparse LU of the saddle matrix.")
+    from jaxdeploy.rods.stability import DENSE_STABILITY_MAX
+
+    emit(f"Above {DENSE_STABILITY_MAX} primal unknowns: inertia of one symmetric sparse factorisation, then "
+         "shift-invert Lanczos (full reorthogonalisation) on one sparse LU of the saddle matrix.")
     emit()
     emit("| segments | primal unknowns | solve (min) | solve + stability (min) | ratio | stable | min eigenvalue |")
     emit("|---:|---:|---:|---:|---:|---|---:|")
@@ -457,8 +459,8 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
          "gravity, membrane ties; P = 1e5 Pa)")
     emit()
     emit("`jaxdeploy.rods.scenes.wing.wing_scene(pressures=1e5, membrane=True)`; warm public call of `solve`, "
-         "without and with the stability verdict (dense eigenpair up to 400 primal unknowns, inertia and "
-         "shift-invert Lanczos above).")
+         f"without and with the stability verdict (dense eigenpair up to {DENSE_STABILITY_MAX} primal unknowns, "
+         "inertia and shift-invert Lanczos above, on the sparse path).")
     emit()
     emit("| segments/element | unknowns | solver | Newton steps | trailing tip y [m] | warm (min) | compile "
          "| with stability (min) | stable | min eigenvalue |")
