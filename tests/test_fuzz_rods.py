@@ -485,17 +485,18 @@ def test_invalid_input_is_a_named_value_error(family, name, make, field):
     assert_named_value_error(name, make, field)
 
 
-def test_regression_stability_of_a_diverged_state_is_nan_not_a_crash():
+def test_regression_stability_of_a_diverged_state_is_unstable_not_a_crash():
     """Found by the fuzzing: a NaN state made LAPACK's SVD raise inside the stability
-    callback (a ``JaxRuntimeError`` out of ``solve``); now the verdict is NaN, not stable."""
-    from jaxdeploy.rods.solve import _host_reduced_min_eig
+    callback (a ``JaxRuntimeError`` out of ``solve``); now the verdict is ``-inf`` (unstable,
+    as on the sparse path), never NaN."""
+    from jaxdeploy.rods.stability import _host_reduced_min_eig
 
     H = np.eye(4)
     H[0, 1] = np.nan
     lmin, mode = _host_reduced_min_eig(H, np.ones((1, 4)))  # the callback the solve runs
-    assert math.isnan(float(lmin)) and np.all(mode == 0)
+    assert float(lmin) == -math.inf and np.all(mode == 0)
     lmin, _ = _host_reduced_min_eig(np.eye(4), np.full((1, 4), np.inf))
-    assert math.isnan(float(lmin))
+    assert float(lmin) == -math.inf
 
 
 def test_regression_exact_three_point_data_at_one_pressure_twice_is_refused():

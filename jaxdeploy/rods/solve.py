@@ -454,6 +454,9 @@ def _guess_array(model, guess):
         raise ValueError(f"guess must be an Equilibrium or a flat float vector of shape ({model.n_y},), "
                          f"got {type(guess).__name__}")
     g = guess if isinstance(guess, jax.Array) else jnp.asarray(guess)
+    if not jnp.issubdtype(g.dtype, jnp.floating):
+        raise ValueError(f"guess must be an Equilibrium or a flat float vector of shape ({model.n_y},), "
+                         f"got dtype {g.dtype}")
     if g.weak_type:
         g = g.astype(g.dtype)
     return g
