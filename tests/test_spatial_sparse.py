@@ -128,6 +128,9 @@ def test_sparse_verdict_matches_the_reduced_hessian(monkeypatch):
         # (a uniform twist is a symmetry: a zero eigenvalue, which both verdicts count as stable)
         m = assemble([rod], sup, loads=[Load3(0, 1, np.array([0, 0, -P * np.pi**2 * B / L**2]))], segments=16)
         eq = solve3(m, linear_solver="sparse", stability=True)
-        assert bool(eq.converged) and np.isnan(float(eq.min_eigenvalue))  # the inertia path
+        assert bool(eq.converged) and np.isfinite(float(eq.min_eigenvalue))  # the inertia + Lanczos path
         ok, lo = eqx.filter_jit(stability3)(m, eq.x, eq.multipliers)
         assert bool(eq.stable) == stable and bool(ok) == stable, (P, float(lo))
+        # the maximal-coordinate eigenvalue has the reduced one's sign (not its value); the
+        # twist symmetry's zero mode reads as round-off
+        assert (float(eq.min_eigenvalue) > -1e-8) == stable, (P, float(eq.min_eigenvalue), float(lo))

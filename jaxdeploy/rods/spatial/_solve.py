@@ -12,8 +12,11 @@
   (:mod:`jaxdeploy.rods.spatial._sparse`: every row local), the Jacobian from its stencil by
   coloured products, KLU / SuperLU factorisation (:class:`jaxdeploy.rods.sparse.SparseKLU`),
   the planar solver's :class:`~jaxdeploy.rods.solve.DampedNewton`; ``O(n)`` per step.
-  Float64 only. Stability from the inertia of the KKT factorisation (no eigenvalue) above
-  ``DENSE_STABILITY_MAX`` reduced unknowns (no eigenvalue, ``min_eigenvalue`` NaN), from the dense reduced Hessian below.
+  Float64 only. Above ``DENSE_STABILITY_MAX`` reduced unknowns the stability verdict comes from the
+  inertia of the KKT factorisation and ``min_eigenvalue`` from shift-invert Lanczos on one sparse
+  factorisation (:func:`jaxdeploy.rods.sparse.inertia_min_eig`: the reduced Hessian in maximal
+  coordinates, scaled by ``max B / l``: its sign is the dense path's, its value is not); below,
+  both from the dense reduced Hessian.
 * ``"auto"`` (default): sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS` reduced unknowns plus
   multipliers (contact multipliers included) on, in float64.
 
@@ -36,7 +39,7 @@ import optimistix as optx
 
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods.solve import KLU_MAX_UNKNOWNS, DampedNewton
-from jaxdeploy.rods.sparse import SparseKLU, inertia_verdict, sparse_jacobian_values
+from jaxdeploy.rods.sparse import SparseKLU, inertia_min_eig, sparse_jacobian_values
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._assemble import initial_guess
@@ -89,8 +92,8 @@ class Equilibrium3(eqx.Module):
     (max-norm of the KKT residual: in J per unit of the unknowns on the dense path,
     dimensionless (scaled by ``max B / l``) on the sparse path), ``steps`` (Newton plus any
     fallback steps), ``max_axial_strain``; when asked ``stable`` and ``min_eigenvalue`` (of the
-    reduced Hessian, J per unit of the unknowns; NaN where the verdict comes from the inertia
-    of the sparse factorisation)."""
+    reduced Hessian: J per unit of the reduced unknowns on the dense stability path; in maximal
+    coordinates, dimensionless, on the sparse one (module docstring); never NaN), else both None."""
 
     x: jnp.ndarray
     multipliers: jnp.ndarray
@@ -240,11 +243,12 @@ def _sparse_solvers(model):
 
 
 def sparse_stability3(model: SpatialModel, y, tol=1e-8):
-    """Stability verdict (1.0 stable, 0.0 unstable, NaN undecided) at the maximal-coordinate
-    state ``y`` (closure multipliers included: they carry the rods' internal forces):
-    ``Z^T (H + tol I) Z`` positive definite on the constraints' tangent space (``H`` the Hessian
-    of the Lagrangian scaled by ``max B / l``), from the inertia of the regularised KKT matrix
-    (:func:`jaxdeploy.rods.sparse.inertia_verdict`). One sparse factorisation; no gradient flows."""
+    """``(stable, min_eigenvalue)`` at the maximal-coordinate state ``y`` (closure multipliers
+    included: they carry the rods' internal forces): ``Z^T (H + tol I) Z`` positive definite on
+    the constraints' tangent space (``H`` the Hessian of the Lagrangian scaled by ``max B / l``),
+    from the inertia of the regularised KKT matrix, and the smallest eigenvalue of ``Z^T H Z`` by
+    shift-invert Lanczos (:func:`jaxdeploy.rods.sparse.inertia_min_eig`; never NaN: ``-inf`` for
+    a non-finite Hessian). Host-side sparse factorisations; no gradient flows."""
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
     pattern = S.spatial_kkt_pattern(model)
@@ -257,7 +261,8 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
         L, _ = C.contact_scales(model)
         touching = (C.contact_gaps3(model, X) > -1e-8 * L) | (mu_c > 1e-8)
         active = active & jnp.concatenate([jnp.ones(pattern.n - model.n_contacts, bool), touching])
-    return inertia_verdict(pattern, vals, npr, active, tol)
+    verdict, lo, _ = inertia_min_eig(pattern, vals, npr, active, tol)
+    return verdict == 1, lo
 
 
 @eqx.filter_jit
@@ -282,7 +287,7 @@ def _solve_sparse(model, y0, rtol, atol, max_steps, stability):
         elif model.n_x <= DENSE_STABILITY_MAX:
             stable, lo = stability3(model, jax.lax.stop_gradient(x), jax.lax.stop_gradient(lam))
         else:
-            stable, lo = sparse_stability3(model, y) == 1, jnp.asarray(jnp.nan, y.dtype)
+            stable, lo = sparse_stability3(model, y)
         stable = stable & is_successful(result)
     forces = None if model.contact is None else mu_c * C.contact_scales(model)[1]
     return Equilibrium3(x=x, multipliers=lam, nodes=X, frames=q, energy=energy_of(model, X, phi, q), result=result,
