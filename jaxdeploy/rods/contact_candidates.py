@@ -38,7 +38,7 @@ import numpy as np
 from jaxdeploy.rods.proximity import candidate_segment_pairs, point_segment_distance
 from jaxdeploy.rods.scene import Scene
 
-__all__ = ["PairCandidate", "PlaneCandidate", "contact_candidates", "contact_radii", "excluded_pairs"]
+__all__ = ["PairCandidate", "PlaneCandidate", "contact_candidates", "contact_radii", "excluded_pairs", "node_segment_candidates"]
 
 
 class PairCandidate(NamedTuple):
@@ -132,6 +132,19 @@ def _nearest(cands, nodes, per_node):
     return keep
 
 
+def node_segment_candidates(seg, item: int) -> set:
+    """Node-against-segment candidates of contact item ``item`` from segment pairs ``seg``
+    (rows ``(element_a, segment_k, element_b, segment_l)``): both nodes of each segment against
+    the other segment, both ways round (``docs/theory/contact.md#narrow-phase``)."""
+    found = set()
+    for a, k, b, l in np.asarray(seg).tolist():
+        for node in (k, k + 1):
+            found.add(PairCandidate(a, node, b, l, item))
+        for node in (l, l + 1):
+            found.add(PairCandidate(b, node, a, k, item))
+    return found
+
+
 def contact_candidates(scene: Scene, n: int, shapes, margin: float, per_node: int | None = 2):
     """``(pairs, planes)``: tuples of :class:`PairCandidate` and :class:`PlaneCandidate` for
     every shape in ``shapes`` (a list of node arrays ``(n_elements, n + 1, d)``, m; the union
@@ -157,12 +170,7 @@ def contact_candidates(scene: Scene, n: int, shapes, margin: float, per_node: in
                 continue
             seg = np.stack([np.asarray(els)[seg[:, 0]], seg[:, 1], np.asarray(els)[seg[:, 2]], seg[:, 3]], axis=1)
             seg = seg[~excluded_pairs(scene, n, c, seg)]
-            found = set()
-            for a, k, b, l in seg.tolist():
-                for node in (k, k + 1):
-                    found.add(PairCandidate(a, node, b, l, c))
-                for node in (l, l + 1):
-                    found.add(PairCandidate(b, node, a, k, c))
+            found = node_segment_candidates(seg, c)
             # a node of one element against a segment that ends at that node never separates
             found = {p for p in found if not (p.element_a == p.element_b and p.node in (p.segment, p.segment + 1))}
             pairs |= _nearest(found, nodes, per_node)

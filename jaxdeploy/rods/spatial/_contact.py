@@ -45,7 +45,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.contact_candidates import PairCandidate, PlaneCandidate, _nearest
+from jaxdeploy.rods.contact_candidates import PairCandidate, PlaneCandidate, _nearest, node_segment_candidates
 from jaxdeploy.rods.proximity import (candidate_segment_pairs, point_segment_distance, segment_closest_parameters,
                                       segment_distance)
 from jaxdeploy.rods.solve import _FB_EPS, CONTACT_COMPLIANCE
@@ -191,12 +191,8 @@ def contact_candidates3(model, items, shapes, margin: float, per_node: int | Non
                 continue
             seg = np.stack([els[seg[:, 0]], seg[:, 1], els[seg[:, 2]], seg[:, 3]], axis=1)
             seg = seg[~_excluded(model, rods, item, seg)]
-            found = set()
+            found = node_segment_candidates(seg, c)
             for a, k, b, l in seg.tolist():
-                for node in (k, k + 1):
-                    found.add(PairCandidate(a, node, b, l, c))
-                for node in (l, l + 1):
-                    found.add(PairCandidate(b, node, a, k, c))
                 p0, p1, q0, q1 = polys[a][k], polys[a][k + 1], polys[b][l], polys[b][l + 1]
                 s, t = segment_closest_parameters(p0, p1, q0, q1)
                 u, v = p1 - p0, q1 - q0
