@@ -8,12 +8,16 @@ in-process through ``main(argv)``; each table entry is one class of bad input.""
 import argparse
 import json
 import os
+import sys
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from jaxdeploy.apps.cli import build_parser, main
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _invalid_inputs import assert_cli_refused  # noqa: E402
 
 THOROUGH = os.environ.get("JAXDEPLOY_FUZZ") == "thorough"
 PROFILE = settings(max_examples=300 if THOROUGH else 25, deadline=None, derandomize=not THOROUGH,
@@ -23,24 +27,8 @@ PARSER = build_parser()
 SUBCOMMANDS = next(a for a in PARSER._actions if isinstance(a, argparse._SubParsersAction)).choices
 
 
-def _run(argv, capsys):
-    """``(exit code, stderr lines)`` of ``jaxdeploy argv`` in this process."""
-    capsys.readouterr()
-    try:
-        code = main(argv)
-    except SystemExit as stop:  # argparse's own refusal
-        code = stop.code
-    err = capsys.readouterr().err
-    return code, [line for line in err.splitlines() if line.strip()]
-
-
 def _refused(argv, capsys, words=None):
-    code, lines = _run(argv, capsys)
-    assert code == 2, (argv, code, lines)
-    assert len(lines) == 1 and "Traceback" not in lines[0], (argv, lines)
-    if words is not None:
-        assert words in lines[0], (argv, lines[0])
-    return lines[0]
+    return assert_cli_refused(argv, capsys, words)
 
 
 @pytest.fixture

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from jaxdeploy import _validate as V
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.contact_candidates import contact_candidates, contact_radii, excluded_pairs
 from jaxdeploy.rods.proximity import point_segment_distance, segment_distance
@@ -27,8 +28,14 @@ from jaxdeploy.rods.proximity import point_segment_distance, segment_distance
 __all__ = ["contact_report", "element_gap", "refresh_contact"]
 
 
-def _y(eq_or_y):
-    return np.asarray(getattr(eq_or_y, "y", eq_or_y), float)
+def _y(model, eq_or_y):
+    """The flat state of ``eq_or_y`` (an equilibrium or its ``y``), checked against ``model``."""
+    y = getattr(eq_or_y, "y", eq_or_y)
+    V.finite("eq_or_y", y)
+    y = np.asarray(y, float)
+    if y.shape != (model.n_y,):
+        raise ValueError(f"eq_or_y must be a state of this model, shape ({model.n_y},), got {y.shape}")
+    return y
 
 
 def _check(model):
@@ -46,7 +53,7 @@ def contact_report(model: R.Model, eq_or_y) -> dict:
     "plane_forces_n": {plane name: total force}, "max_penetration_m", "candidates_ok"}``.
     ``gap_m`` is the distance minus the contact distance (``>= 0`` when apart)."""
     _check(model)
-    y = _y(eq_or_y)
+    y = _y(model, eq_or_y)
     q, _, mu = R.split_state(model, y)
     g = np.asarray(R.contact_gaps(model, q))
     L_ref, B_ref = (float(v) for v in R.scales(model))
@@ -105,7 +112,7 @@ def element_gap(model: R.Model, eq_or_y, a: str, b: str) -> float:
     if not items:
         raise ValueError(f"no contact item of kind 'elements' covers elements {a!r} and {b!r}")
     c = items[0]
-    q = R.split_state(model, _y(eq_or_y))[0]
+    q = R.split_state(model, _y(model, eq_or_y))[0]
     nodes = np.asarray(R.node_positions(model, q))
     n = model.n
     k, l = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
@@ -125,7 +132,7 @@ def refresh_contact(model: R.Model, eq_or_y, margin=None):
     (m, default as :func:`jaxdeploy.rods.discrete.with_contact_candidates`), and that state
     with the multipliers of the candidates present in both lists carried over."""
     _check(model)
-    y = _y(eq_or_y)
+    y = _y(model, eq_or_y)
     q, lam, mu = R.split_state(model, y)
     nodes = np.asarray(R.node_positions(model, q))
     new = R.with_contact_candidates(model, [nodes], margin)

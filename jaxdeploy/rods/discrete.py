@@ -316,6 +316,7 @@ def with_contact_candidates(model: Model, shapes=None, margin=None, *, like: Mod
         if s.shape != (model.n_elements, model.n + 1, 2):
             raise ValueError(f"contact_shapes[{i}] must have shape ({model.n_elements}, {model.n + 1}, 2), "
                              f"got {s.shape}")
+        V.finite(f"contact_shapes[{i}]", s)
     pairs, planes = contact_candidates(sc, model.n, shapes, float(margin))
     return _with_candidates(model, pairs, planes)
 

@@ -31,8 +31,8 @@ import optimistix as optx
 
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.nets import ChebyshevNet
-from jaxdeploy.rods.nets._surfaces import AbstractSurface, tangents
-from jaxdeploy.rods.spatial import Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve3
+from jaxdeploy.rods.nets._surfaces import AbstractSurface, points, tangents
+from jaxdeploy.rods.spatial import Equilibrium3, Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve3
 
 __all__ = ["Gridshell", "gridshell", "with_lengths", "deploy", "compare_with_target", "distance_to_surface"]
 
@@ -50,6 +50,33 @@ class Gridshell(eqx.Module):
     joint_nodes: tuple = eqx.field(static=True)
     end_nodes: tuple = eqx.field(static=True)
     attach_point: np.ndarray
+
+
+def _check_shell(shell) -> None:
+    if not isinstance(shell, Gridshell):
+        raise ValueError(f"shell must be a Gridshell (see jaxdeploy.rods.gridshell.gridshell), got "
+                         f"{type(shell).__name__}")
+
+
+def _check_net_on(net, surface) -> None:
+    """``net`` must be a :class:`ChebyshevNet` built on ``surface``: its joints at the surface's
+    points of their parameters (to 1e-9 of the net's extent), else the normals and the target
+    would belong to another surface."""
+    if not isinstance(net, ChebyshevNet):
+        raise ValueError(f"net must be a ChebyshevNet, got {type(net).__name__}")
+    if not isinstance(surface, AbstractSurface):
+        raise ValueError(f"surface must be a surface of jaxdeploy.rods.nets (hemisphere, paraboloid, ...), got "
+                         f"{type(surface).__name__}")
+    P = np.asarray(net.points)
+    off = float(np.max(np.linalg.norm(np.asarray(points(surface, jnp.asarray(net.uv))) - P, axis=1)))
+    scale = float(np.max(np.abs(P))) or 1.0
+    if not off <= 1e-9 * scale:
+        raise ValueError(f"surface must be the net's surface: the net's joints lie up to {off:.3g} m off it")
+
+
+def _scalar(name, value) -> None:
+    if V.is_concrete(value) and np.ndim(value) != 0:
+        raise ValueError(f"{name} must be a number, got {value!r}")
 
 
 def _normals(surface, uv):
@@ -70,18 +97,20 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
     """
     from jaxdeploy.rods.stiffness import AbstractStiffnessLaw
 
-    if not isinstance(net, ChebyshevNet):
-        raise ValueError(f"net must be a ChebyshevNet, got {net!r}")
+    _check_net_on(net, surface)
     V.one_of("ends", ends, ("pinned", "clamped"))
+    V.finite("pressure", pressure)
+    _scalar("pressure", pressure)
     if isinstance(stiffness, AbstractStiffnessLaw):
-        V.finite("pressure", pressure)
         B = float(stiffness(pressure))
     else:
         B = stiffness
     V.positive("stiffness", B)
+    _scalar("stiffness", B)
     B = float(B)
     if weight is not None:
         V.nonnegative("weight", weight)
+        _scalar("weight", weight)
         weight = float(weight)
     rods, supports, lengths, el_rod = [], [], [], []
     where = {}  # joint id -> list of (rod, layout node)
@@ -125,7 +154,14 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
 
 def with_lengths(shell: Gridshell, lengths):
     """The gridshell with new element lengths (m, one per element, in ``element_edges`` order):
-    only leaves change, so a jitted solve does not recompile. Traceable (for design)."""
+    only leaves change, so a jitted solve does not recompile. Traceable (for design); concrete
+    lengths are checked (one per element, finite, > 0)."""
+    _check_shell(shell)
+    if V.is_concrete(lengths):
+        V.positive("lengths", lengths)
+        want = (len(shell.element_lengths),)
+        if np.shape(lengths) != want:
+            raise ValueError(f"lengths must have shape {want} (one per element), got {np.shape(lengths)}")
     lengths = jnp.asarray(lengths)
     h = jnp.repeat(lengths / shell.segments, shell.segments, total_repeat_length=shell.model.n_edges)
     m = shell.model
@@ -141,6 +177,7 @@ def with_lengths(shell: Gridshell, lengths):
 
 def deploy(shell: Gridshell, *, stability=True, **kw):
     """Deployed equilibrium of the gridshell (:func:`jaxdeploy.rods.spatial.solve3`) from the net."""
+    _check_shell(shell)
     return solve3(shell.model, stability=stability, **kw)
 
 
@@ -149,14 +186,25 @@ def _offset(uv, args):
     return surface.point(uv) - p
 
 
-@eqx.filter_jit
 def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: bool = False):
     """Distance (m) of ``points`` (n, 3) to the surface: ``min_uv |X(uv) - p|`` by
     Levenberg-Marquardt (optimistix, robust from a rough guess) from ``uv_guess`` (n, 2).
     Returns ``(distance, ok)``, or the squared distance (m^2) with ``squared=True`` (the
     form to differentiate: smooth where a point lies on the surface). Differentiable in
-    ``points`` (implicit adjoint)."""
+    ``points`` (implicit adjoint). Concrete inputs are checked first (shapes, finite)."""
+    if not isinstance(surface, AbstractSurface):
+        raise ValueError(f"surface must be a surface of jaxdeploy.rods.nets, got {type(surface).__name__}")
+    for name, x, d in (("points", points, 3), ("uv_guess", uv_guess, 2)):
+        if len(np.shape(x)) != 2 or np.shape(x)[1] != d:
+            raise ValueError(f"{name} must have shape (n, {d}), got {np.shape(x)}")
+        V.finite(name, x)
+    if np.shape(points)[0] != np.shape(uv_guess)[0]:
+        raise ValueError(f"uv_guess must have one row per point ({np.shape(points)[0]}), got {np.shape(uv_guess)[0]}")
+    return _distance_to_surface(surface, points, uv_guess, bool(squared))
 
+
+@eqx.filter_jit
+def _distance_to_surface(surface, points, uv_guess, squared):
     def one(p, uv0):
         sol = optx.least_squares(_offset, optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12), uv0, args=(surface, p),
                                  max_steps=200, throw=False)
@@ -171,6 +219,13 @@ def compare_with_target(shell: Gridshell, eq, net: ChebyshevNet, surface: Abstra
     ``max_distance`` over every rod node, ``apex_height`` (z of net joint (0, 0)),
     ``max_crossing_angle_error`` (rad, deployed crossing angles at the joints against the
     net's), ``max_attachment_error`` (m), ``converged``, ``stable``, ``max_axial_strain``."""
+    _check_shell(shell)
+    if not isinstance(eq, Equilibrium3):
+        raise ValueError(f"eq must be the Equilibrium3 of deploy(shell), got {type(eq).__name__}")
+    _check_net_on(net, surface)
+    if np.shape(eq.nodes) != (shell.model.n_nodes, 3):
+        raise ValueError(f"eq must be an equilibrium of this shell ({shell.model.n_nodes} nodes), got nodes of shape "
+                         f"{np.shape(eq.nodes)}")
     X = np.asarray(eq.nodes)
     # nearest net point as the projection's starting guess
     ref = np.concatenate([net.points, net.attach_point])

@@ -48,19 +48,22 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import schema_id
 from jaxdeploy.physics.inflation import (
+    DeploymentModel,
     Fluctuations,
     Inflatable,
     Network,
+    Sequence,
     deployment_model,
     full_deployment_volume,
     linear_injection,
     simulate,
 )
 from jaxdeploy.physics.inflation import paper as _paper
+from jaxdeploy.physics.tube import Tube
 from jaxdeploy.results import name as result_name
 from jaxdeploy.rods import discrete as R
 from jaxdeploy.rods.scene import Scene
-from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, perturb, solve, stability
+from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, _check_options, perturb, solve, stability
 
 __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "ElementStates", "element_states",
            "segment_profile", "PathModel", "DeploymentPath", "deployment_path"]
@@ -69,6 +72,15 @@ __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "
 NUCLEATION = ("start", "end", "centre")
 #: ``schema`` key of the frames JSON (:meth:`DeploymentPath.to_dict`).
 SCHEMA = schema_id("deploy-path")
+
+
+def _count(name: str, value, lowest: int, highest: int | None = None) -> int:
+    """``value`` as an int in ``[lowest, highest]``; booleans, floats and strings are refused."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lowest \
+            or (highest is not None and value > highest):
+        allowed = f"an integer >= {lowest}" if highest is None else f"an integer in [{lowest}, {highest}]"
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return int(value)
 
 
 def bare_tube_stiffness(tube) -> float:
@@ -80,6 +92,8 @@ def bare_tube_stiffness(tube) -> float:
     larger. The reference geometry is used at every pressure (the unbulged part's
     inflation before the peak, ``l1 <= l1_m``, is not modelled in ``I``).
     """
+    if not isinstance(tube, Tube):
+        raise ValueError(f"tube must be a jaxdeploy.physics.Tube, got {type(tube).__name__}")
     mu = float(np.asarray(tube.material.mu))
     R_, H = float(np.asarray(tube.radius)), float(np.asarray(tube.thickness))
     return 3.0 * mu * math.pi * R_**3 * H
@@ -101,6 +115,7 @@ def network_for_scene(scene: Scene, *, fluctuation: float = _paper.FLUCTUATION, 
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
     V.in_range("length_ratio", length_ratio, 1e-3, 1.0 - 1e-9)
     V.nonnegative("fluctuation", fluctuation)
+    seed = _count("seed", seed, 0)
     els = []
     for e in scene.elements:
         Le = float(np.asarray(e.length))
@@ -136,6 +151,12 @@ class ElementStates(eqx.Module):
 def element_states(seq, model) -> ElementStates:
     """:class:`ElementStates` from a recorded :class:`~jaxdeploy.physics.inflation.Sequence` and
     its :class:`~jaxdeploy.physics.inflation.DeploymentModel` (no recomputation: the same numbers)."""
+    if not isinstance(seq, Sequence):
+        raise ValueError(f"seq must be an inflation Sequence (jaxdeploy.physics.inflation.simulate), "
+                         f"got {type(seq).__name__}")
+    if not isinstance(model, DeploymentModel):
+        raise ValueError(f"model must be a DeploymentModel (jaxdeploy.physics.inflation.deployment_model), "
+                         f"got {type(model).__name__}")
     if seq.lengths is None:
         raise ValueError("seq must be recorded (simulate(..., record=True)) to give element states")
     P = np.asarray(seq.pressure)
@@ -155,6 +176,12 @@ def segment_profile(phi, ratio, n: int, nucleation: str = "start"):
     ``1 / w_k = beta_k + (1 - beta_k) / ratio`` (compliances in series).
     """
     V.one_of("nucleation", nucleation, NUCLEATION)
+    n = _count("n", n, 1)
+    V.finite("phi", phi)
+    V.positive("ratio", ratio)
+    if np.ndim(phi) != 1 or np.shape(ratio) != np.shape(phi):
+        raise ValueError(f"phi and ratio must be 1-d arrays of one length (one entry per element), got shapes "
+                         f"{np.shape(phi)} and {np.shape(ratio)}")
     phi = np.clip(np.asarray(phi, float), 0.0, 1.0)[:, None]
     lo = np.arange(n)[None, :] / n
     hi = lo + 1.0 / n
@@ -344,14 +371,16 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     t0 = time.perf_counter()
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
-    if not (isinstance(frames, int) and frames >= 2):
-        raise ValueError(f"frames must be an integer >= 2, got {frames!r}")
-    if not (isinstance(inflation_steps, int) and inflation_steps >= 1):
-        raise ValueError(f"inflation_steps must be an integer >= 1, got {inflation_steps!r}")
-    if not (isinstance(max_refine, int) and 0 <= max_refine <= 12):
-        raise ValueError(f"max_refine must be an integer in [0, 12], got {max_refine!r}")
+    frames = _count("frames", frames, 2)
+    inflation_steps = _count("inflation_steps", inflation_steps, 1)
+    max_refine = _count("max_refine", max_refine, 0, 12)
+    # the rod options too, before the inflation sequence is traced (assemble and solve would
+    # refuse them only after it)
+    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or n_segments < 2:
+        raise ValueError(f"n_segments must be an integer >= 2, got {n_segments!r}")
+    _check_options(max_steps, None, None, stability_tol, linear_solver)
     V.positive("snap_tol", snap_tol)
-    V.positive("bisect_rtol", bisect_rtol)
+    V.in_range("bisect_rtol", bisect_rtol, 0.0, 1.0, lower_open=True, upper_open=True)
     V.positive("branch_amplitude", branch_amplitude)
     V.one_of("nucleation", nucleation, NUCLEATION)
     network = network_for_scene(scene) if network is None else network

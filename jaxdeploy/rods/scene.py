@@ -302,17 +302,23 @@ class Contact(eqx.Module):
         V.one_of(f"contact {name!r} kind", kind, CONTACT_KINDS)
         self.kind = kind
         if elements is not None:
-            if isinstance(elements, str) or not all(isinstance(e, str) and e for e in elements):
+            if not isinstance(elements, (list, tuple)) or not all(isinstance(e, str) and e for e in elements):
                 raise ValueError(f"contact {name!r} elements must be a list of element names, got {elements!r}")
             elements = tuple(elements)
             if not elements:
                 raise ValueError(f"contact {name!r} elements must name at least one element, got []")
+            if len(set(elements)) != len(elements):
+                raise ValueError(f"contact {name!r} elements must name each element once, got {list(elements)}")
         self.elements = elements
         if radius is not None:
             V.positive(f"contact {name!r} radius", radius)
+            if V.is_concrete(radius) and np.ndim(radius) != 0:
+                raise ValueError(f"contact {name!r} radius must be one number (m), got {radius!r}")
             radius = _f(radius)
         self.radius = radius
         V.nonnegative(f"contact {name!r} exclusion", exclusion)
+        if np.ndim(exclusion) != 0:
+            raise ValueError(f"contact {name!r} exclusion must be one number, got {exclusion!r}")
         self.exclusion = float(exclusion)
         if kind == "plane":
             if point is None or normal is None:
@@ -326,6 +332,17 @@ class Contact(eqx.Module):
             if point is not None or normal is not None:
                 raise ValueError(f"contact {name!r} point and normal are only meaningful for kind 'plane'")
             self.point = self.normal = None
+
+
+def _section(label: str, items) -> tuple:
+    """A scene section as a tuple; a single item, a string or a mapping in place of the list
+    is refused (``Scene(..., contact=Contact(...))`` would otherwise fail as a ``TypeError``)."""
+    if isinstance(items, (str, bytes, dict, eqx.Module)):
+        raise ValueError(f"scene {label} must be a list of items, got {type(items).__name__}")
+    try:
+        return tuple(items)
+    except TypeError as err:
+        raise ValueError(f"scene {label} must be a list of items, got {type(items).__name__}") from err
 
 
 def _tangent(el: Element, f: float):
@@ -349,13 +366,14 @@ class Scene(eqx.Module):
 
     def __init__(self, elements, supplies, joints=(), supports=(), loads=(), torques=(), ties=(), contact=(), *,
                  check=True):
-        self.elements = tuple(elements)
-        self.supplies = tuple(supplies)
-        self.loads = tuple(loads)
-        self.torques = tuple(torques)
-        self.ties = tuple(ties)
-        self.contact = tuple(contact)
-        self.supports = tuple(supports)
+        self.elements = _section("elements", elements)
+        self.supplies = _section("supplies", supplies)
+        self.loads = _section("loads", loads)
+        self.torques = _section("torques", torques)
+        self.ties = _section("ties", ties)
+        self.contact = _section("contact", contact)
+        self.supports = _section("supports", supports)
+        joints = _section("joints", joints)
         for label, items, cls in (
             ("elements", self.elements, Element), ("supplies", self.supplies, Supply),
             ("joints", tuple(joints), Joint), ("supports", self.supports, Support),

@@ -94,10 +94,22 @@ def _no_silent_overrides(parser: argparse.ArgumentParser) -> None:
 
 class _Parser(argparse.ArgumentParser):
     """An argument error is one line on standard error (exit 2), like every other refused
-    input of the command line; ``--help`` still prints the usage."""
+    input of the command line; ``--help`` still prints the usage.
+
+    A literal ``--`` given as an option's value (``--jm=--``, ``--out=--``) is refused: argparse
+    would strip it as the end-of-options marker and hand the command an empty list in place of
+    the value. (``--jm -- 5`` is argparse's own "expected one argument"; ``--jm=--5`` is a
+    malformed number; a string option keeps ``--x`` as given.)"""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _get_values(self, action, arg_strings):
+        if action.option_strings and "--" in arg_strings and action.nargs not in (argparse.PARSER,
+                                                                                 argparse.REMAINDER):
+            self.error(f"argument {'/'.join(action.option_strings)}: '--' is not a value (give the value itself, "
+                       f"e.g. {action.option_strings[0]}=VALUE)")
+        return super()._get_values(action, arg_strings)
 
 
 def _check_output(path) -> None:
@@ -132,7 +144,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit code when standard output is closed early (``jaxdeploy ... --json | head -c 10``):
+#: 128 + SIGPIPE, what a shell reports for a tool ended by a closed pipe.
+EXIT_BROKEN_PIPE = 141
+
+
+def _quiet_broken_pipe() -> int:
+    """Standard output's reader has gone: point stdout at ``os.devnull`` (so the interpreter's
+    final flush cannot raise again) and exit quietly (:data:`EXIT_BROKEN_PIPE`, nothing printed)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout without a file descriptor (captured): nothing to redirect
+        pass
+    return EXIT_BROKEN_PIPE
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run ``jaxdeploy argv``; returns the exit code (0 done, 1 not converged, 2 refused input,
+    :data:`EXIT_BROKEN_PIPE` when standard output was closed early)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # a closed pipe shows here, inside the guard, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
+
+
+def _main(argv):
     os.environ.setdefault("MPLBACKEND", "Agg")
     _configure_jax()
     parser = build_parser()
@@ -145,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "out", None):
             _check_output(args.out)
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        raise
     except ValueError as err:
         print(f"jaxdeploy {args.command}: error: {err}", file=sys.stderr)
         return 2

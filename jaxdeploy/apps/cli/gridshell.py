@@ -12,8 +12,16 @@ from jaxdeploy.jsonio import dump_json, with_schema, write_atomic
 def _gridshell(args) -> int:
     if args.cells < 2:
         raise ValueError(f"cells must be an integer >= 2, got {args.cells}")
+    if args.iterations is not None and not args.design:
+        raise ValueError("--iterations needs --design (the correction design's iterations)")
+    args.iterations = 10 if args.iterations is None else args.iterations
     if args.iterations < 1:
         raise ValueError(f"iterations must be an integer >= 1, got {args.iterations}")
+    if args.segments < 1:  # before the net is built (run_gridshell would refuse it only then)
+        raise ValueError(f"segments must be an integer >= 1, got {args.segments}")
+    if args.surface == "hemisphere" and args.height is not None:
+        raise ValueError(f"--height is set by --radius for a hemisphere (give it for cap or paraboloid), "
+                         f"got {args.height}")
     if args.weight is not None and not args.weight >= 0:
         raise ValueError(f"weight must be a number >= 0 (N/m), got {args.weight}")
     net, shell, eq, out = run_gridshell(args.surface, args.radius, args.cells, args.height, args.pressure,
@@ -68,7 +76,7 @@ def register(subparsers) -> None:
                    help="element weight per length, N/m (gravity; without it the shape does not depend on --pressure)")
     p.add_argument("--segments", type=int, default=2, help="edges per element (error ~ segments^-2)")
     p.add_argument("--design", action="store_true", help="correct the element lengths towards the target (Adam)")
-    p.add_argument("--iterations", type=int, default=10, help="correction design iterations")
+    p.add_argument("--iterations", type=int, default=None, help="with --design: correction design iterations (default 10)")
     p.add_argument("--out", default="out/gridshell", help="figure folder")
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print JSON")

@@ -19,6 +19,9 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
     if surface == "hemisphere":
+        if height is not None:
+            raise ValueError(f"height is set by the radius for a hemisphere (give it only for 'cap' or 'paraboloid'), "
+                             f"got {height!r}")
         s = hemisphere(radius)
     elif surface == "cap":
         s = spherical_cap(radius, radius if height is None else height)

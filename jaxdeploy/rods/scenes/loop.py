@@ -232,9 +232,22 @@ def loop_sweep(
     (``min_gap_over_lo < -CROSSING_TOL``: the tubes overlap; such a row is never ``converged``) and
     ``converged`` also requires a valid candidate list.
     """
+    # every option before any scene is built or traced (the contact homotopy builds scenes at
+    # other length ratios, whose messages would not name the value given)
+    V.positive("stiffness_ratios", stiffness_ratios)
     ratios = np.asarray(stiffness_ratios, float).reshape(-1)
-    V.positive("stiffness_ratios", ratios)
+    if not ratios.size:
+        raise ValueError("stiffness_ratios must hold at least one ratio, got []")
     V.positive("max_step_decades", max_step_decades)
+    V.positive("l_o", l_o)
+    V.in_range("li_over_lo", li_over_lo, 0.0, 1.0, lower_open=True, upper_open=True)
+    V.finite("imperfection", imperfection)
+    for name, value in (("contact_radius", contact_radius), ("contact_margin", contact_margin)):
+        if value is not None and np.ndim(value) != 0:
+            raise ValueError(f"{name} must be one number (m), got {value!r}")
+    if contact_margin is not None and contact_radius is None:
+        raise ValueError(f"contact_margin needs contact_radius (no contact is solved without it), got "
+                         f"contact_margin={contact_margin!r}")
     path = _fill_path(ratios, max_step_decades)
     where = [int(np.flatnonzero(path == r)[0]) for r in ratios]
     if contact_radius is not None:
