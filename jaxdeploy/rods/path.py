@@ -383,6 +383,8 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     V.in_range("bisect_rtol", bisect_rtol, 0.0, 1.0, lower_open=True, upper_open=True)
     V.positive("branch_amplitude", branch_amplitude)
     V.one_of("nucleation", nucleation, NUCLEATION)
+    if v_end is not None:
+        V.positive("v_end", v_end)
     network = network_for_scene(scene) if network is None else network
     if not isinstance(network, Network):
         raise ValueError(f"network must be a jaxdeploy.physics.inflation.Network, got {type(network).__name__}")
