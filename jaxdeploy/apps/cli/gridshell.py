@@ -19,6 +19,8 @@ def _gridshell(args) -> int:
         raise ValueError(f"iterations must be an integer >= 1, got {args.iterations}")
     if args.segments < 1:  # before the net is built (run_gridshell would refuse it only then)
         raise ValueError(f"segments must be an integer >= 1, got {args.segments}")
+    if not args.no_plot and os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise ValueError(f"--out {args.out!r} is a file; it must be a folder (the figures and gridshell.json go there)")
     if args.surface == "hemisphere" and args.height is not None:
         raise ValueError(f"--height is set by --radius for a hemisphere (give it for cap or paraboloid), "
                          f"got {args.height}")

@@ -14,6 +14,7 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
     without it the deployed shape does not depend on ``pressure``, see :mod:`jaxdeploy.rods.gridshell`)."""
     import jax
 
+    from jaxdeploy import _validate as V
     from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
     from jaxdeploy.rods.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
@@ -29,6 +30,8 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
         s = paraboloid(radius, 0.5 * radius if height is None else height)
     else:
         raise ValueError(f"surface must be one of ('hemisphere', 'cap', 'paraboloid'), got {surface!r}")
+    V.finite("pressure", pressure)
+    V.positive("stiffness", DEFAULT_LAW(pressure))  # before the net is built (gridshell() checks it only then)
     a = step_for_cells(s, cells)
     net = chebyshev_net(s, a)
     shell = gridshell(net, s, DEFAULT_LAW, pressure=pressure, segments=segments, weight=weight)
