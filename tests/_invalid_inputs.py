@@ -32,3 +32,39 @@ def assert_cli_refused(argv, capsys, words=None):
     if words is not None:
         assert words in lines[0], (argv, lines[0])
     return lines[0]
+
+
+#: The fuzzing modules and the names of their invalid-input tables (``TABLES``: family ->
+#: list of classes; ``INVALID``/``SPEC_INVALID``/``CLI_INVALID``: one family each).
+_MODULES = {"test_fuzz_physics": "INVALID", "test_fuzz_inflation": "INVALID", "test_fuzz_rods": "TABLES",
+            "test_fuzz_spatial": "TABLES", "test_fuzz_spec": "SPEC_INVALID", "test_fuzz_cli": "CLI_INVALID",
+            "test_fuzz_contact": "TABLES", "test_fuzz_path": "TABLES", "test_fuzz_gridshell": "TABLES"}
+
+
+def invalid_class_counts() -> dict:
+    """``{family: number of invalid-input classes}`` read from the tables themselves (the
+    numbers of ``docs/reliability.md``: ``python tests/_invalid_inputs.py`` prints them)."""
+    import importlib
+
+    out = {}
+    for mod, attr in _MODULES.items():
+        table = getattr(importlib.import_module(mod), attr)
+        if isinstance(table, dict):
+            out.update({family: len(rows) for family, rows in table.items()})
+        else:
+            out[mod.removeprefix("test_fuzz_")] = len(table)
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import os
+    import sys
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    counts = invalid_class_counts()
+    for family, n in counts.items():
+        print(f"{family}: {n}")
+    print(f"total: {sum(counts.values())}")
