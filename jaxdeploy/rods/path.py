@@ -359,7 +359,9 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     element ``i`` of the scene; default :func:`network_for_scene`).
 
     ``frames`` (>= 2) frames at equally spaced injected volumes from 0 to ``v_end`` (m^3; default
-    1.02 times the volume at which every element is fully deployed), on the inflation
+    1.02 times the volume at which every element is fully deployed, taken at the nominal plateau:
+    with plateau fluctuations the last frame can be short of full deployment by a few tenths of
+    a percent in stiff share or length, see ``docs/reliability.md``), on the inflation
     sequence's grid of ``inflation_steps`` steps (rounded up to a multiple of ``frames - 1``; the
     accuracy of the pressure path and of the events). ``n_segments`` per element (errors
     ``O(n^-2)``). ``nucleation``: see the module doc. ``snap_tol``: largest node displacement,
