@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+import types
 
 import jax.numpy as jnp
 import numpy as np
@@ -222,7 +223,133 @@ NETS_INVALID = [
     ("step_for_cells not a surface", lambda: NT.step_for_cells(None, 4), "surface"),
 ]
 
-TABLES = {"3D scenes": SCENE3D_INVALID, "nets": NETS_INVALID}
+# ---------------------------------------------------------------------------------------
+# 3D contact: the scene's `contact` section, element radii, assembly options, report and refresh
+_C3D = {"elements": [{"name": "e", "points": [[0, 0, 0], [0.1, 0, 0]], "supply": "p",
+                      "law": {"kind": "constant", "value": 1e-3}, "radius": 0.005},
+                     {"name": "g", "points": [[0.05, -0.05, 0.02], [0.05, 0.05, 0.02]], "supply": "p",
+                      "law": {"kind": "constant", "value": 1e-3}, "radius": 0.005}],
+        "supplies": [{"name": "p", "pressure": 0.0}],
+        "supports": [{"name": "c", "kind": "clamped", "element": "e", "node": 0, "position": [0, 0, 0],
+                      "tangent": [1, 0, 0]},
+                     {"name": "d", "kind": "clamped", "element": "g", "node": 0, "position": [0.05, -0.05, 0.02],
+                      "tangent": [0, 1, 0]}],
+        "contact": [{"name": "touch", "kind": "elements"},
+                    {"name": "floor", "kind": "plane", "point": [0, 0, -0.05], "normal": [0, 0, 1]}]}
+
+
+def _c3d(edit=lambda d: None):
+    def make():
+        d = json.loads(json.dumps(_C3D))
+        edit(d)
+        return Scene3D.from_dict(d)
+    return make
+
+
+def _c3d_item(i, **change):
+    return _c3d(lambda d: d["contact"][i].update(change))
+
+
+def _c3d_pop(i, key):
+    return _c3d(lambda d: d["contact"][i].pop(key))
+
+
+def _c3d_element(**change):
+    return _c3d(lambda d: d["elements"][0].update(change))
+
+
+def _c3d_no_radius(d):
+    for e in d["elements"]:
+        e.pop("radius")
+
+
+def _c3d_model(contact=True):
+    d = json.loads(json.dumps(_C3D))
+    if not contact:
+        d.pop("contact")
+    return assemble_scene3d(Scene3D.from_dict(d), 2)
+
+
+def _c3d_eq(nodes=None, forces=None, model=None):
+    """A stand-in for ``Equilibrium3`` with the two fields the report reads (no solve compiled)."""
+    m = model or _c3d_model()
+    return types.SimpleNamespace(nodes=np.zeros((m.n_nodes, 3)) if nodes is None else nodes,
+                                 contact_forces=np.zeros(m.n_contacts) if forces is None else forces)
+
+
+def _report(eq_of_model):
+    from jaxdeploy.rods.spatial import contact_report3
+    return lambda: contact_report3(_c3d_model(), eq_of_model(_c3d_model()))
+
+
+def _refresh(eq_of_model, margin=None):
+    from jaxdeploy.rods.spatial import refresh_contact3
+    return lambda: refresh_contact3(_c3d_model(), eq_of_model(_c3d_model()), margin=margin)
+
+
+CONTACT3D_INVALID = [
+    ("kind unknown", _c3d_item(0, kind="glue"), "kind"),
+    ("name empty", _c3d_item(0, name=""), "name"),
+    ("name a number", _c3d_item(0, name=3), "name"),
+    ("elements a string", _c3d_item(0, elements="e"), "elements"),
+    ("elements empty", _c3d_item(0, elements=[]), "elements"),
+    ("elements repeated", _c3d_item(0, elements=["e", "e"]), "elements"),
+    ("elements unknown", _c3d_item(0, elements=["e", "z"]), "'z'"),
+    ("elements numbers", _c3d_item(0, elements=[0, 1]), "elements"),
+    ("radius negative", _c3d_item(0, radius=-0.01), "radius"),
+    ("radius zero", _c3d_item(0, radius=0.0), "radius"),
+    ("radius nan", _c3d_item(0, radius=math.nan), "radius"),
+    ("radius string", _c3d_item(0, radius="0.01"), "radius"),
+    ("radius a vector", _c3d_item(0, radius=[0.01, 0.01]), "radius"),
+    ("exclusion negative", _c3d_item(0, exclusion=-1.0), "exclusion"),
+    ("exclusion nan", _c3d_item(0, exclusion=math.nan), "exclusion"),
+    ("exclusion a vector", _c3d_item(0, exclusion=[1.0, 2.0]), "exclusion"),
+    ("exclusion string", _c3d_item(0, exclusion="2"), "exclusion"),
+    ("plane without point", _c3d_pop(1, "point"), "point"),
+    ("plane without normal", _c3d_pop(1, "normal"), "normal"),
+    ("plane point a 2-vector", _c3d_item(1, point=[0, 0], normal=[0, 1]), "3-vector"),
+    ("plane point and normal of different sizes", _c3d_item(1, point=[0, 0, 0], normal=[0, 1]), "components"),
+    ("plane normal zero", _c3d_item(1, normal=[0, 0, 0]), "normal"),
+    ("plane normal nan", _c3d_item(1, normal=[0, 0, math.nan]), "normal"),
+    ("plane point inf", _c3d_item(1, point=[0, 0, math.inf]), "point"),
+    ("plane point strings", _c3d_item(1, point=["0", "0", "0"]), "point"),
+    ("elements item with a plane point", _c3d_item(0, point=[0, 0, 0], normal=[0, 0, 1]), "plane"),
+    ("element radius negative", _c3d_element(radius=-0.005), "radius"),
+    ("element radius nan", _c3d_element(radius=math.nan), "radius"),
+    ("element radius string", _c3d_element(radius="0.005"), "radius"),
+    ("element radius bool", _c3d_element(radius=True), "radius"),
+    ("no radius anywhere", _c3d(_c3d_no_radius), "needs a radius"),
+    ("unknown field", _c3d_item(0, friction=0.3), "unknown fields"),
+    ("missing kind", _c3d_pop(0, "kind"), "kind"),
+    ("names repeated", _c3d_item(1, name="touch"), "duplicate contact"),
+    ("item not an object", _c3d(lambda d: d["contact"].append("wall")), "contact[2]"),
+    ("section not a list", _c3d(lambda d: d.__setitem__("contact", {"name": "x"})), "contact"),
+    ("Scene3D item not a Contact", lambda: Scene3D(_c3d()().elements, _c3d()().supplies, supports=_c3d()().supports,
+                                                  contact=["wall"]), "Scene3D.contact[0]"),
+    ("shapes of the wrong shape",
+     lambda: assemble_scene3d(_c3d()(), 2, contact_shapes=[np.zeros((3, 3))]), "contact_shapes[0]"),
+    ("shapes nan", lambda: assemble_scene3d(_c3d()(), 2, contact_shapes=[np.full((6, 3), np.nan)]), "contact_shapes[0]"),
+    ("shapes not numbers", lambda: assemble_scene3d(_c3d()(), 2, contact_shapes="x"), "contact_shapes[0]"),
+    ("margin negative", lambda: assemble_scene3d(_c3d()(), 2, contact_margin=-1.0), "contact_margin"),
+    ("margin nan", lambda: assemble_scene3d(_c3d()(), 2, contact_margin=math.nan), "contact_margin"),
+    ("contact options without contact", lambda: assemble_scene3d(_c3d(lambda d: d.pop("contact"))(), 2,
+                                                                 contact_margin=0.01), "declares no contact"),
+    ("report on a model without contact",
+     lambda: __import__("jaxdeploy.rods.spatial", fromlist=["x"]).contact_report3(
+         _c3d_model(False), _c3d_eq(model=_c3d_model(False))), "declares no contact"),
+    ("report on a non-model", lambda: __import__("jaxdeploy.rods.spatial", fromlist=["x"]).contact_report3(
+        "m", _c3d_eq()), "SpatialModel"),
+    ("report of a non-equilibrium", _report(lambda m: np.zeros(3)), "Equilibrium3"),
+    ("report of another model's state", _report(lambda m: _c3d_eq(nodes=np.zeros((4, 3)), forces=np.zeros(2),
+                                                                  model=m)), "this model"),
+    ("report of nan nodes", _report(lambda m: _c3d_eq(nodes=np.full((m.n_nodes, 3), np.nan), model=m)), "eq.nodes"),
+    ("refresh margin negative", _refresh(lambda m: _c3d_eq(model=m), margin=-1.0), "contact_margin"),
+    ("refresh of nan nodes", _refresh(lambda m: _c3d_eq(nodes=np.full((m.n_nodes, 3), np.inf), model=m)), "eq.nodes"),
+    ("refresh of a non-equilibrium", _refresh(lambda m: {"nodes": 1}), "Equilibrium3"),
+]
+
+
+TABLES = {"3D scenes": SCENE3D_INVALID, "nets": NETS_INVALID, "3D contact": CONTACT3D_INVALID}
 ALL_INVALID = [(family, *case) for family, table in TABLES.items() for case in table]
 
 

@@ -265,6 +265,10 @@ class Scene3D(eqx.Module):
 
 
 def _check(s: Scene3D) -> None:
+    for section, (cls, _, _) in _FIELDS.items():  # types first: a wrong item is named, not an AttributeError
+        for i, it in enumerate(getattr(s, section)):
+            if not isinstance(it, cls):
+                raise ValueError(f"Scene3D.{section}[{i}] must be a {cls.__name__}, got {it!r}")
     for label, items in (("element", s.elements), ("supply", s.supplies), ("joint", s.joints),
                          ("support", s.supports), ("load", s.loads), ("contact", s.contact)):
         names = [it.name for it in items]

@@ -223,8 +223,10 @@ def with_contact(model, items, element_names, shapes=None, margin=None):
         from jaxdeploy.rods.spatial._model import nodes
 
         shapes = [np.asarray(nodes(model, initial_guess(model)))]
-    shapes = [np.asarray(s, float) for s in (shapes if isinstance(shapes, (list, tuple)) else [shapes])]
+    shapes = list(shapes) if isinstance(shapes, (list, tuple)) else [shapes]
     for i, s in enumerate(shapes):
+        V.finite(f"contact_shapes[{i}]", s)
+        shapes[i] = s = np.asarray(s, float)
         if s.shape != (model.n_nodes, 3):
             raise ValueError(f"contact_shapes[{i}] must have shape ({model.n_nodes}, 3), got {list(s.shape)}")
     pairs, segs, planes = contact_candidates3(model, items, shapes, float(margin))
@@ -301,6 +303,19 @@ def _check(model):
         raise ValueError("the model declares no contact; add a Contact item to Scene3D.contact")
 
 
+def _check_eq(model, eq):
+    """The node positions (m) of ``eq``, an :class:`~jaxdeploy.rods.spatial.Equilibrium3` of ``model``."""
+    nodes = getattr(eq, "nodes", None)
+    if nodes is None or getattr(eq, "contact_forces", None) is None:
+        raise ValueError(f"eq must be an Equilibrium3 of a model with contact (from solve3), got {type(eq).__name__}")
+    X = np.asarray(nodes, float)
+    if X.shape != (model.n_nodes, 3) or np.shape(eq.contact_forces) != (model.n_contacts,):
+        raise ValueError(f"eq must be an equilibrium of this model: nodes ({model.n_nodes}, 3) and "
+                         f"{model.n_contacts} contact forces, got {list(X.shape)} and {list(np.shape(eq.contact_forces))}")
+    V.finite("eq.nodes", X)
+    return X
+
+
 def _stale(model, X, tol):
     """Whether a segment pair outside the exclusions, or a node against a plane, penetrates by
     more than ``tol`` (m) in the shape ``X``: the candidate list missed it."""
@@ -340,8 +355,8 @@ def contact_report3(model, eq) -> dict:
     ``segment_b``, ``gap_m``, ``force_n``), ``forces_n`` (every contact item: its total force, N)
     and ``total_force_n``."""
     _check(model)
+    X = _check_eq(model, eq)
     cs = model.contact
-    X = np.asarray(eq.nodes, float)
     g = np.asarray(contact_gaps3(model, jnp.asarray(X)))
     force = np.asarray(eq.contact_forces, float)
     names, items = cs.element_names, cs.items
@@ -371,8 +386,9 @@ def refresh_contact3(model, eq, margin=None):
     :func:`with_contact`), and the guess ``(x, multipliers, contact multipliers)`` with the
     multipliers of candidates present in both lists carried over."""
     _check(model)
+    X = _check_eq(model, eq)
     cs = model.contact
-    new = with_contact(model, cs.items, cs.element_names, [np.asarray(eq.nodes, float)], margin)
+    new = with_contact(model, cs.items, cs.element_names, [X], margin)
     _, F = contact_scales(model)
     old = dict(zip(cs.pairs + cs.segments + cs.planes, np.asarray(eq.contact_forces, float) / float(F)))
     ncs = new.contact
