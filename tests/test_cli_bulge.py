@@ -43,6 +43,7 @@ def test_bad_cli_input_is_reported(capsys):
     assert "shell_ratio" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 12 s: figure writing is covered by default in test_inflation_cli.py, test_scenes_wing.py and test_plot_path.py
 def test_figures_are_written(tmp_path):
     mc = tmp_path / "mc.png"
     pv = tmp_path / "pv.png"

@@ -132,6 +132,7 @@ def _chord_outputs(p):
     return jnp.stack([c.midspan_amplitude(res), -res.start_state[0, 3]])
 
 
+@pytest.mark.slow  # 24 s: test_jacfwd_cantilever_large_deflection_vs_fd checks the continuum's gradients by default
 def test_grad_chord_scene_wrt_stiffness_length_and_chord():
     p = jnp.array([B, L, 0.7 * L])
     J = jax.jacrev(_chord_outputs)(p)  # reverse mode (jax.grad of each output)
