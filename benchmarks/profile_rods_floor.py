@@ -4,7 +4,10 @@ public call, and the compiled work itself (XLA thunks and KLU calls per solve, f
 ``jax.profiler`` trace). Used for benchmarks/PROFILE_rods.md.
 
 Run: ``python benchmarks/profile_rods_floor.py [25 100]`` (add ``--trace`` for the XLA thunk
-count; it writes a profiler trace under /tmp).
+count; it writes a profiler trace under /tmp). ``--fixed``: the fixed per-execution cost of the
+compiled solve (section 5 of PROFILE_rods.md): CPU time (``time.process_time``) of the compiled
+solve alone with its full output, its output leaves, ``y`` only, a jitted scan of 1 and of 10
+solves, under async and sync CPU dispatch; run it also under ``taskset -c 0`` (one core).
 """
 
 from __future__ import annotations
@@ -101,6 +104,63 @@ def main(ns, trace):
             print(line, flush=True)
 
 
+def cpu_fastest(fn, batches=30, per=10):
+    """Fastest CPU time [us] (``time.process_time``, every thread of the process) per call of
+    ``fn()`` (blocked on), over ``batches`` batches of ``per`` calls."""
+    jax.block_until_ready(fn())
+    best = np.inf
+    for _ in range(batches):
+        t = time.process_time()
+        for _ in range(per):
+            jax.block_until_ready(fn())
+        best = min(best, (time.process_time() - t) / per)
+    return best * 1e6
+
+
+def fixed(ns):
+    """The compiled solve's fixed cost per execution against its marginal cost in a scan."""
+    for n in ns:
+        m, g = pinned_elastica(n, force=FORCE)
+        leaves, treedef = jax.tree_util.tree_flatten(m)
+        ent = S._entry(m, leaves, treedef, (None, None, 100, False, 1e-9, 1, "sparse"), g.dtype)
+        arrays = [x for x in leaves if isinstance(x, jax.Array)]
+        as_leaves = jax.jit(lambda a, y: jax.tree_util.tree_leaves(ent.fn(a, y)))
+        y_only = jax.jit(lambda a, y: ent.fn(a, y).y)
+        empty = jax.jit(lambda a, y: y)
+
+        def scan(k):
+            f = jnp.linspace(0.98, 1.02, k)
+
+            @jax.jit
+            def run(m, g, f):  # the loads are scanned over (an argument: nothing constant-folds)
+                def body(c, s):
+                    return c, S.solve(S.scale_loads(m, s), g, stability=False, linear_solver="sparse").y[0]
+
+                return jax.lax.scan(body, 0.0, f)[1]
+
+            return lambda: run(m, g, f)
+
+        cases = {"compiled solve, full Equilibrium": lambda: ent.fn(arrays, g),
+                 "compiled solve, its output leaves": lambda: as_leaves(arrays, g),
+                 "compiled solve, y only": lambda: y_only(arrays, g),
+                 "scan of 1 solve": scan(1), "scan of 10 solves": scan(10), "empty jit": lambda: empty(arrays, g)}
+        best = {}
+        for _ in range(3):  # interleaved: a load change hits every case alike
+            for mode in (True, False):
+                jax.config.update("jax_cpu_enable_async_dispatch", mode)
+                for k, fn in cases.items():
+                    key = (k, "async" if mode else "sync")
+                    best[key] = min(best.get(key, np.inf), cpu_fastest(fn))
+        jax.config.update("jax_cpu_enable_async_dispatch", True)
+        for mode in ("async", "sync"):
+            marginal = (best[("scan of 10 solves", mode)] - best[("scan of 1 solve", mode)]) / 9
+            print(f"n={n} {mode} dispatch, CPU us: " + " | ".join(f"{k} {best[(k, mode)]:.0f}" for k in cases)
+                  + f" | marginal solve in the scan {marginal:.0f}", flush=True)
+
+
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    main([int(a) for a in args] or [25, 100], "--trace" in sys.argv)
+    if "--fixed" in sys.argv:
+        fixed([int(a) for a in args] or [25, 100])
+    else:
+        main([int(a) for a in args] or [25, 100], "--trace" in sys.argv)

@@ -308,7 +308,9 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
     sol = optx.root_find(kkt_residual, DampedNewton(rtol, atol, linear_solver=newton_ls), y0, args=model,
                          max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=adjoint_ls))
     y = sol.value
-    r = jax.lax.stop_gradient(kkt_residual(y, model))
+    # the residual at y is DampedNewton's last one (its state.f), not a second evaluation:
+    # 13 fewer XLA thunks per call, no measurable time (benchmarks/PROFILE_rods.md, section 5)
+    r = jax.lax.stop_gradient(sol.state.f)
     rnorm = jnp.max(jnp.abs(r)) if r.size else jnp.zeros((), dtype)
     L_ref, B_ref = R.scales(model)
     ok_B = jnp.all(model.arrays["B"] > 0)
