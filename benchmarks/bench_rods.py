@@ -444,7 +444,7 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     lat = []
     N = 2
     while N <= lattice_max:
-        r = bench_lattice(N, "sparse", 3 if N <= 8 else 1)
+        r = bench_lattice(N, "sparse", 5 if N <= 8 else 3)  # a single call at N >= 16 can catch a 2-3x pause
         lat.append(r)
         emit(f"| {N} | {r['E']} | {r['n_y']} | {r['iters']} | {r['sag']:.4e} | {fmt_t(r['warm'])} | "
              f"{fmt_t(r['warm_min'])} | {fmt_t(r['compile'])} | {fmt_t(r['compile_cpu'])} | {fmt_t(r['assemble'])} |"
@@ -524,6 +524,32 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
         emit(f"(figure not written: {type(err).__name__}: {err})")
         emit()
     return dict(e_sparse=e_sp, e_dense=e_dn, e_lattice=e_lat, lattice=lat, rich=rich, rod=res, wing=wing, stab=stab)
+
+
+def error_time_figure(series, path, target):
+    """Log-log amplitude error |a - a_exact| (m) against time (s) for every solver of the run
+    (``series``: label -> [(time, error)]); True when written."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except Exception:  # noqa: BLE001
+        return False
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for (label, pts), mk in zip(series.items(), ("o-", "s-", "^-", "v-", "*", "D")):
+        pts = sorted((t, max(abs(e), 1e-16)) for t, e in pts if t is not None)
+        if pts:
+            ax.loglog(*zip(*pts), mk, label=label, ms=5)
+    ax.axhline(target, color="0.4", ls=":", lw=1)
+    ax.set_xlabel("time, fastest warm call [s]")
+    ax.set_ylabel("amplitude error [m]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
 
 
 def fmt_t(t):
@@ -710,7 +736,7 @@ def main(argv=None):
     ge = summary["grad_ratio"]
     emit("| target | measured | met |")
     emit("|---|---:|---|")
-    emit(f"| >= 1000x faster than PyElastica | {'>= ' if pe['capped'] else ''}{r_pe:.3g}x | {'yes' if r_pe >= 1000 else 'no'} |")
+    emit(f"| >= 10^4x faster than PyElastica | {'>= ' if pe['capped'] else ''}{r_pe:.3g}x | {'yes' if r_pe >= 1e4 else 'no'} |")
     if r_bvp5 is not None:
         emit(f"| >= 10x faster than solve_bvp at amplitude accuracy 1e-5 of L (cheapest of each) | {r_bvp5:.3g}x | "
              f"{'yes' if r_bvp5 >= 10 else 'no'} |")
@@ -739,6 +765,20 @@ def main(argv=None):
             emit(f"| stability verdict and eigenvalue <= 2x the solve (600 segments) | {ratio:.2f} | "
                  f"{'yes' if ratio <= 2 else 'no'} |")
     emit()
+    series = {"jaxdeploy discrete, n segments": [(r["warm_min"], r["err"]) for r in rows.values()] if disc_missing is None
+              else [],
+              "jaxdeploy Richardson (n, 2n)": [(r[1]["warm_min"] + r[2]["warm_min"], r[3]) for r in sc["rich"]]
+              if sc is not None else [],
+              "jaxdeploy continuum, ODE rtol": [(r["warm_min"], r["err"]) for r in crow.values()],
+              "scipy solve_bvp, tol": [(r["warm_min"], r["err"]) for r in brow],
+              "PyElastica to rest": [(pe["wall"], pe["err"])]}
+    if rj is not None:
+        series["jaxdeploy Richardson pair in one jit"] = [(rj["warm_min"], rj["err"])]
+    fig_path = Path(args.out).with_name("rods_error_time.png")
+    if error_time_figure(series, fig_path, target):
+        emit(f"Figure: `{fig_path.name}` (amplitude error against the fastest warm call, every solver of this run; "
+             f"dotted: the 1e-5 L accuracy of the solve_bvp target).")
+        emit()
     load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     emit(f"Load average at the end: {load1:.1f} (on {os.cpu_count()} cores).")
     Path(args.out).write_text("\n".join(out) + "\n")
