@@ -11,6 +11,40 @@ def assert_named_value_error(name, make, field):
     assert field in str(err.value), f"{name}: message {str(err.value)!r} does not name {field!r}"
 
 
+#: In :func:`edited`: remove the field instead of setting it.
+DELETE = object()
+
+
+def edited(d: dict, change: dict) -> dict:
+    """A deep copy of the JSON-like ``d`` with ``change`` applied: each key a path of fields and
+    list indices joined by ``__`` (``"elements__0__supply"``), each value the new one, or
+    :data:`DELETE` to remove that field."""
+    import copy
+
+    d = copy.deepcopy(d)
+    for path, value in change.items():
+        *head, last = path.split("__")
+        node = d
+        for k in head:
+            node = node[int(k)] if k.isdigit() else node[k]
+        key = int(last) if last.isdigit() else last
+        if value is DELETE:
+            del node[key]
+        else:
+            node[key] = value
+    return d
+
+
+def assert_thirty_per_family(tables: dict):
+    """Every family of ``tables`` (family -> list of classes) has at least 30 classes, and no
+    class name stands twice in a family."""
+    counts = {family: len(table) for family, table in tables.items()}
+    assert min(counts.values()) >= 30, counts
+    for family, table in tables.items():
+        names = [c[0] for c in table]
+        assert len(set(names)) == len(names), (family, sorted({n for n in names if names.count(n) > 1}))
+
+
 def run_cli(argv, capsys):
     """``(exit code, non-empty stderr lines)`` of ``jaxdeploy argv``, run in this process."""
     from jaxdeploy.apps.cli import main

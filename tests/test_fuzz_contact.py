@@ -26,7 +26,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _invalid_inputs import assert_cli_refused, assert_named_value_error  # noqa: E402
+from _invalid_inputs import (  # noqa: E402
+    DELETE, assert_cli_refused, assert_named_value_error, assert_thirty_per_family, edited)
 
 from jaxdeploy.rods import discrete as R  # noqa: E402
 from jaxdeploy.rods.contact import contact_report, element_gap, refresh_contact  # noqa: E402
@@ -160,19 +161,10 @@ def _contact_dict(**change):
          "supplies": [{"name": "p", "pressure": 0.0}],
          "supports": [{"name": "c", "kind": "clamped", "element": "a", "fraction": 0.0, "position": [0.0, 0.0]}],
          "contact": [{"name": "g", "kind": "plane", "point": [0.0, -0.1], "normal": [0.0, 1.0]}]}
-    for path, value in change.items():
-        *head, last = path.split("__")
-        node = d
-        for k in head:
-            node = node[int(k)] if k.isdigit() else node[k]
-        if value is _DELETE:
-            del node[int(last) if last.isdigit() else last]
-        else:
-            node[int(last) if last.isdigit() else last] = value
+    d = edited(d, change)
     return lambda: Scene.from_dict(d)
 
 
-_DELETE = object()
 _PLANE_MODEL = R.assemble(_one([Contact("g", "plane", point=(0.0, -0.1), normal=(0.0, 1.0))]), 4)
 _FREE_MODEL = R.assemble(_one([]), 4)
 
@@ -217,7 +209,7 @@ CONTACT_INVALID = [
     ("scene contact item not a Contact", lambda: _one(["ground"]), "contact[0]"),
     ("scene contact a single item, not a list", lambda: _one(Contact("s", "elements")), "contact"),
     ("json contact unknown field", _contact_dict(contact__0__colour="red"), "unknown fields"),
-    ("json contact missing kind", _contact_dict(contact__0__kind=_DELETE), "kind"),
+    ("json contact missing kind", _contact_dict(contact__0__kind=DELETE), "kind"),
     ("json contact section not a list", _contact_dict(contact={"name": "g"}), "contact"),
     ("json contact item not an object", _contact_dict(contact=["ground"]), "contact[0]"),
     ("json contact zero normal", _contact_dict(contact__0__normal=[0.0, 0.0]), "normal"),
@@ -281,10 +273,7 @@ TABLES = {"contact": CONTACT_INVALID + CONTACT_CLI_INVALID}
 
 
 def test_at_least_thirty_invalid_classes():
-    counts = {family: len(table) for family, table in TABLES.items()}
-    assert min(counts.values()) >= 30, counts
-    names = [c[0] for table in TABLES.values() for c in table]
-    assert len(set(names)) == len(names)
+    assert_thirty_per_family(TABLES)
 
 
 @pytest.mark.parametrize("name,make,field", CONTACT_INVALID, ids=[c[0] for c in CONTACT_INVALID])

@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _invalid_inputs import assert_cli_refused, assert_named_value_error  # noqa: E402
+from _invalid_inputs import assert_cli_refused, assert_named_value_error, assert_thirty_per_family  # noqa: E402
 
 from jaxdeploy.design.gridshell import correct_lengths  # noqa: E402
 from jaxdeploy.rods import gridshell as G  # noqa: E402
@@ -187,10 +187,7 @@ TABLES = {"gridshell deployment": GRIDSHELL_INVALID + GRIDSHELL_CLI_INVALID}
 
 
 def test_at_least_thirty_invalid_classes():
-    counts = {family: len(table) for family, table in TABLES.items()}
-    assert min(counts.values()) >= 30, counts
-    names = [c[0] for table in TABLES.values() for c in table]
-    assert len(set(names)) == len(names)
+    assert_thirty_per_family(TABLES)
 
 
 @pytest.mark.parametrize("name,make,field", GRIDSHELL_INVALID, ids=[c[0] for c in GRIDSHELL_INVALID])

@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _invalid_inputs import assert_named_value_error  # noqa: E402
+from _invalid_inputs import DELETE, assert_named_value_error, assert_thirty_per_family, edited  # noqa: E402
 
 from jaxdeploy.rods import discrete as R  # noqa: E402
 from jaxdeploy.rods.discrete import assemble  # noqa: E402
@@ -189,19 +189,10 @@ def _scene_dict(**change):
          "joints": [{"name": "j", "kind": "pinned", "members": [["a", 1.0], ["b", 0.0]]}],
          "supports": [{"name": "c", "kind": "clamped", "element": "a", "fraction": 0.0, "position": [0.0, 0.0]}],
          "loads": [{"name": "f", "element": "b", "fraction": 1.0, "force": [0.0, -1e-3]}]}
-    for path, value in change.items():
-        *head, last = path.split("__")
-        node = d
-        for k in head:
-            node = node[int(k)] if k.isdigit() else node[k]
-        if value is _DELETE:
-            del node[int(last) if last.isdigit() else last]
-        else:
-            node[int(last) if last.isdigit() else last] = value
+    d = edited(d, change)
     return lambda: Scene.from_dict(d)
 
 
-_DELETE = object()
 _LAW = ConstantStiffness(1e-3)
 SCENE_INVALID = [
     ("element name empty", lambda: Element("", 0.1, "p", _LAW), "Element.name"),
@@ -248,9 +239,9 @@ SCENE_INVALID = [
     ("json section not a list", _scene_dict(loads={"name": "f"}), "loads"),
     ("json item not an object", _scene_dict(loads=[3]), "loads[0]"),
     ("json unknown field", _scene_dict(elements__0__colour="red"), "unknown fields"),
-    ("json missing field", _scene_dict(elements__0__length=_DELETE), "missing fields"),
+    ("json missing field", _scene_dict(elements__0__length=DELETE), "missing fields"),
     ("json unknown section", _scene_dict(springs=[]), "unknown sections"),
-    ("json missing section", _scene_dict(supplies=_DELETE), "supplies"),
+    ("json missing section", _scene_dict(supplies=DELETE), "supplies"),
     ("json element length string", _scene_dict(elements__0__length="0.2"), "length"),
     ("json law kind unknown", _scene_dict(elements__0__law={"kind": "cubic"}), "law.kind"),
     ("json nonpositive stiffness", _scene_dict(elements__0__law={"kind": "linear", "offset": -1.0, "slope": 0.0}),
@@ -474,10 +465,7 @@ ALL_INVALID = [(family, *case) for family, table in TABLES.items() for case in t
 
 
 def test_at_least_thirty_invalid_classes_per_family():
-    counts = {family: len(table) for family, table in TABLES.items()}
-    assert min(counts.values()) >= 30, counts
-    for table in TABLES.values():
-        assert len({c[0] for c in table}) == len(table)  # distinct classes
+    assert_thirty_per_family(TABLES)
 
 
 @pytest.mark.parametrize("family,name,make,field", ALL_INVALID, ids=[f"{c[0]}: {c[1]}" for c in ALL_INVALID])

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _invalid_inputs import assert_named_value_error  # noqa: E402
+from _invalid_inputs import assert_named_value_error, assert_thirty_per_family, edited  # noqa: E402
 
 from jaxdeploy.rods import nets as NT  # noqa: E402
 from jaxdeploy.rods.scene3d import (  # noqa: E402
@@ -100,12 +100,7 @@ def _scene3d_dict(**change):
          "supports": [{"name": "c", "kind": "clamped", "element": "e", "node": 0, "position": [0, 0, 0],
                        "tangent": [1, 0, 0]}],
          "loads": [{"name": "f", "element": "g", "node": 1, "force": [0, 0, -1e-3]}]}
-    for path, value in change.items():
-        *head, last = path.split("__")
-        node = d
-        for k in head:
-            node = node[int(k)] if k.isdigit() else node[k]
-        node[int(last) if last.isdigit() else last] = value
+    d = edited(d, change)
     return lambda: Scene3D.from_dict(d)
 
 
@@ -354,10 +349,7 @@ ALL_INVALID = [(family, *case) for family, table in TABLES.items() for case in t
 
 
 def test_at_least_thirty_invalid_classes_per_family():
-    counts = {family: len(table) for family, table in TABLES.items()}
-    assert min(counts.values()) >= 30, counts
-    for table in TABLES.values():
-        assert len({c[0] for c in table}) == len(table)
+    assert_thirty_per_family(TABLES)
 
 
 @pytest.mark.parametrize("family,name,make,field", ALL_INVALID, ids=[f"{c[0]}: {c[1]}" for c in ALL_INVALID])
