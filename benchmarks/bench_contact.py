@@ -49,12 +49,12 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
-from jaxdeploy.rods.contact import candidates_ok  # noqa: E402
-from jaxdeploy.rods.discrete import assemble, with_contact_candidates  # noqa: E402
-from jaxdeploy.rods.scene import Contact, Element, PointLoad, Scene, Supply, Support  # noqa: E402
+from jaxdeploy.rods.planar.contact import candidates_ok  # noqa: E402
+from jaxdeploy.rods.planar.discrete import assemble, with_contact_candidates  # noqa: E402
+from jaxdeploy.rods.planar.scene import Contact, Element, PointLoad, Scene, Supply, Support  # noqa: E402
 from jaxdeploy.rods.scenes.loop import loop_scene, loop_sweep  # noqa: E402
-from jaxdeploy.rods.solve import solve  # noqa: E402
-from jaxdeploy.rods.stiffness import ConstantStiffness  # noqa: E402
+from jaxdeploy.rods.planar.solve import solve  # noqa: E402
+from jaxdeploy.rods.core.stiffness import ConstantStiffness  # noqa: E402
 
 L_O = 0.175
 
@@ -102,7 +102,7 @@ def sweep_rows(n, lis):
     """The whole contact sweep (``loop_sweep(li, CLI ratios, contact_radius=0.01 l_o)``'s
     homotopy, ``docs/theory/contact.md#the-loop``), cold (compiles included): CPU s, solves,
     halvings, candidate rebuilds, rows converged and not crossed."""
-    from jaxdeploy.rods.contact import element_gap
+    from jaxdeploy.rods.planar.contact import element_gap
     from jaxdeploy.rods.scenes import loop as LP
 
     ratios = np.logspace(-2, 2, 9)
@@ -133,7 +133,7 @@ def comb_scene(M, contact, r=4e-3, L=0.1, B=1e-3, F=0.2):
     sup = [Support(f"clamp{i}", "clamped", f"c{i}", 0.0, (i * pitch, 0.0), np.pi / 2) for i in range(M)]
     loads = [PointLoad(f"push{i}", f"c{i}", 1.0, (F, 0.0)) for i in range(M)]
     # the comb is disconnected: join consecutive cantilevers' tips by long slack ties (never taut)
-    from jaxdeploy.rods.scene import Tie
+    from jaxdeploy.rods.planar.scene import Tie
 
     ties = [Tie(f"t{i}", (f"c{i}", 1.0), (f"c{i + 1}", 1.0), 10 * L) for i in range(M - 1)]
     return Scene(elements=els, supplies=[Supply("p", 0.0)], supports=sup, loads=loads, ties=ties,
@@ -163,7 +163,7 @@ def comb_rows(Ms, n, repeat):
 
 
 def crossing_scene3d(contact, F=0.05, r=0.01, gap=1e-3, k=5):
-    from jaxdeploy.rods.scene3d import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3
+    from jaxdeploy.rods.spatial.scene import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3
 
     xs = np.linspace(0.0, 1.0, k + 1)
     U = np.stack([xs, 0 * xs, 0 * xs + 2 * r + gap], 1)
@@ -176,7 +176,7 @@ def crossing_scene3d(contact, F=0.05, r=0.01, gap=1e-3, k=5):
 
 
 def spatial_rows(repeat, segments=3):
-    from jaxdeploy.rods.scene3d import assemble_scene3d
+    from jaxdeploy.rods.spatial.scene import assemble_scene3d
     from jaxdeploy.rods.spatial import contact_report3, solve3
 
     rows = []

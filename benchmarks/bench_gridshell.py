@@ -28,7 +28,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxdeploy.rods.gridshell import deploy, gridshell, with_lengths  # noqa: E402
-from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells  # noqa: E402
+from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells  # noqa: E402
 from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E402
 
 R = 0.25

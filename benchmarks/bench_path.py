@@ -26,7 +26,7 @@ warnings.filterwarnings("ignore", message=r"H/R = .* thin-wall")
 import numpy as np  # noqa: E402
 
 from jaxdeploy.rods.path import deployment_path  # noqa: E402
-from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support  # noqa: E402
+from jaxdeploy.rods.planar.scene import Element, Joint, Scene, Supply, Support  # noqa: E402
 from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW  # noqa: E402
 from jaxdeploy.rods.scenes.wing import wing_scene  # noqa: E402
 
@@ -65,7 +65,7 @@ def main(argv=None):
     warm_pf = []
     for E in sizes:
         cold, warm, pr, pr2 = _timed(lambda w: chain(E, w), frames=frames, n_segments=8, inflation_steps=1200)
-        from jaxdeploy.rods.discrete import assemble
+        from jaxdeploy.rods.planar.discrete import assemble
 
         ny = assemble(chain(E, 0.002), 8).n_y
         warm_pf.append(warm / frames)

@@ -90,7 +90,7 @@ def first_call(fn):
 def discrete_available():
     try:
         from jaxdeploy.rods.scenes import pinned_elastica, solve_pinned_elastica  # noqa: F401
-        from jaxdeploy.rods.solve import solve  # noqa: F401
+        from jaxdeploy.rods.planar.solve import solve  # noqa: F401
     except Exception as err:  # the benchmark still runs the other solvers
         return f"{type(err).__name__}: {err}"
     return None
@@ -99,7 +99,7 @@ def discrete_available():
 def bench_discrete(n, repeats, rtol=None, atol=None):
     from jaxdeploy.rods.scenes import pinned_elastica
     from jaxdeploy.rods.scenes.elastica import chord_amplitude
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
 
@@ -116,7 +116,7 @@ def bench_discrete(n, repeats, rtol=None, atol=None):
 def bench_discrete_gradient(model, guess, repeats):
     """Jitted value vs jitted value-and-gradient of the amplitude w.r.t. the end force."""
     from jaxdeploy.rods.scenes.elastica import chord_amplitude
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     def amp_of(F):
         scene = eqx.tree_at(lambda s: s.loads[0].force, model.scene, jnp.stack([-F, jnp.zeros_like(F)]))
@@ -265,8 +265,8 @@ def lattice_scene(N, n_cell=None, weight=0.05, stiffness=1.0, size=1.0):
     """N x N square cells of side ``size / N``: horizontal and vertical elements rigidly joined
     at every grid node, the nodes of the left edge (x = 0) clamped (the edge's own verticals
     left out: clamped at both ends they would only add redundant constraints), gravity ``weight`` (N/m) on every element."""
-    from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support
-    from jaxdeploy.rods.stiffness import ConstantStiffness
+    from jaxdeploy.rods.planar.scene import Element, Joint, Scene, Supply, Support
+    from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
     a = size / N
     law = ConstantStiffness(stiffness)
@@ -291,7 +291,7 @@ def lattice_scene(N, n_cell=None, weight=0.05, stiffness=1.0, size=1.0):
 def bench_richardson_jit(n, repeats):
     """Richardson pair (n, 2n segments, ``richardson_pair``) with both solves and the
     extrapolated amplitude in one ``jax.jit``: the cheapest way to call the accuracy knob."""
-    from jaxdeploy.rods.richardson import richardson_pair
+    from jaxdeploy.rods.core.richardson import richardson_pair
     from jaxdeploy.rods.scenes import pinned_elastica
     from jaxdeploy.rods.scenes.elastica import chord_amplitude
 
@@ -312,7 +312,7 @@ def bench_scaling_rod(n, kind, repeats):
     """Warm public call of the pinned elastica with ``linear_solver=kind``."""
     from jaxdeploy.rods.scenes import pinned_elastica
     from jaxdeploy.rods.scenes.elastica import chord_amplitude
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
 
@@ -330,7 +330,7 @@ def bench_stability_cost(n, repeats):
     """Pinned elastica (bent, stable) at ``n`` segments, sparse: warm public call with and
     without the stability verdict and eigenpair."""
     from jaxdeploy.rods.scenes import pinned_elastica
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     model, guess = pinned_elastica(n, force=FORCE, length=L, stiffness=B)
     out = dict(n=n, n_q=model.n_q)
@@ -346,8 +346,8 @@ def bench_stability_cost(n, repeats):
 
 
 def bench_lattice(N, kind, repeats, n_seg=4):
-    from jaxdeploy.rods.discrete import assemble
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.discrete import assemble
+    from jaxdeploy.rods.planar.solve import solve
 
     t = time.perf_counter()
     model = assemble(lattice_scene(N), n_seg)
@@ -369,9 +369,9 @@ def bench_wing(n, kind, repeats, membrane=True, pressure=1e5):
     """The paper's wing network (``jaxdeploy.rods.scenes.wing``: 8 elements, 3 rigid and 3
     pinned joints, two closed loops, gravity, membrane ties) at ``n`` segments per element:
     warm public call without and with the stability verdict."""
-    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.planar.discrete import assemble
     from jaxdeploy.rods.scenes.wing import wing_scene
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     model = assemble(wing_scene(pressures=pressure, membrane=membrane), n)
     out = dict(n=n, n_y=model.n_y, kind=kind)
@@ -422,7 +422,7 @@ def scaling_sections(emit, quick, lattice_max, figure_path):
     # --- stability cost
     emit("## Stability verdict and smallest eigenvalue: cost against the solve (pinned elastica, sparse)")
     emit()
-    from jaxdeploy.rods.stability import DENSE_STABILITY_MAX
+    from jaxdeploy.rods.planar.stability import DENSE_STABILITY_MAX
 
     emit(f"Above {DENSE_STABILITY_MAX} primal unknowns: inertia of one symmetric sparse factorisation, then "
          "shift-invert Lanczos (full reorthogonalisation) on one sparse LU of the saddle matrix.")
@@ -670,7 +670,7 @@ def main(argv=None):
     emit(f"### At amplitude accuracy {target:.0e} m (1e-5 of L): the cheapest configuration of each")
     emit()
     emit("jaxdeploy: Richardson pair (n, 2n) with the smallest n that reaches it, both solves and the "
-         "extrapolation in one `jax.jit` (`jaxdeploy.rods.richardson.richardson_pair`); solve_bvp: the fastest "
+         "extrapolation in one `jax.jit` (`jaxdeploy.rods.core.richardson.richardson_pair`); solve_bvp: the fastest "
          "tolerance above that reaches it. Same run.")
     emit()
     emit("| solver | configuration | amplitude error [m] | time (median) | (min) |")

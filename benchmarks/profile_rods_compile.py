@@ -25,9 +25,9 @@ jax.config.update("jax_enable_x64", True)
 import equinox as eqx  # noqa: E402
 
 import bench_rods as BR  # noqa: E402
-from jaxdeploy.rods import solve as S  # noqa: E402
-from jaxdeploy.rods.discrete import assemble, initial_guess, with_arrays  # noqa: E402
-from jaxdeploy.rods.sparse import linearised_products, sparse_jacobian_values  # noqa: E402
+from jaxdeploy.rods.planar import solve as S  # noqa: E402
+from jaxdeploy.rods.planar.discrete import assemble, initial_guess, with_arrays  # noqa: E402
+from jaxdeploy.rods.core.sparse import linearised_products, sparse_jacobian_values  # noqa: E402
 
 
 def cpu(fn):

@@ -31,7 +31,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jaxdeploy.rods import solve as S  # noqa: E402
+from jaxdeploy.rods.planar import solve as S  # noqa: E402
 from jaxdeploy.rods.scenes import pinned_elastica  # noqa: E402
 
 FORCE = 11.36701704  # bench_rods.FORCE: end slope pi/3

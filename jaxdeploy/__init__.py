@@ -27,7 +27,7 @@ _EXPORTS = {
     "jaxdeploy.physics.materials": ("Gent", "Material", "MooneyRivlin", "NeoHookean", "Ogden", "latex"),
     "jaxdeploy.physics.tube": ("Tube", "axial_stretch", "extrema", "pressure", "pressure_scale", "volume",
                                "volume_scale"),
-    "jaxdeploy.rods.scene": ("Element", "Joint", "PointLoad", "Scene", "Supply", "Support", "Tie", "Torque"),
+    "jaxdeploy.rods.planar.scene": ("Element", "Joint", "PointLoad", "Scene", "Supply", "Support", "Tie", "Torque"),
 }
 _SUBPACKAGES = {"physics", "rods", "design", "apps", "results", "jsonio"}
 _WHERE = {name: mod for mod, names in _EXPORTS.items() for name in names}

@@ -38,7 +38,7 @@ def test_json_output(capsys, tmp_path):
 def test_design_improves_on_the_chebyshev_lengths():
     from jaxdeploy.design.gridshell import correct_lengths
     from jaxdeploy.rods.gridshell import gridshell
-    from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells
+    from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells
 
     s = hemisphere(0.25)
     net = chebyshev_net(s, step_for_cells(s, 3))

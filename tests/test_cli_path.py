@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxdeploy.apps.cli import main
-from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
+from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
 from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
 

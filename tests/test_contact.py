@@ -31,12 +31,12 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipj, ellipk, ellipkinc
 
-from jaxdeploy.rods.contact import contact_report
-from jaxdeploy.rods.discrete import assemble, node_positions, split_state, state_from_shape
-from jaxdeploy.rods.proximity import candidate_segment_pairs, point_segment_distance, segment_distance
-from jaxdeploy.rods.scene import Contact, Element, PointLoad, Scene, Supply, Support
-from jaxdeploy.rods.solve import continuation, kkt_residual, solve, stack_models
-from jaxdeploy.rods.stiffness import ConstantStiffness
+from jaxdeploy.rods.planar.contact import contact_report
+from jaxdeploy.rods.planar.discrete import assemble, node_positions, split_state, state_from_shape
+from jaxdeploy.rods.core.proximity import candidate_segment_pairs, point_segment_distance, segment_distance
+from jaxdeploy.rods.planar.scene import Contact, Element, PointLoad, Scene, Supply, Support
+from jaxdeploy.rods.planar.solve import continuation, kkt_residual, solve, stack_models
+from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
 L, B, H, RAD = 1.0, 1.0, 0.2, 0.02
 N = 32
@@ -314,7 +314,7 @@ def test_a_crossing_reads_as_minus_the_contact_distance():
     ``-CROSSING_TOL``): the drop-and-arch guess at l_i/l_o = 0.65, whose arch passes through
     the outer element, has ``element_gap = -2 r`` (centre lines that meet); the same guess at
     0.4 does not cross."""
-    from jaxdeploy.rods.contact import element_gap
+    from jaxdeploy.rods.planar.contact import element_gap
     from jaxdeploy.rods.scenes.loop import loop_guess, loop_scene
 
     r = 1.75e-3
@@ -370,7 +370,7 @@ def floors_scene(deltas, F, L=0.1, B=1e-3, r=2e-3):
     ``(0, y_i)``, each under a tip load ``F`` downwards above its own floor (a plane item
     listing that element only) whose surface lies ``deltas[i]`` below the unloaded tube;
     consecutive tips joined by slack ties (the scene must be connected; never taut)."""
-    from jaxdeploy.rods.scene import Tie
+    from jaxdeploy.rods.planar.scene import Tie
 
     M = len(deltas)
     ys = [0.05 * i for i in range(M)]
@@ -392,7 +392,7 @@ def test_contact_on_the_host_packed_path_matches_small_solves_and_the_beam_close
     included). Each floor carries the tip reaction of a propped cantilever, ``R = F - 3 B d / L^3``
     (linear beam theory: the tip deflection ``(F - R) L^3 / (3 B)`` equals the gap ``d``), and
     the packed solve equals, element by element, the unpacked solve of a two-element scene."""
-    from jaxdeploy.rods.solve import PACK_MIN_LEAVES
+    from jaxdeploy.rods.planar.solve import PACK_MIN_LEAVES
 
     Lc, Bc, d0, n = 0.1, 1e-3, 1e-3, 4
     F = 4 * 3 * Bc * d0 / Lc**3  # the free tip would sink 4 d0: every tip lands
@@ -423,7 +423,7 @@ def test_assembling_contact_candidates_from_the_layout_compiles_nothing(count_co
     compiled a kernel per op and scene size: seconds, benchmarks/RESULTS_contact.md): beyond
     the layout guess's own stiffness evaluation, nothing compiles; they equal
     :func:`node_positions` of the layout state."""
-    from jaxdeploy.rods.discrete import _layout_nodes, initial_guess
+    from jaxdeploy.rods.planar.discrete import _layout_nodes, initial_guess
 
     sc = floors_scene([1e-3, 2e-3, 3e-3], 1.0)
     initial_guess(assemble(floors_scene([1e-3, 2e-3, 3e-3], 2.0), 6))  # the layout guess's own (stiffness laws)

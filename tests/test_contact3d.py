@@ -31,12 +31,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.proximity import point_segment_distance, segment_distance
-from jaxdeploy.rods.scene import Contact, Element, Scene, Supply, Support
-from jaxdeploy.rods.scene3d import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
+from jaxdeploy.rods.core.proximity import point_segment_distance, segment_distance
+from jaxdeploy.rods.planar.scene import Contact, Element, Scene, Supply, Support
+from jaxdeploy.rods.spatial.scene import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
 from jaxdeploy.rods.spatial import contact_report3, kkt_residual, refresh_contact3, solve3
 from jaxdeploy.rods.spatial._contact import SegmentCandidate
-from jaxdeploy.rods.stiffness import ConstantStiffness
+from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
 L, B, R_TUBE, GAP = 1.0, 1.0, 0.01, 1e-3
 A_X = 0.5  # crossing on U (from its clamp) and on D (from its clamp)

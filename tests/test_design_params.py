@@ -10,7 +10,7 @@ import pytest
 from jaxdeploy import design as D
 from jaxdeploy.apps.examples import design as X
 from jaxdeploy.design.scene_eval import SceneEvaluator
-from jaxdeploy.rods.discrete import assemble
+from jaxdeploy.rods.planar.discrete import assemble
 
 
 # -- transforms ------------------------------------------------------------------------------

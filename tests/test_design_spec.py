@@ -193,7 +193,7 @@ def test_non_finite_literals_are_refused(literal, tmp_path):
 
 
 def test_non_finite_literal_in_a_scene_file_is_refused(tmp_path):
-    from jaxdeploy.rods.scene import Scene
+    from jaxdeploy.rods.planar.scene import Scene
 
     text = json.dumps(Scene.from_dict(cantilever_scene()).to_dict()).replace("0.0001", "NaN", 1)
     (tmp_path / "scene.json").write_text(text)

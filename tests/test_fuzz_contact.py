@@ -1,5 +1,5 @@
 """Property-based checks of the declared contact of planar scenes (``Scene.contact``,
-``jaxdeploy.rods.contact``, ``loop_sweep(contact_radius=...)``, ``jaxdeploy loop --contact``).
+``jaxdeploy.rods.planar.contact``, ``loop_sweep(contact_radius=...)``, ``jaxdeploy loop --contact``).
 Quick hypothesis profile in the default run; ``JAXDEPLOY_FUZZ=thorough`` for more examples.
 
 Valid domain: a scene with any contact items drawn survives its JSON exactly (strict) and
@@ -29,12 +29,12 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _invalid_inputs import (  # noqa: E402
     DELETE, assert_cli_refused, assert_named_value_error, assert_thirty_per_family, edited)
 
-from jaxdeploy.rods import discrete as R  # noqa: E402
-from jaxdeploy.rods.contact import contact_report, element_gap, refresh_contact  # noqa: E402
-from jaxdeploy.rods.scene import Contact, Element, Joint, PointLoad, Scene, Supply, Support  # noqa: E402
+from jaxdeploy.rods.planar import discrete as R  # noqa: E402
+from jaxdeploy.rods.planar.contact import contact_report, element_gap, refresh_contact  # noqa: E402
+from jaxdeploy.rods.planar.scene import Contact, Element, Joint, PointLoad, Scene, Supply, Support  # noqa: E402
 from jaxdeploy.rods.scenes.loop import loop_scene, loop_sweep  # noqa: E402
-from jaxdeploy.rods.solve import solve  # noqa: E402
-from jaxdeploy.rods.stiffness import ConstantStiffness  # noqa: E402
+from jaxdeploy.rods.planar.solve import solve  # noqa: E402
+from jaxdeploy.rods.core.stiffness import ConstantStiffness  # noqa: E402
 
 THOROUGH = os.environ.get("JAXDEPLOY_FUZZ") == "thorough"
 PROFILE = settings(max_examples=100 if THOROUGH else 8, deadline=None, derandomize=not THOROUGH,

@@ -28,8 +28,8 @@ from _invalid_inputs import assert_cli_refused, assert_named_value_error, assert
 
 from jaxdeploy.design.gridshell import correct_lengths  # noqa: E402
 from jaxdeploy.rods import gridshell as G  # noqa: E402
-from jaxdeploy.rods import nets as NT  # noqa: E402
-from jaxdeploy.rods.stiffness import LinearStiffness  # noqa: E402
+from jaxdeploy.rods.gridshell import nets as NT  # noqa: E402
+from jaxdeploy.rods.core.stiffness import LinearStiffness  # noqa: E402
 
 THOROUGH = os.environ.get("JAXDEPLOY_FUZZ") == "thorough"
 PROFILE = settings(max_examples=60 if THOROUGH else 6, deadline=None, derandomize=not THOROUGH,

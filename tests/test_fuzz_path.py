@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 sys.path.insert(0, os.path.dirname(__file__))
 from _invalid_inputs import assert_cli_refused, assert_named_value_error, assert_thirty_per_family  # noqa: E402
 
-from jaxdeploy.rods import discrete as R  # noqa: E402
+from jaxdeploy.rods.planar import discrete as R  # noqa: E402
 from jaxdeploy.rods import path as P  # noqa: E402
 from jaxdeploy.rods.scenes import cantilever_scene  # noqa: E402
 from jaxdeploy.rods.scenes.wing import wing_scene  # noqa: E402

@@ -26,13 +26,13 @@ from hypothesis import strategies as st
 sys.path.insert(0, os.path.dirname(__file__))
 from _invalid_inputs import DELETE, assert_named_value_error, assert_thirty_per_family, edited  # noqa: E402
 
-from jaxdeploy.rods import discrete as R  # noqa: E402
-from jaxdeploy.rods.discrete import assemble  # noqa: E402
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque  # noqa: E402
+from jaxdeploy.rods.planar import discrete as R  # noqa: E402
+from jaxdeploy.rods.planar.discrete import assemble  # noqa: E402
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque  # noqa: E402
 from jaxdeploy.rods.scenes import cantilever_scene  # noqa: E402
 from jaxdeploy.results import RESULTS  # noqa: E402
-from jaxdeploy.rods.solve import Equilibrium, continuation, perturb, solve, stack_models  # noqa: E402
-from jaxdeploy.rods.stiffness import (  # noqa: E402
+from jaxdeploy.rods.planar.solve import Equilibrium, continuation, perturb, solve, stack_models  # noqa: E402
+from jaxdeploy.rods.core.stiffness import (  # noqa: E402
     ConstantStiffness, LinearStiffness, fit_three_point_bending, law_from_dict, law_to_dict, register_law,
     three_point_bending_stiffness)
 
@@ -477,7 +477,7 @@ def test_regression_stability_of_a_diverged_state_is_unstable_not_a_crash():
     """Found by the fuzzing: a NaN state made LAPACK's SVD raise inside the stability
     callback (a ``JaxRuntimeError`` out of ``solve``); now the verdict is ``-inf`` (unstable,
     as on the sparse path), never NaN."""
-    from jaxdeploy.rods.stability import _host_reduced_min_eig
+    from jaxdeploy.rods.planar.stability import _host_reduced_min_eig
 
     H = np.eye(4)
     H[0, 1] = np.nan

@@ -24,10 +24,10 @@ from hypothesis import strategies as st
 sys.path.insert(0, os.path.dirname(__file__))
 from _invalid_inputs import assert_named_value_error, assert_thirty_per_family, edited  # noqa: E402
 
-from jaxdeploy.rods import nets as NT  # noqa: E402
-from jaxdeploy.rods.scene3d import (  # noqa: E402
+from jaxdeploy.rods.gridshell import nets as NT  # noqa: E402
+from jaxdeploy.rods.spatial.scene import (  # noqa: E402
     Element3, JointSpec3, LoadSpec3, Scene3D, SupportSpec3, Supply3, assemble_scene3d)
-from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness  # noqa: E402
+from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness  # noqa: E402
 
 THOROUGH = os.environ.get("JAXDEPLOY_FUZZ") == "thorough"
 PROFILE = settings(max_examples=100 if THOROUGH else 8, deadline=None, derandomize=not THOROUGH,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell, with_lengths
-from jaxdeploy.rods.nets import chebyshev_net, hemisphere, step_for_cells
+from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells
 from jaxdeploy.rods.spatial import constraints, initial_guess
 
 R = 0.25

@@ -20,11 +20,11 @@ import pytest
 from jaxdeploy.physics.bulging import bulge
 from jaxdeploy.physics.materials import Gent, latex
 from jaxdeploy.physics.tube import Tube, pressure, stretch_limit
-from jaxdeploy.rods.discrete import assemble
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie
+from jaxdeploy.rods.planar.discrete import assemble
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie
 from jaxdeploy.rods.scenes import chord_amplitude, pinned_elastica_scene
-from jaxdeploy.rods.solve import perturb, solve
-from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness
+from jaxdeploy.rods.planar.solve import perturb, solve
+from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
 
 HARD = [
     ("Gent near locking, Jm 5 to 1e4", "p(l1) at l1 = (1 - 1e-6) l_lock: finite, above p at 1e-3 from locking; "

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.nets import (
+from jaxdeploy.rods.gridshell.nets import (
     HeightSurface,
     ParametricSurface,
     cell_angle_defects,
@@ -20,7 +20,7 @@ from jaxdeploy.rods.nets import (
     spherical_cap,
     step_for_cells,
 )
-from jaxdeploy.rods.nets._surfaces import levels
+from jaxdeploy.rods.gridshell.nets._surfaces import levels
 
 R = 0.25
 

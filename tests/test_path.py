@@ -13,17 +13,17 @@ from scipy.optimize import brentq
 from scipy.special import ellipk
 
 from jaxdeploy.physics.inflation import simulate
-from jaxdeploy.rods import discrete as R
+from jaxdeploy.rods.planar import discrete as R
 from jaxdeploy.rods.path import (
     bare_tube_stiffness,
     deployment_path,
     network_for_scene,
     segment_profile,
 )
-from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
+from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
 from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 from jaxdeploy.rods.scenes.wing import wing_scene
-from jaxdeploy.rods.solve import solve
+from jaxdeploy.rods.planar.solve import solve
 
 warnings.filterwarnings("ignore", message=r"H/R = .* thin-wall")
 

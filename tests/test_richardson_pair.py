@@ -4,8 +4,8 @@ import jax
 import pytest
 
 from jaxdeploy.rods.continuum import elastica_closed_form
-from jaxdeploy.rods.discrete import assemble
-from jaxdeploy.rods.richardson import richardson_pair
+from jaxdeploy.rods.planar.discrete import assemble
+from jaxdeploy.rods.core.richardson import richardson_pair
 from jaxdeploy.rods.scenes.elastica import chord_amplitude, elastica_guess, pinned_elastica_scene
 
 

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_bvp
 
-from jaxdeploy.rods.discrete import assemble, point_positions, split_state
+from jaxdeploy.rods.planar.discrete import assemble, point_positions, split_state
 from jaxdeploy.rods.continuum import elastica_closed_form
 from jaxdeploy.rods.scenes import (cantilever_scene, chord_amplitude, pinned_elastica,
                               pinned_elastica_scene, solve_pinned_elastica)
 from jaxdeploy.rods.scenes.three_point import midspan_deflection, three_point_bending_scene
-from jaxdeploy.rods.solve import perturb, solve
+from jaxdeploy.rods.planar.solve import perturb, solve
 
 N = 32
 

@@ -4,9 +4,9 @@
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.discrete import assemble
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
-from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness
+from jaxdeploy.rods.planar.discrete import assemble
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
+from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
 
 
 def law():

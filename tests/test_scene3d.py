@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.scene3d import Element3, JointSpec3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
+from jaxdeploy.rods.spatial.scene import Element3, JointSpec3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
 from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, assemble
-from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness
+from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
 
 
 def _scene():

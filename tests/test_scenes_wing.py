@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxdeploy.apps.cli import main
-from jaxdeploy.rods.discrete import assemble
+from jaxdeploy.rods.planar.discrete import assemble
 from jaxdeploy.rods.scenes.wing import DEFAULT_WING_LENGTHS, WING_ELEMENTS, wing_scene, wing_shapes
 
 

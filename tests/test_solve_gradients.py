@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods import solve as S
-from jaxdeploy.rods.discrete import assemble, point_positions, split_state
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Torque
-from jaxdeploy.rods.stiffness import LinearStiffness
+from jaxdeploy.rods.planar import solve as S
+from jaxdeploy.rods.planar.discrete import assemble, point_positions, split_state
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Torque
+from jaxdeploy.rods.core.stiffness import LinearStiffness
 
 N = 12
 

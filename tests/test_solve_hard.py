@@ -6,12 +6,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods import discrete as R
-from jaxdeploy.rods.discrete import assemble, point_positions, split_state
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie
+from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.planar.discrete import assemble, point_positions, split_state
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie
 from jaxdeploy.rods.scenes import cantilever_scene, chord_amplitude, pinned_elastica, pinned_elastica_scene, solve_pinned_elastica
-from jaxdeploy.rods.solve import continuation, perturb, solve, stack_models
-from jaxdeploy.rods.stiffness import ConstantStiffness, LinearStiffness
+from jaxdeploy.rods.planar.solve import continuation, perturb, solve, stack_models
+from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
 
 N = 16
 

@@ -1,4 +1,4 @@
-"""Sparse KKT Newton (jaxdeploy.rods.sparse, kkt_pattern) against the dense path.
+"""Sparse KKT Newton (jaxdeploy.rods.core.sparse, kkt_pattern) against the dense path.
 
 The comparisons on random scenes, the gradient check and continuation compile two solvers
 each (~20-45 s apiece on the shared 2-core machine): marked slow, run with ``-m slow``."""
@@ -10,14 +10,14 @@ import lineax as lx
 import numpy as np
 import pytest
 
-from jaxdeploy.rods import solve as S
-from jaxdeploy.rods.discrete import assemble, initial_guess, split_state
-from jaxdeploy.rods.kkt_pattern import kkt_pattern
-from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
+from jaxdeploy.rods.planar import solve as S
+from jaxdeploy.rods.planar.discrete import assemble, initial_guess, split_state
+from jaxdeploy.rods.core.kkt_pattern import kkt_pattern
+from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support, Tie, Torque
 from jaxdeploy.rods.scenes import chord_amplitude, pinned_elastica, pinned_elastica_scene
 from jaxdeploy.rods.scenes.three_point import three_point_bending_scene
-from jaxdeploy.rods.sparse import make_pattern, sparse_jacobian_values, to_dense
-from jaxdeploy.rods.stiffness import ConstantStiffness
+from jaxdeploy.rods.core.sparse import make_pattern, sparse_jacobian_values, to_dense
+from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
 
 def random_scene(seed):
@@ -180,7 +180,7 @@ def test_superlu_backend_agrees_and_reports_singular(monkeypatch):
     sup = S.solve(m, g, stability=False, linear_solver="sparse")
     assert bool(sup.converged)
     np.testing.assert_allclose(np.asarray(sup.y), np.asarray(klu.y), rtol=0, atol=1e-12)
-    from jaxdeploy.rods.sparse import _superlu_host
+    from jaxdeploy.rods.core.sparse import _superlu_host
 
     x = _superlu_host(np.array([0, 1], np.int32), np.array([0, 1], np.int32), 2, np.array([1.0, 0.0]),
                       np.ones(2), transpose=False)
@@ -214,7 +214,7 @@ def test_sparse_stability_verdict_matches_dense():
 def test_richardson_beats_the_fine_resolution():
     """Pinned elastica amplitude: extrapolating 16 and 32 segments is >= 10x closer to the
     closed form than 32 segments alone."""
-    from jaxdeploy.rods.richardson import richardson
+    from jaxdeploy.rods.core.richardson import richardson
     from jaxdeploy.rods.continuum import elastica_closed_form
     from jaxdeploy.rods.scenes.elastica import elastica_guess
 
@@ -268,7 +268,7 @@ def test_residual_norm_is_the_residual_at_the_returned_state(linear_solver):
     it must equal ``max|kkt_residual(y)|`` recomputed at the returned ``y``, for a converged
     solve, one stopped by ``max_steps`` mid-way (unconverged) and one stopped right after the
     damped restart (15 plain Newton steps not reaching the tolerance, then one damped step)."""
-    from jaxdeploy.rods.discrete import with_arrays
+    from jaxdeploy.rods.planar.discrete import with_arrays
 
     m, g = pinned_elastica(24, force=11.36701704)
     for max_steps, rtol in ((100, None), (2, None), (16, 1e-300)):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from jaxdeploy.results import RESULTS
-from jaxdeploy.rods.sparse import sparse_jacobian_values, to_dense
+from jaxdeploy.rods.core.sparse import sparse_jacobian_values, to_dense
 from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, Torque3, assemble, nodes, solve3
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._solve import stability3

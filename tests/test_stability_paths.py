@@ -6,10 +6,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods import sparse as SP
-from jaxdeploy.rods import stability as T
-from jaxdeploy.rods import solve as S
-from jaxdeploy.rods.discrete import assemble
+from jaxdeploy.rods.core import sparse as SP
+from jaxdeploy.rods.planar import stability as T
+from jaxdeploy.rods.planar import solve as S
+from jaxdeploy.rods.planar.discrete import assemble
 from jaxdeploy.rods.scenes.elastica import pinned_elastica, pinned_elastica_scene
 
 

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.stiffness import (ConstantStiffness, LinearStiffness, fit_three_point_bending, law_from_dict,
+from jaxdeploy.rods.core.stiffness import (ConstantStiffness, LinearStiffness, fit_three_point_bending, law_from_dict,
                                  law_to_dict, three_point_bending_stiffness)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import optax
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.gridshell import Gridshell, _check_net_on, _check_shell, deploy, distance_to_surface, with_lengths
+from jaxdeploy.rods.gridshell.shell import Gridshell, _check_net_on, _check_shell, deploy, distance_to_surface, with_lengths
 
 __all__ = ["CorrectionResult", "correct_lengths"]
 

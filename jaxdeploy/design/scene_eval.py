@@ -3,8 +3,8 @@
 For each *load state* (default one; e.g. the loop's two pressure states) the scene gets the
 design's ``length/*`` and ``pressure/*`` values (plus the state's fixed overrides) through
 :func:`~jaxdeploy.design.params.apply_to_scene`, the assembled model takes the new scene
-(:meth:`jaxdeploy.rods.discrete.Model.with_scene`: same topology, no recompilation), and
-:func:`jaxdeploy.rods.solve.solve` finds the equilibrium from the carry (the previous iterate's
+(:meth:`jaxdeploy.rods.planar.discrete.Model.with_scene`: same topology, no recompilation), and
+:func:`jaxdeploy.rods.planar.solve.solve` finds the equilibrium from the carry (the previous iterate's
 equilibrium, warm start under ``lax.stop_gradient``), with implicit gradients.
 
 Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
@@ -17,7 +17,7 @@ Outputs (first state plain, state ``s`` of several as ``"<key>@<s>"``):
 * ``tip/<label>`` is not separate: a named point is read from ``points``.
 
 Gradients (``adjoint``): ``"implicit"`` (default) and ``"optimistix"`` are the two adjoints of
-:func:`jaxdeploy.rods.solve.solve` (``adjoint=``): the custom implicit VJP (one transposed
+:func:`jaxdeploy.rods.planar.solve.solve` (``adjoint=``): the custom implicit VJP (one transposed
 solve with the solve's own dense or sparse linear solver and one VJP: about one Newton step,
 so a gradient costs about two warm-started solves) and optimistix's ``ImplicitAdjoint`` (same
 values, slower reverse mode: it transposes the linearised solve). ``adjoint="unrolled"`` differentiates instead through ``unroll_steps`` plain Newton steps
@@ -41,7 +41,7 @@ __all__ = ["SceneEvaluator", "chord_amplitude", "unrolled_newton"]
 
 def unrolled_newton(model, y0, steps: int):
     """``steps`` plain Newton steps on the KKT residual from ``y0`` (differentiable through every step)."""
-    from jaxdeploy.rods.solve import kkt_residual
+    from jaxdeploy.rods.planar.solve import kkt_residual
 
     def body(y, _):
         r = kkt_residual(y, model)
@@ -53,8 +53,8 @@ def unrolled_newton(model, y0, steps: int):
 
 
 def _solve_one(ev, model, y0):
-    from jaxdeploy.rods.solve import kkt_residual, solve
-    from jaxdeploy.rods.discrete import node_positions, split_state
+    from jaxdeploy.rods.planar.solve import kkt_residual, solve
+    from jaxdeploy.rods.planar.discrete import node_positions, split_state
 
     if ev.adjoint == "unrolled":
         y = unrolled_newton(model, y0, ev.unroll_steps)
@@ -68,13 +68,13 @@ def _solve_one(ev, model, y0):
 
 
 class SceneEvaluator(AbstractEvaluator):
-    """Equilibria of ``model`` (a :class:`jaxdeploy.rods.discrete.Model`) for each load state.
+    """Equilibria of ``model`` (a :class:`jaxdeploy.rods.planar.discrete.Model`) for each load state.
 
     ``points``: ``((label, element, fraction), ...)``; ``outline``: element names (``"-name"``
     reversed); ``amplitudes``: element names; ``states``: ``((name, {key: value}), ...)``
     overrides per state (default one state without overrides); ``guess``: a function
     ``model -> flat vector`` for the first solve (default: the scene layout); ``rtol``,
-    ``atol``, ``max_steps``: Newton options (see :func:`jaxdeploy.rods.solve.solve`).
+    ``atol``, ``max_steps``: Newton options (see :func:`jaxdeploy.rods.planar.solve.solve`).
     """
 
     model: eqx.Module
@@ -92,10 +92,10 @@ class SceneEvaluator(AbstractEvaluator):
 
     def __init__(self, model, *, points=(), outline=(), amplitudes=(), states=None, guess=None, rtol=None,
                  atol=None, max_steps=60, adjoint="implicit", unroll_steps=30):
-        from jaxdeploy.rods.discrete import Model
+        from jaxdeploy.rods.planar.discrete import Model
 
         if not isinstance(model, Model):
-            raise ValueError(f"model must be a jaxdeploy.rods.discrete.Model (see rods.assemble), got {type(model).__name__}")
+            raise ValueError(f"model must be a jaxdeploy.rods.planar.discrete.Model (see rods.assemble), got {type(model).__name__}")
         names = set(model.scene.element_names)
         for label, el, f in points:
             if el not in names:
@@ -132,7 +132,7 @@ class SceneEvaluator(AbstractEvaluator):
         return self.model.with_scene(apply_to_scene(self.model.scene, values, self.state_values[i]))
 
     def init_carry(self, values):
-        from jaxdeploy.rods.discrete import initial_guess
+        from jaxdeploy.rods.planar.discrete import initial_guess
 
         out = []
         for i in range(len(self.state_names)):
@@ -141,7 +141,7 @@ class SceneEvaluator(AbstractEvaluator):
         return tuple(out)
 
     def _outputs(self, model, y, nodes):
-        from jaxdeploy.rods.discrete import point_positions, split_state
+        from jaxdeploy.rods.planar.discrete import point_positions, split_state
 
         out = {"nodes": nodes}
         idx = {n: i for i, n in enumerate(model.scene.element_names)}

@@ -199,7 +199,7 @@ class DesignSpec:
         from jaxdeploy.design.objectives import Margin, Objective, OutlineTerm, PointTargets, RangePenalty, Smoothness, TargetValue
         from jaxdeploy.design.problem import Problem
         from jaxdeploy.design.scene_eval import SceneEvaluator
-        from jaxdeploy.rods.discrete import assemble
+        from jaxdeploy.rods.planar.discrete import assemble
 
         d = self.data
         points, outline, amps, terms = [], (), [], {}
@@ -278,7 +278,7 @@ def load_spec(path) -> DesignSpec:
 
 def parse_spec(d, base_dir=".") -> DesignSpec:
     """Validate a spec dict (paths relative to ``base_dir``) into a :class:`DesignSpec`."""
-    from jaxdeploy.rods.scene import Scene
+    from jaxdeploy.rods.planar.scene import Scene
 
     _check_keys("spec", d, _TOP, ("scene", "parameters", "objectives"))
     out = {}

@@ -28,9 +28,9 @@ Theory and choices: ``docs/theory/path.md``. In short:
   to one volume step): it is accepted without refinement and reported with that cause. Where the smallest
   eigenvalue changes sign the path parameter is **bisected** to the bifurcation, which is
   reported with its critical mode; the structure then follows the branch reached from the
-  unstable state perturbed along that mode (:func:`jaxdeploy.rods.solve.perturb`, sign
+  unstable state perturbed along that mode (:func:`jaxdeploy.rods.planar.solve.perturb`, sign
   ``+`` first, then ``-``, amplitudes growing from ``branch_amplitude``). Models solved on the
-  sparse path with more than :data:`jaxdeploy.rods.solve.DENSE_STABILITY_MAX` primal unknowns
+  sparse path with more than :data:`jaxdeploy.rods.planar.solve.DENSE_STABILITY_MAX` primal unknowns
   get the verdict from the factorisation's inertia without an eigenpair: the bifurcation is
   still located, but without a mode its branch cannot be followed (reported ``branch: None``).
 """
@@ -61,9 +61,9 @@ from jaxdeploy.physics.inflation import (
 from jaxdeploy.physics.inflation import paper as _paper
 from jaxdeploy.physics.tube import Tube
 from jaxdeploy.results import name as result_name
-from jaxdeploy.rods import discrete as R
-from jaxdeploy.rods.scene import Scene
-from jaxdeploy.rods.solve import DENSE_STABILITY_MAX, _check_options, perturb, solve, stability
+from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.planar.scene import Scene
+from jaxdeploy.rods.planar.solve import DENSE_STABILITY_MAX, _check_options, perturb, solve, stability
 
 __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "ElementStates", "element_states",
            "segment_profile", "PathModel", "DeploymentPath", "deployment_path"]
@@ -200,7 +200,7 @@ class PathModel:
     """The planar model of ``scene`` driven by element states (one topology for every state).
 
     ``supply_of`` maps each scene supply to the element whose pressure it carries. Calling
-    :meth:`at` gives the :class:`~jaxdeploy.rods.discrete.Model` at volume ``v`` (lengths,
+    :meth:`at` gives the :class:`~jaxdeploy.rods.planar.discrete.Model` at volume ``v`` (lengths,
     supply pressures and the stiffness profile replaced; nothing re-assembled)."""
 
     def __init__(self, scene: Scene, states: ElementStates, b_tube, n_segments: int, nucleation: str):
@@ -245,7 +245,7 @@ class DeploymentPath:
 
     ``volume`` (F,) m^3; ``pressure`` (F, supplies) Pa (inflation supplies); ``lengths`` and
     ``fraction`` (F, E); ``nodes`` (F, E, n+1, 2) m; ``converged``, ``stable`` (F,);
-    ``min_eigenvalue`` (F,) (dimensionless, see :mod:`jaxdeploy.rods.solve`); ``result`` (F,)
+    ``min_eigenvalue`` (F,) (dimensionless, see :mod:`jaxdeploy.rods.planar.solve`); ``result`` (F,)
     result names; ``bifurcations``: dicts with ``volume`` (m^3), ``pressure`` (Pa),
     ``frames`` (the two frames around it), ``mode`` (``dominant_element`` and per-element
     ``amplitude``), ``branch`` (``"+"``, ``"-"`` or None when no stable branch was reached);
@@ -293,7 +293,7 @@ class DeploymentPath:
 
 
 def _lref(m) -> float:
-    """``L_ref`` of ``m`` (m): the mean element length, as :func:`jaxdeploy.rods.discrete.scales`."""
+    """``L_ref`` of ``m`` (m): the mean element length, as :func:`jaxdeploy.rods.planar.discrete.scales`."""
     return float(np.mean([float(np.asarray(e.length)) for e in m.scene.elements]))
 
 
@@ -328,7 +328,7 @@ def _verdict(model, y, tol):
 
 
 def _with_verdict(model, eq, tol):
-    """``eq`` with the reduced-Hessian verdict of :func:`jaxdeploy.rods.solve.stability` (as
+    """``eq`` with the reduced-Hessian verdict of :func:`jaxdeploy.rods.planar.solve.stability` (as
     ``solve(..., stability=True)`` computes it), compiled once per topology."""
     lmin, mode, ok = _verdict(model, eq.y, float(tol))
     stable = jnp.logical_and(eq.converged, ok)

@@ -30,7 +30,7 @@ def _gridshell(args) -> int:
                                         args.segments, weight=args.weight)
     if args.design:
         from jaxdeploy.design.gridshell import correct_lengths
-        from jaxdeploy.rods.nets import hemisphere, paraboloid, spherical_cap
+        from jaxdeploy.rods.gridshell.nets import hemisphere, paraboloid, spherical_cap
 
         s = {"hemisphere": lambda: hemisphere(args.radius),
              "cap": lambda: spherical_cap(args.radius, args.radius if args.height is None else args.height),

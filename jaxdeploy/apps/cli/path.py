@@ -2,7 +2,7 @@
 
 ``jaxdeploy deploy-path SCENE [--frames N] [--out DIR] [--json] ...``: ``SCENE`` is ``wing`` (the
 wing network of ``jaxdeploy wing``, under its weight) or a scene JSON file
-(:meth:`jaxdeploy.rods.scene.Scene.save`). Each element is inflated as the paper's core in a
+(:meth:`jaxdeploy.rods.planar.scene.Scene.save`). Each element is inflated as the paper's core in a
 shell as long as the element, all on one supply (:func:`jaxdeploy.rods.path.network_for_scene`).
 Writes ``DIR/path_frames.json`` (schema :data:`jaxdeploy.rods.path.SCHEMA`),
 ``DIR/path_frames.png`` (the frames figure) and ``DIR/path.gif`` (``DIR/path.mp4`` too when
@@ -17,7 +17,7 @@ from jaxdeploy.jsonio import dump_json, write_atomic
 
 
 def _scene(name, weight):
-    from jaxdeploy.rods.scene import Scene
+    from jaxdeploy.rods.planar.scene import Scene
 
     if name == "wing":
         from jaxdeploy.rods.scenes.wing import wing_scene

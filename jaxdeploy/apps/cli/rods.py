@@ -87,9 +87,9 @@ def _wing(args) -> int:
 def _scene(args) -> int:
     import numpy as np
 
-    from jaxdeploy.rods.discrete import assemble
-    from jaxdeploy.rods.scene import Scene
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.discrete import assemble
+    from jaxdeploy.rods.planar.scene import Scene
+    from jaxdeploy.rods.planar.solve import solve
 
     scene = Scene.load(args.file)
     model = assemble(scene, args.n_segments)
@@ -100,8 +100,8 @@ def _scene(args) -> int:
            "effects": list(model.effects),
            "elements": [{"name": n, "nodes_m": nodes[i]} for i, n in enumerate(scene.element_names)]}
     if "contact" in model.effects:  # declared only: a scene without contact keeps its JSON shape
-        from jaxdeploy.rods.contact import contact_report
-        from jaxdeploy.rods.discrete import scales
+        from jaxdeploy.rods.planar.contact import contact_report
+        from jaxdeploy.rods.planar.discrete import scales
 
         rep = contact_report(model, eq)
         L_ref, B_ref = (float(v) for v in scales(model))
@@ -158,7 +158,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print JSON: {schema, rows: [one object per stiffness ratio]}")
     p.set_defaults(func=_loop)
 
-    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.rods.scene.Scene.save)")
+    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.rods.planar.scene.Scene.save)")
     p.add_argument("file", help="scene JSON file")
     p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
     p.add_argument("--load-steps", type=int, default=1, help="ramp the loads in this many steps (large deflection)")

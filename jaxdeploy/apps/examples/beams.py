@@ -10,7 +10,7 @@ def run_three_point(pressures, span=0.14, max_deflection_ratio=0.12, n_forces=24
     import numpy as np
 
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW, three_point_curve
-    from jaxdeploy.rods.stiffness import fit_three_point_bending
+    from jaxdeploy.rods.core.stiffness import fit_three_point_bending
 
     curves = []
     for P in pressures:

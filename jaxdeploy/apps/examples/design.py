@@ -32,8 +32,8 @@ __all__ = ["demo_scene", "demo_problem", "loop_design", "shell_design", "LOOP_TA
 def demo_scene():
     """Element ``a`` (0.10 m, supply ``pa``) clamped at the origin along +x, rigidly joined to
     ``b`` (0.08 m, supply ``pb``), dead tip load (0, -0.05) N; ``B = 1e-4 + 1e-8 P`` N m^2."""
-    from jaxdeploy.rods.scene import Element, Joint, PointLoad, Scene, Supply, Support
-    from jaxdeploy.rods.stiffness import LinearStiffness
+    from jaxdeploy.rods.planar.scene import Element, Joint, PointLoad, Scene, Supply, Support
+    from jaxdeploy.rods.core.stiffness import LinearStiffness
 
     law = LinearStiffness(1e-4, 1e-8)
     return Scene(
@@ -53,7 +53,7 @@ def demo_problem(n_segments: int = 8, adjoint: str = "implicit", terms=None, gue
 
     ``terms``: names among ``outline``, ``chamfer``, ``tip``, ``amp``, ``range``, ``smooth``
     (default all). ``guess``: first-solve guess function (default the layout)."""
-    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.planar.discrete import assemble
 
     from jaxdeploy.design.scene_eval import SceneEvaluator
 
@@ -82,7 +82,7 @@ def loop_problem(target_over_lo=LOOP_TARGET, l_o=0.175, li_over_lo=0.5, n_segmen
     """Design ``pressure/P_i`` (``P_o`` frozen at ``pressure``) so that the inner amplitude is
     ``target_over_lo * l_o``; a second load state ``reference`` (``P_i = P_o``) gives the
     reconfiguration (amplitude change) between the two pressure states."""
-    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.planar.discrete import assemble
     from jaxdeploy.rods.scenes.loop import loop_guess, loop_scene
 
     from jaxdeploy.design.scene_eval import SceneEvaluator

@@ -16,7 +16,7 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
 
     from jaxdeploy import _validate as V
     from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
-    from jaxdeploy.rods.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
+    from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
     if surface == "hemisphere":

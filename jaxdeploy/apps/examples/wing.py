@@ -82,7 +82,7 @@ def _space(start):
 
 
 def _evaluator(scene, n_segments=N_SEGMENTS, **kw):
-    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.planar.discrete import assemble
 
     from jaxdeploy.design.scene_eval import SceneEvaluator
 
@@ -94,8 +94,8 @@ def _evaluator(scene, n_segments=N_SEGMENTS, **kw):
 def generate_target(design=None, n_segments=N_SEGMENTS):
     """Outline (M, 2) of the wing at ``design`` (default :data:`TRUE_DESIGN`) by this model."""
 
-    from jaxdeploy.rods.discrete import assemble, initial_guess
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.discrete import assemble, initial_guess
+    from jaxdeploy.rods.planar.solve import solve
 
     sc = design_scene(design)
     model = assemble(sc, n_segments)
@@ -171,8 +171,8 @@ def wing_outputs(design=None, n_segments=N_SEGMENTS):
     """The stable callable ``values -> {tip, T1, T2, T3, converged}`` (:class:`WingOutputs`)
     at ``design`` (default :data:`TRUE_DESIGN`), warm-started from its equilibrium: the same
     object for the sensitivity Jacobian and for sweeps, so compiled code is shared."""
-    from jaxdeploy.rods.discrete import initial_guess
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.discrete import initial_guess
+    from jaxdeploy.rods.planar.solve import solve
 
     ev = _evaluator(design_scene(dict(TRUE_DESIGN if design is None else design)), n_segments)
     y0 = solve(ev.model, initial_guess(ev.model), stability=False).y

@@ -12,7 +12,7 @@ __all__ = ["plot_three_point", "plot_loop", "plot_shapes"]
 
 def plot_three_point(curves, fit, span, path):
     """``curves``: list of ``(pressure Pa, forces N, deflections m, converged)``; ``fit``: a
-    :class:`~jaxdeploy.rods.stiffness.StiffnessFit`. Left: force-deflection curves (elastica,
+    :class:`~jaxdeploy.rods.core.stiffness.StiffnessFit`. Left: force-deflection curves (elastica,
     solid) against the small-deflection law ``F = 48 B delta / L^3`` (dashed); right: B_eq(P)."""
     fig, (ax, bx) = new_figure(10.0, 4.2, ncols=2)
     for (P, F, d, ok), B in zip(curves, fit.stiffness):

@@ -75,9 +75,9 @@ def elastica(ctx: Context) -> SectionOutput:
     import matplotlib.pyplot as plt
 
     from jaxdeploy.rods.continuum import elastica_closed_form
-    from jaxdeploy.rods.discrete import assemble
+    from jaxdeploy.rods.planar.discrete import assemble
     from jaxdeploy.rods.scenes.elastica import chord_amplitude, pinned_elastica, pinned_elastica_scene, solve_pinned_elastica
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     out = SectionOutput()
     n = ctx.pick(32, 64)

@@ -20,7 +20,7 @@ RADIUS = 0.25  # m, the hemisphere of the issue's example
 def fig4(ctx: Context) -> SectionOutput:
     from jaxdeploy.apps.examples.gridshell import run_gridshell
     from jaxdeploy.apps.plot.gridshell import plot_crossing_angles, plot_deployed, plot_flat_pattern
-    from jaxdeploy.rods.nets import cell_angle_defects, cell_curvature, hemisphere
+    from jaxdeploy.rods.gridshell.nets import cell_angle_defects, cell_curvature, hemisphere
 
     out = SectionOutput()
     cells = ctx.pick(3, 6)

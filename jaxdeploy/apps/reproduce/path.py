@@ -22,7 +22,7 @@ _FIG1 = "Jones et al. 2023, Fig. 1b"
 
 def _euler_check(n_segments):
     from jaxdeploy.rods.path import bare_tube_stiffness, deployment_path, network_for_scene
-    from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
+    from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
     L = 0.175
@@ -45,10 +45,10 @@ def _euler_check(n_segments):
 
 def fig1_path(ctx: Context) -> SectionOutput:
     from jaxdeploy.apps.plot.path import path_animation, path_figure
-    from jaxdeploy.rods import discrete as R
+    from jaxdeploy.rods.planar import discrete as R
     from jaxdeploy.rods.path import deployment_path
     from jaxdeploy.rods.scenes.wing import WING_ELEMENTS, wing_scene
-    from jaxdeploy.rods.solve import solve
+    from jaxdeploy.rods.planar.solve import solve
 
     out = SectionOutput()
     n = ctx.pick(8, 16)

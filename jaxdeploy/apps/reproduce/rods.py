@@ -1,7 +1,7 @@
 """Fig. 1 (final state) and Fig. 3: the deployed elements as rods with a pressure-dependent stiffness.
 
 Scenes and solves from :mod:`jaxdeploy.rods.scenes` (``docs/theory/rods.md#paper-scenes``): the
-three-point-bending beam with its ``B_eq(P)`` fit (:func:`jaxdeploy.rods.stiffness.fit_three_point_bending`,
+three-point-bending beam with its ``B_eq(P)`` fit (:func:`jaxdeploy.rods.core.stiffness.fit_three_point_bending`,
 driven as by ``jaxdeploy three-point``), the two-element loop (:func:`~jaxdeploy.rods.scenes.loop.loop_sweep`)
 and the wing network (:func:`~jaxdeploy.rods.scenes.wing.wing_shapes`).
 """

@@ -16,10 +16,10 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.continuum._closed_form import elastica_closed_form
-from jaxdeploy.rods.discrete import Model, assemble
-from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
-from jaxdeploy.rods.solve import solve
-from jaxdeploy.rods.stiffness import ConstantStiffness
+from jaxdeploy.rods.planar.discrete import Model, assemble
+from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
+from jaxdeploy.rods.planar.solve import solve
+from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
 __all__ = ["pinned_elastica_scene", "pinned_elastica", "solve_pinned_elastica", 
            "cantilever_scene", "chord_amplitude"]

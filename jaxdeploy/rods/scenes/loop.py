@@ -32,11 +32,11 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy._roots import bracketed_root
 from jaxdeploy.results import RESULTS
-from jaxdeploy.rods.discrete import (Model, assemble, scales, split_state, state_from_shape,
+from jaxdeploy.rods.planar.discrete import (Model, assemble, scales, split_state, state_from_shape,
                                      with_contact_candidates)
-from jaxdeploy.rods.scene import Contact, Element, Joint, Scene, Supply, Support
-from jaxdeploy.rods.solve import continuation, solve, stack_models
-from jaxdeploy.rods.stiffness import LinearStiffness
+from jaxdeploy.rods.planar.scene import Contact, Element, Joint, Scene, Supply, Support
+from jaxdeploy.rods.planar.solve import continuation, solve, stack_models
+from jaxdeploy.rods.core.stiffness import LinearStiffness
 from jaxdeploy.rods.scenes.elastica import chord_amplitude
 
 __all__ = ["loop_scene", "loop_guess", "loop_sweep", "loop_metrics"]
@@ -197,7 +197,7 @@ def _carry(y, old, new):
 
 def _frame_gap(model, eq):
     """Smallest gap (m) of the frame: inner against outer, and the outer against itself."""
-    from jaxdeploy.rods.contact import element_gap
+    from jaxdeploy.rods.planar.contact import element_gap
 
     return min(element_gap(model, eq, "inner", "outer"), element_gap(model, eq, "outer", "outer"))
 
@@ -231,7 +231,7 @@ def _loop_contact_sweep(li_over_lo, path, l_o, n_segments, imperfection, radius,
     the step retried; any other failure halves the step, at most ``max_halvings`` times, after
     which the knot is reported as it stands (not converged) and the sweep goes on from the last
     accepted state."""
-    from jaxdeploy.rods.contact import candidates_ok
+    from jaxdeploy.rods.planar.contact import candidates_ok
 
     max_halvings = MAX_HALVINGS if max_halvings is None else max_halvings
     max_rebuilds = MAX_REBUILDS if max_rebuilds is None else max_rebuilds
@@ -383,7 +383,7 @@ def loop_sweep(
         for r, k in zip(ratios, where)
     ]
     if contact_radius is not None:
-        from jaxdeploy.rods.contact import contact_report, element_gap
+        from jaxdeploy.rods.planar.contact import contact_report, element_gap
 
         for row, k in zip(out, where):
             rep = contact_report(models[k], eq_list[k])

@@ -15,10 +15,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.discrete import assemble
-from jaxdeploy.rods.scene import Element, PointLoad, Scene, Supply, Support
-from jaxdeploy.rods.solve import continuation, stack_models
-from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, LinearStiffness
+from jaxdeploy.rods.planar.discrete import assemble
+from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
+from jaxdeploy.rods.planar.solve import continuation, stack_models
+from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, LinearStiffness
 
 __all__ = ["three_point_bending_scene", "three_point_curve", "midspan_deflection"]
 

@@ -18,9 +18,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.discrete import assemble
-from jaxdeploy.rods.scene import Element, Joint, Scene, Supply, Support, Tie
-from jaxdeploy.rods.solve import continuation, stack_models
+from jaxdeploy.rods.planar.discrete import assemble
+from jaxdeploy.rods.planar.scene import Element, Joint, Scene, Supply, Support, Tie
+from jaxdeploy.rods.planar.solve import continuation, stack_models
 from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
 __all__ = ["WING_ELEMENTS", "DEFAULT_WING_LENGTHS", "wing_scene", "wing_shapes"]

@@ -1,10 +1,10 @@
 """Frictionless contact of spatial rods: candidates (host), gaps and Fischer-Burmeister rows (traced).
 
 The planar contact's code path (``docs/theory/contact.md``) on the spatial model: the same
-declaration (:class:`jaxdeploy.rods.scene.Contact`, with 3-component planes), the same
-candidate records (:class:`~jaxdeploy.rods.contact_candidates.PairCandidate`,
-:class:`~jaxdeploy.rods.contact_candidates.PlaneCandidate`), the same broad phase
-(:func:`jaxdeploy.rods.proximity.candidate_segment_pairs` on the rods' polylines), the same
+declaration (:class:`jaxdeploy.rods.planar.scene.Contact`, with 3-component planes), the same
+candidate records (:class:`~jaxdeploy.rods.core.contact_candidates.PairCandidate`,
+:class:`~jaxdeploy.rods.core.contact_candidates.PlaneCandidate`), the same broad phase
+(:func:`jaxdeploy.rods.core.proximity.candidate_segment_pairs` on the rods' polylines), the same
 exclusions (along a rod: arc-length intervals closer than ``pi r``; at a joint: both intervals
 within ``exclusion (r_a + r_b)`` of the joint point), the same ``per_node = 2`` nearest segments,
 the same smoothed Fischer-Burmeister row ``FB(mu, c mu - g)`` with the planar
@@ -45,10 +45,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.contact_candidates import PairCandidate, PlaneCandidate, _nearest, node_segment_candidates
-from jaxdeploy.rods.proximity import (candidate_segment_pairs, point_segment_distance, segment_closest_parameters,
+from jaxdeploy.rods.core.contact_candidates import PairCandidate, PlaneCandidate, _nearest, node_segment_candidates
+from jaxdeploy.rods.core.proximity import (candidate_segment_pairs, point_segment_distance, segment_closest_parameters,
                                       segment_distance)
-from jaxdeploy.rods.solve import _FB_EPS, CONTACT_COMPLIANCE
+from jaxdeploy.rods.planar.solve import _FB_EPS, CONTACT_COMPLIANCE
 
 __all__ = ["SKEW_MIN_SIN", "INTERIOR", "SegmentCandidate", "ContactItem3", "ContactSet3", "with_contact",
            "contact_candidates3", "contact_gaps3", "contact_scales", "contact_lagrangian", "contact_fb_rows",
@@ -347,7 +347,7 @@ def _stale(model, X, tol):
 def contact_report3(model, eq) -> dict:
     """Gaps (m) and forces (N) of every candidate at an :class:`~jaxdeploy.rods.spatial.Equilibrium3`.
 
-    The planar report's fields (:func:`jaxdeploy.rods.contact.contact_report`): ``pairs``
+    The planar report's fields (:func:`jaxdeploy.rods.planar.contact.contact_report`): ``pairs``
     (node-segment: ``contact``, ``element_a``, ``node``, ``element_b``, ``segment``, ``gap_m``,
     ``force_n``), ``planes`` (``contact``, ``element``, ``node``, ``gap_m``, ``force_n``),
     ``plane_forces_n`` (plane name: total force), ``max_penetration_m``, ``candidates_ok``;

@@ -10,11 +10,11 @@
   ``linear_solver=lineax.SVD()`` (minimum-norm Newton steps).
 * ``"sparse"``: maximal coordinates with closure constraints
   (:mod:`jaxdeploy.rods.spatial._sparse`: every row local), the Jacobian from its stencil by
-  coloured products, KLU / SuperLU factorisation (:class:`jaxdeploy.rods.sparse.SparseKLU`),
-  the planar solver's :class:`~jaxdeploy.rods.solve.DampedNewton`; ``O(n)`` per step.
+  coloured products, KLU / SuperLU factorisation (:class:`jaxdeploy.rods.core.sparse.SparseKLU`),
+  the planar solver's :class:`~jaxdeploy.rods.planar.solve.DampedNewton`; ``O(n)`` per step.
   Float64 only. Above ``DENSE_STABILITY_MAX`` reduced unknowns the stability verdict comes from the
   inertia of the KKT factorisation and ``min_eigenvalue`` from shift-invert Lanczos on one sparse
-  factorisation (:func:`jaxdeploy.rods.sparse.inertia_min_eig`: the reduced Hessian in maximal
+  factorisation (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`: the reduced Hessian in maximal
   coordinates, scaled by ``max B / l``: its sign is the dense path's, its value is not); below,
   both from the dense reduced Hessian.
 * ``"auto"`` (default): sparse from :data:`AUTO_SPARSE_MIN_UNKNOWNS` reduced unknowns plus
@@ -22,7 +22,7 @@
 
 A declared contact (:mod:`jaxdeploy.rods.spatial._contact`) adds its multipliers and smoothed
 Fischer-Burmeister rows to either path's residual; on the dense path the solve is then the planar
-solver's :class:`~jaxdeploy.rods.solve.DampedNewton` too.
+solver's :class:`~jaxdeploy.rods.planar.solve.DampedNewton` too.
 
 Both paths give the same equilibrium and gradients to round-off (``tests/test_spatial_sparse.py``).
 Measured costs: ``benchmarks/RESULTS_gridshell.md``.
@@ -38,8 +38,8 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
-from jaxdeploy.rods.solve import KLU_MAX_UNKNOWNS, DampedNewton
-from jaxdeploy.rods.sparse import SparseKLU, inertia_min_eig, sparse_jacobian_values
+from jaxdeploy.rods.planar.solve import KLU_MAX_UNKNOWNS, DampedNewton
+from jaxdeploy.rods.core.sparse import SparseKLU, inertia_min_eig, sparse_jacobian_values
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._assemble import initial_guess
@@ -47,7 +47,7 @@ from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constrain
                                            frames, nodes)
 
 #: Reduced unknowns above which the spatial verdict comes from the sparse inertia (its own
-#: switch: the planar one, :data:`jaxdeploy.rods.stability.DENSE_STABILITY_MAX`, was measured
+#: switch: the planar one, :data:`jaxdeploy.rods.planar.stability.DENSE_STABILITY_MAX`, was measured
 #: on the planar Lanczos path).
 DENSE_STABILITY_MAX = 400
 
@@ -162,7 +162,7 @@ def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
 
 
 def _contact_root(model, y0, rtol, atol, max_steps, linear_solver):
-    """With a declared contact: the planar solver's :class:`~jaxdeploy.rods.solve.DampedNewton`
+    """With a declared contact: the planar solver's :class:`~jaxdeploy.rods.planar.solve.DampedNewton`
     (full Newton steps, then a line-searched restart; the complementarity's kinks make undamped
     steps overshoot), its implicit adjoint through the same linear solver (``SVD`` for scenes
     with exact symmetries)."""
@@ -247,7 +247,7 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
     included: they carry the rods' internal forces): ``Z^T (H + tol I) Z`` positive definite on
     the constraints' tangent space (``H`` the Hessian of the Lagrangian scaled by ``max B / l``),
     from the inertia of the regularised KKT matrix, and the smallest eigenvalue of ``Z^T H Z`` by
-    shift-invert Lanczos (:func:`jaxdeploy.rods.sparse.inertia_min_eig`; never NaN: ``-inf`` for
+    shift-invert Lanczos (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`; never NaN: ``-inf`` for
     a non-finite Hessian). Host-side sparse factorisations; no gradient flows."""
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)

@@ -36,11 +36,11 @@ unknowns ordered ``[X (3 n_nodes), phi (3 E), mu (3 E), lambda (m)]``:
   nodes its gap reads (3 for node-segment, 4 for segment-segment, 1 for a plane), and their
   Hessian block (the gaps are nonlinear in the nodes).
 
-The pattern is coloured and factored by :mod:`jaxdeploy.rods.sparse` (``Pattern``,
+The pattern is coloured and factored by :mod:`jaxdeploy.rods.core.sparse` (``Pattern``,
 ``SparseKLU``: KLU inside ``jit`` for small systems, SciPy SuperLU through a callback for
 large ones; its transposed solve serves the implicit adjoint), the Newton iteration is the
-planar solver's :class:`jaxdeploy.rods.solve.DampedNewton`, and the stability verdict comes
-from the inertia of the KKT factorisation (:func:`jaxdeploy.rods.sparse.inertia_verdict`).
+planar solver's :class:`jaxdeploy.rods.planar.solve.DampedNewton`, and the stability verdict comes
+from the inertia of the KKT factorisation (:func:`jaxdeploy.rods.core.sparse.inertia_verdict`).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdeploy.rods.sparse import Pattern, make_pattern
+from jaxdeploy.rods.core.sparse import Pattern, make_pattern
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial._frames import cayley, directors, qmul
 from jaxdeploy.rods.spatial._model import SpatialModel, constraints_of, energy_of, ix
@@ -136,7 +136,7 @@ def contact_multipliers(model: SpatialModel, y):
 
 
 def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
-    """The :class:`~jaxdeploy.rods.sparse.Pattern` of :func:`ext_residual`'s Jacobian (module
+    """The :class:`~jaxdeploy.rods.core.sparse.Pattern` of :func:`ext_residual`'s Jacobian (module
     docstring; cached per topology). A superset of the structural nonzeros at every state
     (tested against the dense Jacobian on random scenes in ``tests/test_spatial_sparse.py``)."""
     key = jax.tree_util.tree_structure(model)

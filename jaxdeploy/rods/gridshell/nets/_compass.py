@@ -34,8 +34,8 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.nets._net import ChebyshevNet, assemble_net
-from jaxdeploy.rods.nets._surfaces import AbstractSurface, levels, points, tangents
+from jaxdeploy.rods.gridshell.nets._net import ChebyshevNet, assemble_net
+from jaxdeploy.rods.gridshell.nets._surfaces import AbstractSurface, levels, points, tangents
 
 __all__ = ["chebyshev_net", "step_for_cells"]
 
@@ -210,7 +210,7 @@ def chebyshev_net(surface: AbstractSurface, step, *, min_angle=math.radians(2.0)
 
     Parameters
     ----------
-    surface: an :class:`~jaxdeploy.rods.nets.AbstractSurface` (built-ins: ``hemisphere``,
+    surface: an :class:`~jaxdeploy.rods.gridshell.nets.AbstractSurface` (built-ins: ``hemisphere``,
         ``spherical_cap``, ``ellipsoid_cap``, ``paraboloid``, ``cylinder``).
     step: edge length ``a`` (m), the flat grid's spacing; > 0.
     min_angle: smallest admissible cell angle (rad) inside the domain (default 2 degrees);
@@ -226,7 +226,7 @@ def chebyshev_net(surface: AbstractSurface, step, *, min_angle=math.radians(2.0)
     padded quadrant size (multiples of 8 steps), then milliseconds.
     """
     if not isinstance(surface, AbstractSurface):
-        raise ValueError(f"surface must be a jaxdeploy.rods.nets surface, got {surface!r}")
+        raise ValueError(f"surface must be a jaxdeploy.rods.gridshell.nets surface, got {surface!r}")
     V.positive("step", step)
     V.in_range("min_angle", min_angle, 0.0, math.pi / 2, upper_open=True)
     if not isinstance(max_steps, int) or max_steps < 2:
@@ -291,7 +291,7 @@ def step_for_cells(surface: AbstractSurface, cells, generator: int = 0) -> float
 
     ``cells`` (int >= 2) is the number of net steps from the apex to the boundary."""
     if not isinstance(surface, AbstractSurface):
-        raise ValueError(f"surface must be a jaxdeploy.rods.nets surface, got {surface!r}")
+        raise ValueError(f"surface must be a jaxdeploy.rods.gridshell.nets surface, got {surface!r}")
     if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 2:
         raise ValueError(f"cells must be an integer >= 2, got {cells!r}")
     if generator not in (0, 1):

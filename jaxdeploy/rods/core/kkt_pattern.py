@@ -1,6 +1,6 @@
-"""Sparsity pattern of the KKT Jacobian of a planar rod :class:`~jaxdeploy.rods.discrete.Model`.
+"""Sparsity pattern of the KKT Jacobian of a planar rod :class:`~jaxdeploy.rods.planar.discrete.Model`.
 
-Read off the stencil of every term in :mod:`jaxdeploy.rods.discrete` (reduced coordinates:
+Read off the stencil of every term in :mod:`jaxdeploy.rods.planar.discrete` (reduced coordinates:
 angles ``theta[e, k]``, element origins, joint angles ``phi``, slider fractions ``sigma``;
 then multipliers ``lam`` and tie multipliers ``mu``). With ``K = [[H, A^T, G^T], [A, 0, 0],
 [D_g G, 0, D_mu]]``:
@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdeploy.rods.discrete import Model
-from jaxdeploy.rods.sparse import Pattern, make_pattern
+from jaxdeploy.rods.planar.discrete import Model
+from jaxdeploy.rods.core.sparse import Pattern, make_pattern
 
 __all__ = ["kkt_pattern"]
 
@@ -50,7 +50,7 @@ def _angle_support(model: Model, e: int, f: float):
 
 
 def kkt_pattern(model: Model) -> Pattern:
-    """The :class:`~jaxdeploy.rods.sparse.Pattern` of ``model``'s KKT Jacobian (cached per topology)."""
+    """The :class:`~jaxdeploy.rods.core.sparse.Pattern` of ``model``'s KKT Jacobian (cached per topology)."""
     import jax
 
     key = jax.tree_util.tree_structure(model)

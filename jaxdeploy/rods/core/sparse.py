@@ -28,7 +28,7 @@ pivots onto the dense constraint rows (the angle block's rigid-rotation mode is 
 them) and fills in superlinearly (7 ms at 1,605 unknowns, 220 ms at 6,405), where SciPy's
 SuperLU with COLAMD stays at fill 1.4 (2.9 ms at 1,605, 85 ms at 1e5). So ``backend="klu"``
 (in jit, no host round trip) serves small models and ``backend="superlu"`` (``pure_callback``)
-large ones; the switch is ``jaxdeploy.rods.solve.KLU_MAX_UNKNOWNS``. ``sparsejac`` was not
+large ones; the switch is ``jaxdeploy.rods.planar.solve.KLU_MAX_UNKNOWNS``. ``sparsejac`` was not
 used: its column-only colouring needs ``O(N)`` colours on these arrow-shaped matrices (above).
 
 Limits: KLU runs in float64 only (``SparseKLU`` raises for other dtypes: use the dense path in

@@ -1,6 +1,6 @@
 """Accuracy knob past second order: Richardson extrapolation across two resolutions.
 
-The discrete rod (:mod:`jaxdeploy.rods.discrete`) converges as ``O(n^-2)`` in the segment
+The discrete rod (:mod:`jaxdeploy.rods.planar.discrete`) converges as ``O(n^-2)`` in the segment
 count ``n`` (midpoint rule, measured order ~2 in ``tests/test_rods_closed_forms.py``). For a
 smooth deployed quantity ``Q(n) = Q + c n^-2 + O(n^-4)``, the combination
 
@@ -21,9 +21,9 @@ from collections.abc import Callable
 import equinox as eqx
 import jax.numpy as jnp
 
-from jaxdeploy.rods.discrete import Model, assemble
-from jaxdeploy.rods.scene import Scene
-from jaxdeploy.rods.solve import Equilibrium, solve
+from jaxdeploy.rods.planar.discrete import Model, assemble
+from jaxdeploy.rods.planar.scene import Scene
+from jaxdeploy.rods.planar.solve import Equilibrium, solve
 
 __all__ = ["Richardson", "richardson", "richardson_pair"]
 
@@ -47,7 +47,7 @@ def richardson(quantity: Callable[[Model, Equilibrium], jnp.ndarray], scene: Sce
     ``quantity``: a function of the assembled model and its equilibrium (e.g. an amplitude,
     a tip position; any array, in SI units as returned); ``guess``: optional function of the
     model giving the initial guess (default: the scene layout); ``solve_kw``: passed on to
-    :func:`jaxdeploy.rods.solve.solve`. Differentiable in the scene's leaves like ``solve``.
+    :func:`jaxdeploy.rods.planar.solve.solve`. Differentiable in the scene's leaves like ``solve``.
     """
     if not isinstance(n_segments, int) or isinstance(n_segments, bool) or n_segments < 2:
         raise ValueError(f"n_segments must be an integer >= 2, got {n_segments!r}")
@@ -64,7 +64,7 @@ def richardson_pair(quantity: Callable[[Model, Equilibrium], jnp.ndarray], coars
     (``fine``) segments per element: no assembly, so it can run inside the caller's
     ``jax.jit`` (both solves and the extrapolation in one compiled call, the cheapest way to
     evaluate the knob repeatedly; benchmarks/RESULTS_rods.md). ``guess_*``: as
-    :func:`jaxdeploy.rods.solve.solve`'s ``guess``."""
+    :func:`jaxdeploy.rods.planar.solve.solve`'s ``guess``."""
     if not (isinstance(coarse, Model) and isinstance(fine, Model)):
         raise ValueError(f"coarse and fine must be Models (see jaxdeploy.rods.assemble), got "
                          f"{type(coarse).__name__} and {type(fine).__name__}")

@@ -30,8 +30,8 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.nets import ChebyshevNet
-from jaxdeploy.rods.nets._surfaces import AbstractSurface, points, tangents
+from jaxdeploy.rods.gridshell.nets import ChebyshevNet
+from jaxdeploy.rods.gridshell.nets._surfaces import AbstractSurface, points, tangents
 from jaxdeploy.rods.spatial import Equilibrium3, Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve3
 
 __all__ = ["Gridshell", "gridshell", "with_lengths", "deploy", "compare_with_target", "distance_to_surface"]
@@ -65,7 +65,7 @@ def _check_net_on(net, surface) -> None:
     if not isinstance(net, ChebyshevNet):
         raise ValueError(f"net must be a ChebyshevNet, got {type(net).__name__}")
     if not isinstance(surface, AbstractSurface):
-        raise ValueError(f"surface must be a surface of jaxdeploy.rods.nets (hemisphere, paraboloid, ...), got "
+        raise ValueError(f"surface must be a surface of jaxdeploy.rods.gridshell.nets (hemisphere, paraboloid, ...), got "
                          f"{type(surface).__name__}")
     P = np.asarray(net.points)
     off = float(np.max(np.linalg.norm(np.asarray(points(surface, jnp.asarray(net.uv))) - P, axis=1)))
@@ -90,12 +90,12 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
     """Build the gridshell of ``net`` on ``surface``.
 
     ``stiffness``: bending stiffness ``B`` (N m^2, > 0), or a stiffness law ``B(P)`` of
-    :mod:`jaxdeploy.rods.stiffness` evaluated at ``pressure`` (Pa); twist ``C = (2/3) B``.
+    :mod:`jaxdeploy.rods.core.stiffness` evaluated at ``pressure`` (Pa); twist ``C = (2/3) B``.
     ``segments``: edges per element (>= 1). ``ends``: ``"pinned"`` (default) or ``"clamped"``
     (frame fixed, tangent along the boundary element's chord of the net). ``weight``: weight per
     length of every element (N/m, >= 0; ``None``: no gravity term compiled; module docstring).
     """
-    from jaxdeploy.rods.stiffness import AbstractStiffnessLaw
+    from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw
 
     _check_net_on(net, surface)
     V.one_of("ends", ends, ("pinned", "clamped"))
@@ -193,7 +193,7 @@ def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: boo
     form to differentiate: smooth where a point lies on the surface). Differentiable in
     ``points`` (implicit adjoint). Concrete inputs are checked first (shapes, finite)."""
     if not isinstance(surface, AbstractSurface):
-        raise ValueError(f"surface must be a surface of jaxdeploy.rods.nets, got {type(surface).__name__}")
+        raise ValueError(f"surface must be a surface of jaxdeploy.rods.gridshell.nets, got {type(surface).__name__}")
     for name, x, d in (("points", points, 3), ("uv_guess", uv_guess, 2)):
         if len(np.shape(x)) != 2 or np.shape(x)[1] != d:
             raise ValueError(f"{name} must have shape (n, {d}), got {np.shape(x)}")

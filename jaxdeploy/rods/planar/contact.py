@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods import discrete as R
-from jaxdeploy.rods.contact_candidates import contact_candidates, contact_radii, excluded_pairs
-from jaxdeploy.rods.proximity import point_segment_distance, segment_distance
+from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.core.contact_candidates import contact_candidates, contact_radii, excluded_pairs
+from jaxdeploy.rods.core.proximity import point_segment_distance, segment_distance
 
 __all__ = ["contact_report", "candidates_ok", "element_gap", "refresh_contact"]
 
@@ -146,7 +146,7 @@ def element_gap(model: R.Model, eq_or_y, a: str, b: str) -> float:
 
 def refresh_contact(model: R.Model, eq_or_y, margin=None):
     """``(model, guess)``: candidates rebuilt from the shape of ``eq_or_y`` within ``margin``
-    (m, default as :func:`jaxdeploy.rods.discrete.with_contact_candidates`), and that state
+    (m, default as :func:`jaxdeploy.rods.planar.discrete.with_contact_candidates`), and that state
     with the multipliers of the candidates present in both lists carried over."""
     _check(model)
     y = _y(model, eq_or_y)

@@ -10,7 +10,7 @@ endpoint as the segments pass parallel, which a line contact does all the time).
 candidate is one node against one plane, exact for a polyline.
 
 Broad phase (which candidates exist): segment pairs closer than ``r_a + r_b + margin`` in
-a given shape (:func:`jaxdeploy.rods.proximity.candidate_segment_pairs`, a uniform grid:
+a given shape (:func:`jaxdeploy.rods.core.proximity.candidate_segment_pairs`, a uniform grid:
 expected ``O(n_segments)``), minus the excluded pairs, expanded into their four
 node-segment candidates, of which each node keeps its ``per_node`` nearest segments of each
 other element (default 2: the segment it faces and its neighbour; a node facing a tube of
@@ -19,7 +19,7 @@ implied by them); nodes closer than ``r + margin`` to a plane. The list is stati
 topology of the assembled model (a jitted solve has static shapes): it is built on the
 host, between solves, from a shape (the layout by default, or shapes the caller passes,
 e.g. the frames of a continuation), and rebuilding it recompiles the solve once.
-:func:`jaxdeploy.rods.contact.contact_report` checks afterwards that no pair outside the
+:func:`jaxdeploy.rods.planar.contact.contact_report` checks afterwards that no pair outside the
 list came within its contact distance.
 
 Exclusions (documented neighbourhoods): a segment pair of one element whose arc-length
@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxdeploy.rods.proximity import candidate_segment_pairs, point_segment_distance
-from jaxdeploy.rods.scene import Scene
+from jaxdeploy.rods.core.proximity import candidate_segment_pairs, point_segment_distance
+from jaxdeploy.rods.planar.scene import Scene
 
 __all__ = ["PairCandidate", "PlaneCandidate", "contact_candidates", "contact_radii", "excluded_pairs", "node_segment_candidates"]
 

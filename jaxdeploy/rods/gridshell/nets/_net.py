@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdeploy.rods.nets._surfaces import AbstractSurface, area_element, gaussian_curvature, levels, points
+from jaxdeploy.rods.gridshell.nets._surfaces import AbstractSurface, area_element, gaussian_curvature, levels, points
 
 __all__ = ["ChebyshevNet", "GridLine", "assemble_net", "cell_angle_defects", "cell_curvature"]
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import load_json_file, write_atomic
-from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
+from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
 
 __all__ = [
     "Element",
@@ -296,7 +296,7 @@ class Contact(eqx.Module):
     ``kind`` "plane": a rigid half-plane (ground, wall) through ``point`` (m) with outward
     ``normal`` (towards the free side, any length): every listed element keeps
     ``normal_hat . (x - point) >= r``. ``point`` and ``normal`` have 2 components in a planar
-    :class:`Scene`, 3 in a :class:`jaxdeploy.rods.scene3d.Scene3D` (one declaration type for both).
+    :class:`Scene`, 3 in a :class:`jaxdeploy.rods.spatial.scene.Scene3D` (one declaration type for both).
     """
 
     name: str = eqx.field(static=True)

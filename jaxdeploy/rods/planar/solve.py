@@ -22,16 +22,16 @@ equilibrium cost one extra (transposed) LU solve with the KKT Jacobian. Continua
 
 Linear algebra (``linear_solver=``): ``"dense"`` forms the KKT Jacobian by ``jacfwd`` and
 factors it by a dense LU (``O(n^3)``); ``"sparse"`` assembles it from its stencil
-(:mod:`jaxdeploy.rods.kkt_pattern`) by a few coloured JVPs/VJPs and factors it with KLU
+(:mod:`jaxdeploy.rods.core.kkt_pattern`) by a few coloured JVPs/VJPs and factors it with KLU
 inside ``jit`` (SuperLU on the host for large models), both through the lineax solver
-:class:`jaxdeploy.rods.sparse.SparseKLU`, which also serves the implicit adjoint (its
+:class:`jaxdeploy.rods.core.sparse.SparseKLU`, which also serves the implicit adjoint (its
 transposed solve); ``"auto"`` (default) picks sparse from ``AUTO_SPARSE_MIN_UNKNOWNS``
 unknowns in float64. Measured costs: benchmarks/RESULTS_rods.md.
 
 Dispatch: :func:`solve` calls one ``jax.jit`` per topology and options with the model's
 array leaves only (see ``_dispatch``), so a warm call costs one ``tree_flatten`` plus the
 compiled work; inside a user's ``jit`` it is inlined. Inside the trace the scene's
-parameters are stacked once (:func:`jaxdeploy.rods.discrete.with_arrays`); a concrete model
+parameters are stacked once (:func:`jaxdeploy.rods.planar.discrete.with_arrays`); a concrete model
 with more than ``PACK_MIN_LEAVES`` array leaves (a network) is stacked by NumPy on the host
 instead and enters the compiled solve as those few arrays (compile time independent of the
 element count).
@@ -67,12 +67,12 @@ import optimistix as optx
 
 from jaxdeploy import _validate as V
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
-from jaxdeploy.rods import discrete as R
-from jaxdeploy.rods import stability as _stab
-from jaxdeploy.rods.kkt_pattern import kkt_pattern
-from jaxdeploy.rods.sparse import SparseKLU
-# re-exported: the stability verdict lives in jaxdeploy.rods.stability
-from jaxdeploy.rods.stability import DENSE_STABILITY_MAX, sparse_min_eig, sparse_stability, stability  # noqa: F401
+from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.planar import stability as _stab
+from jaxdeploy.rods.core.kkt_pattern import kkt_pattern
+from jaxdeploy.rods.core.sparse import SparseKLU
+# re-exported: the stability verdict lives in jaxdeploy.rods.planar.stability
+from jaxdeploy.rods.planar.stability import DENSE_STABILITY_MAX, sparse_min_eig, sparse_stability, stability  # noqa: F401
 
 __all__ = ["CONTACT_COMPLIANCE", "Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models",
            "perturb", "kkt_residual", "stability", "sparse_stability", "sparse_min_eig"]
@@ -121,7 +121,7 @@ class DampedNewton(optx.AbstractRootFinder):
     newton_steps: int = eqx.field(static=True, default=15)
     max_halvings: int = eqx.field(static=True, default=20)
     #: ``None``: dense Jacobian (``jacfwd``) and dense LU; else a lineax solver applied to the
-    #: residual's ``JacobianLinearOperator`` (e.g. :class:`jaxdeploy.rods.sparse.SparseKLU`).
+    #: residual's ``JacobianLinearOperator`` (e.g. :class:`jaxdeploy.rods.core.sparse.SparseKLU`).
     linear_solver: lx.AbstractLinearSolver | None = None
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
@@ -342,7 +342,7 @@ PACK_MIN_LEAVES = 256
 
 
 def _host_arrays(treedef, leaves):
-    """The :func:`~jaxdeploy.rods.discrete.with_arrays` arrays of the model with these
+    """The :func:`~jaxdeploy.rods.planar.discrete.with_arrays` arrays of the model with these
     flattened ``leaves``, stacked by NumPy on the host (a concrete model only: nothing to
     differentiate). One unflatten: equinox tree maps cost ~20 us per element each."""
     host = jax.tree_util.tree_unflatten(treedef, [np.asarray(x) if isinstance(x, jax.Array) else x for x in leaves])

@@ -6,9 +6,9 @@ assembled net (joints, elements, grid lines, boundary attachments, flat pattern)
 per-cell Hazzidakis check.
 """
 
-from jaxdeploy.rods.nets._compass import chebyshev_net, step_for_cells
-from jaxdeploy.rods.nets._net import ChebyshevNet, GridLine, cell_angle_defects, cell_curvature
-from jaxdeploy.rods.nets._surfaces import (
+from jaxdeploy.rods.gridshell.nets._compass import chebyshev_net, step_for_cells
+from jaxdeploy.rods.gridshell.nets._net import ChebyshevNet, GridLine, cell_angle_defects, cell_curvature
+from jaxdeploy.rods.gridshell.nets._surfaces import (
     AbstractSurface,
     Cylinder,
     HeightSurface,

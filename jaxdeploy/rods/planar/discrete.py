@@ -26,7 +26,7 @@ constraints (Lagrange multipliers); ties are tension-only (``|x_a - x_b| <= l``,
 complementarity handled by a smoothed Fischer-Burmeister function in the solver); declared
 contact (``Scene.contact``) adds frictionless non-penetration gaps ``g <= 0`` of the same kind,
 node against segment and node against plane, over a static candidate list
-(:mod:`jaxdeploy.rods.contact_candidates`, ``docs/theory/contact.md``).
+(:mod:`jaxdeploy.rods.core.contact_candidates`, ``docs/theory/contact.md``).
 
 Everything inside is dimensionless: lengths over ``L_ref = mean(L_e)``, stiffness over
 ``B_ref = mean(B_e)``, energies over ``B_ref / L_ref``, forces over ``B_ref / L_ref^2``.
@@ -46,9 +46,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.contact_candidates import contact_candidates
-from jaxdeploy.rods.proximity import point_segment_distance
-from jaxdeploy.rods.scene import Scene
+from jaxdeploy.rods.core.contact_candidates import contact_candidates
+from jaxdeploy.rods.core.proximity import point_segment_distance
+from jaxdeploy.rods.planar.scene import Scene
 
 __all__ = ["Model", "assemble", "with_arrays", "energy", "constraints", "tie_gaps", "contact_gaps", "node_positions",
            "point_positions", "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales",
@@ -199,7 +199,7 @@ def assemble(scene: Scene, n_segments: int = 32, *, stiffness_profile: bool = Fa
     Contact (only if the scene declares it): the candidate list is built from
     ``contact_shapes`` (node arrays ``(n_elements, n_segments + 1, 2)`` in m, their union;
     default: the layout) within ``contact_margin`` (m; default a tenth of the mean element
-    length) of touching; see :mod:`jaxdeploy.rods.contact_candidates`.
+    length) of touching; see :mod:`jaxdeploy.rods.core.contact_candidates`.
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
@@ -369,7 +369,7 @@ def _scene_arrays(model: Model, xp=jnp) -> dict:
     ``torque``; ``tie_length``. Why: a network's scene has a scalar leaf per element and
     parameter, and every stack is one op per element in the compiled graph. ``xp``: the
     array module that stacks (``numpy`` for a concrete scene, on the host: see
-    ``jaxdeploy.rods.solve._dispatch``)."""
+    ``jaxdeploy.rods.planar.solve._dispatch``)."""
     sc = model.scene
     L = xp.stack([xp.asarray(e.length) for e in sc.elements])
     dtype = L.dtype
@@ -399,7 +399,7 @@ def _contact_arrays(sc: Scene, dtype, xp) -> dict:
     """Contact parameters (SI): ``contact_radius`` (E, C), element ``e``'s radius under item
     ``c`` (its own, else the item's; 0 where neither is set: not a member); ``plane_point``,
     ``plane_normal`` (C, d), zeros for items of kind "elements". Part of the stacked arrays so
-    that the host-packed solve (``jaxdeploy.rods.solve.PACK_MIN_LEAVES``) reads them too."""
+    that the host-packed solve (``jaxdeploy.rods.planar.solve.PACK_MIN_LEAVES``) reads them too."""
     zero = xp.asarray(0.0, dtype)
 
     def radius(e, it):

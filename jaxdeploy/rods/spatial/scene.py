@@ -1,7 +1,7 @@
 """Spatial scenes: named rods with a 3D layout, supplies, joints, supports and point loads;
 strict JSON save/load; assembly into a :class:`~jaxdeploy.rods.spatial.SpatialModel`.
 
-Conventions (SI units; see :mod:`jaxdeploy.rods.scene` for the planar counterpart):
+Conventions (SI units; see :mod:`jaxdeploy.rods.planar.scene` for the planar counterpart):
 
 * An element is a rod through the layout ``points`` (k+1, 3) m: ``k`` sub-elements, straight
   in the layout, of deployed lengths ``lengths`` (default: the layout distances), all of the
@@ -10,7 +10,7 @@ Conventions (SI units; see :mod:`jaxdeploy.rods.scene` for the planar counterpar
   natural Darboux vector (3,) in material components (1/m; None: not compiled); ``weight``
   (N/m, along -z; None: no gravity compiled); ``radius`` (m): contact radius (the shell radius
   ``R_s``), used only by a declared contact.
-* Contact (only if listed: ``contact``): :class:`jaxdeploy.rods.scene.Contact` items, the planar
+* Contact (only if listed: ``contact``): :class:`jaxdeploy.rods.planar.scene.Contact` items, the planar
   scene's declaration with 3-vector ``point`` / ``normal`` for planes
   (``docs/theory/contact.md#spatial``).
 * A point of an element is ``(element name, node)``, ``node`` the index of a layout point.
@@ -34,9 +34,9 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import load_json_file, write_atomic
-from jaxdeploy.rods.scene import Contact, sections_from_dict
+from jaxdeploy.rods.planar.scene import Contact, sections_from_dict
 from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, assemble, with_contact
-from jaxdeploy.rods.stiffness import AbstractStiffnessLaw, law_to_dict
+from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_to_dict
 
 __all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d",
            "contact_items"]

@@ -12,7 +12,7 @@ Two paths, picked by size on the sparse solver path (``DENSE_STABILITY_MAX``):
 - sparse (:func:`sparse_min_eig`): the verdict from the inertia of one symmetric sparse
   factorisation of the regularised KKT matrix (Sylvester), then shift-invert Lanczos on one
   sparse LU of the saddle matrix for ``mu_min`` and its mode
-  (:func:`jaxdeploy.rods.sparse.inertia_min_eig`), ``O(n)`` per triangular solve.
+  (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`), ``O(n)`` per triangular solve.
 
 No gradient flows through either (a verdict is not differentiated) and no NaN comes out:
 a diverged (non-finite) state reads ``-inf`` (unstable).
@@ -24,9 +24,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdeploy.rods import discrete as R
-from jaxdeploy.rods.kkt_pattern import kkt_pattern
-from jaxdeploy.rods.sparse import inertia_min_eig, inertia_verdict, sparse_jacobian_values
+from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.core.kkt_pattern import kkt_pattern
+from jaxdeploy.rods.core.sparse import inertia_min_eig, inertia_verdict, sparse_jacobian_values
 
 __all__ = ["DENSE_STABILITY_MAX", "stability", "sparse_stability", "sparse_min_eig", "verdict"]
 
@@ -110,7 +110,7 @@ def _sparse_stability_inputs(model: R.Model, y):
     ``active`` marks the multiplier columns that count (equalities and taut ties)."""
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
-    from jaxdeploy.rods.solve import kkt_residual  # same layer; solve imports this module
+    from jaxdeploy.rods.planar.solve import kkt_residual  # same layer; solve imports this module
 
     pattern = kkt_pattern(model)
     _, mv = jax.linearize(lambda z: kkt_residual(z, model), y)
@@ -131,7 +131,7 @@ def sparse_stability(model: R.Model, y, stability_tol: float = 1e-9):
     the active constraints: equalities and taut ties) is positive definite iff the regularised
     KKT matrix ``[[H + tol I, C^T], [C, -delta I]]`` has exactly ``m`` negative pivots in a
     symmetric (unpivoted) sparse factorisation (Sylvester's law of inertia, Finsler's lemma;
-    see :func:`jaxdeploy.rods.sparse.inertia_verdict`). Same verdict as :func:`stability`'s
+    see :func:`jaxdeploy.rods.core.sparse.inertia_verdict`). Same verdict as :func:`stability`'s
     ``min_eigenvalue > -stability_tol``; cost one sparse factorisation (no gradient flows).
     """
     pattern, vals, active = _sparse_stability_inputs(model, y)
@@ -143,7 +143,7 @@ def sparse_min_eig(model: R.Model, y, stability_tol: float = 1e-9):
     the inertia verdict of :func:`sparse_stability` (1.0 stable, 0.0 unstable), then the
     smallest eigenvalue of the reduced Hessian (same units as :func:`stability`) and its unit
     eigenvector in primal coordinates by shift-invert Lanczos on one sparse factorisation
-    (:func:`jaxdeploy.rods.sparse.inertia_min_eig`). Finite, never NaN (``-inf`` only for a
+    (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`). Finite, never NaN (``-inf`` only for a
     non-finite Hessian); with more than ``MAX_NEGATIVE_MODES`` negative directions the value
     is the most negative of those resolved (an upper bound; the verdict stays exact)."""
     pattern, vals, active = _sparse_stability_inputs(model, y)
@@ -151,7 +151,7 @@ def sparse_min_eig(model: R.Model, y, stability_tol: float = 1e-9):
 
 
 def verdict(model: R.Model, y, converged, stability_tol: float, linear_solver: str):
-    """``(stable, min_eigenvalue, mode)`` of the equilibrium ``y`` as :func:`jaxdeploy.rods.solve.solve`
+    """``(stable, min_eigenvalue, mode)`` of the equilibrium ``y`` as :func:`jaxdeploy.rods.planar.solve.solve`
     reports them: the sparse path (inertia and Lanczos) for ``linear_solver == "sparse"`` above
     ``DENSE_STABILITY_MAX`` primal unknowns, else the dense eigenpair; ``stable`` also needs
     ``converged``. Never NaN (see the module doc)."""
