@@ -115,9 +115,10 @@ def _kkt_with_contact(model, y):
 
 
 @SOLVE_PROFILE
-@given(load=st.floats(0.0, 1.0), gap=st.floats(0.01, 0.06))
+@given(load=st.floats(0.0, 0.4), gap=st.floats(0.01, 0.06))
 def test_converged_contact_state_is_honest_and_matches_the_closed_form(load, gap):
-    """``F L^2 / B`` up to 1, the ground ``h`` = 0.03 to 0.2 ``L`` below: a converged state is
+    """``F L^2 / B`` up to 0.4 (the linear range of the closed form: at 0.625 with the tip just
+    touching, the large-deflection shortening of the free tip already costs 3 % of ``F``), the ground ``h`` = 0.03 to 0.2 ``L`` below: a converged state is
     stationary, feasible and complementary to 1e-9 (dimensionless), no node sinks below the
     plane by more than 1e-9 m, and the plane's force is ``max(0, F - 3 B h / L^3)`` (linear
     closed form of a tip held at ``h``) to 3 % of ``F``."""
