@@ -94,7 +94,7 @@ def main(ns, trace):
             t_empty = fastest(lambda: empty(arrays, g))
             flat = fastest(lambda: jax.tree_util.tree_flatten(m), 1000)
             guess = fastest(lambda: S._check_guess(S._guess_array(m, g), m.n_y), 1000)
-            opt = fastest(lambda: S._check_options(100, None, None, 1e-9), 1000)
+            opt = fastest(lambda: S.check_options(100, None, None, 1e-9), 1000)
             line = (f"n={n} {kind:6s} public {pub:7.1f} us | user's jit {injit:7.1f} | per solve in a jitted scan "
                     f"{marginal:7.1f} | compiled solve alone {raw:7.1f} (empty jit {t_empty:5.1f}) | flatten {flat:5.1f} "
                     f"guess checks {guess:5.1f} option checks {opt:5.1f}")

@@ -1,5 +1,5 @@
 """Outputs are written atomically: JSON through ``jsonio.write_atomic``, figures through
-``apps.plot._style.savefig_atomic`` (a temporary file in the same folder, then ``os.replace``).
+``apps.plot.style.savefig_atomic`` (a temporary file in the same folder, then ``os.replace``).
 A writer that fails half-way leaves the old file as it was and no temporary behind."""
 
 import os
@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
-from jaxdeploy.apps.plot._style import save, savefig_atomic  # noqa: E402
+from jaxdeploy.apps.plot.style import save, savefig_atomic  # noqa: E402
 from jaxdeploy.jsonio import atomic_path, write_atomic  # noqa: E402
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from jaxdeploy.design.problem import AbstractEvaluator, _diag
+from jaxdeploy.design.problem import AbstractEvaluator, solver_diagnostics
 
 __all__ = ["ChainEvaluator", "shell_elements"]
 
@@ -103,7 +103,7 @@ class ChainEvaluator(AbstractEvaluator):
             "deploy_ratio": ratio, "deployed": (ratio >= 1.0).astype(float),
         })
         ok = diag["converged"] & jnp.all(res.converged) & jnp.all(jnp.isfinite(p_prop))
-        return outputs, new_carry, _diag(ok, diag["solver_iterations"], diag["residual"])
+        return outputs, new_carry, solver_diagnostics(ok, diag["solver_iterations"], diag["residual"])
 
     def describe(self):
         t = self.tube

@@ -19,7 +19,8 @@ import numpy as np
 import optax
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.gridshell.shell import Gridshell, _check_net_on, _check_shell, deploy, distance_to_surface, with_lengths
+from jaxdeploy.rods.gridshell.shell import Gridshell, check_net_on, check_shell, distance_to_surface, with_lengths
+from jaxdeploy.rods.gridshell.shell import solve_gridshell as deploy
 
 __all__ = ["CorrectionResult", "correct_lengths"]
 
@@ -51,8 +52,8 @@ def correct_lengths(shell: Gridshell, net, surface, *, iterations=10, learning_r
         raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     V.positive("learning_rate", learning_rate)
     V.nonnegative("reg", reg)
-    _check_shell(shell)
-    _check_net_on(net, surface)
+    check_shell(shell)
+    check_net_on(net, surface)
     X0 = np.asarray(deploy(shell, stability=False).nodes)
     ref = np.concatenate([net.points, net.attach_point])
     refuv = np.concatenate([net.uv, net.attach_uv])

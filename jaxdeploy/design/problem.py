@@ -30,10 +30,11 @@ import numpy as np
 from jaxdeploy.design.objectives import Objective
 from jaxdeploy.design.params import DesignSpace
 
-__all__ = ["AbstractEvaluator", "FunctionEvaluator", "BulgeEvaluator", "Problem"]
+__all__ = ["AbstractEvaluator", "FunctionEvaluator", "BulgeEvaluator", "Problem", "solver_diagnostics"]
 
 
-def _diag(converged=True, iterations=0, residual=0.0):
+def solver_diagnostics(converged=True, iterations=0, residual=0.0):
+    """An evaluator's diagnostics dict: ``converged`` (bool), ``solver_iterations`` (int32), ``residual``."""
     return {"converged": jnp.asarray(converged), "solver_iterations": jnp.asarray(iterations, jnp.int32),
             "residual": jnp.asarray(residual, float)}
 
@@ -63,7 +64,7 @@ class FunctionEvaluator(AbstractEvaluator):
     name: str = eqx.field(static=True, default="")
 
     def __call__(self, values, carry):
-        return self.fn(values), carry, _diag()
+        return self.fn(values), carry, solver_diagnostics()
 
     def describe(self):
         return {"kind": "function", "name": self.name or getattr(self.fn, "__qualname__", repr(self.fn))}
@@ -93,7 +94,7 @@ class BulgeEvaluator(AbstractEvaluator):
         out = {"drop": drop, "p_peak": res.p_peak, "p_prop": res.p_prop, "shell_ratio": ratios,
                "required_fluctuation": drop / jnp.maximum(1.0 - drop, 1e-12)}
         ok = jnp.all(res.converged) & jnp.all(jnp.isfinite(res.drop))
-        return out, carry, _diag(ok, 0, 0.0)
+        return out, carry, solver_diagnostics(ok, 0, 0.0)
 
     def check(self, space):
         missing = [k for k in self.keys if k not in space.keys]

@@ -34,7 +34,7 @@ import jax.numpy as jnp
 
 from jaxdeploy.design.params import apply_to_scene, check_scene_keys
 from jaxdeploy.rods.scenes.elastica import chord_amplitude
-from jaxdeploy.design.problem import AbstractEvaluator, _diag
+from jaxdeploy.design.problem import AbstractEvaluator, solver_diagnostics
 
 __all__ = ["SceneEvaluator", "chord_amplitude", "unrolled_newton"]
 
@@ -64,7 +64,7 @@ def _solve_one(ev, model, y0):
         return y, nodes, res < 1e-8, jnp.asarray(ev.unroll_steps), res
     eq = solve(model, y0, rtol=ev.rtol, atol=ev.atol, max_steps=ev.max_steps, stability=False,
                adjoint=ev.adjoint)
-    return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual_norm
+    return eq.y, eq.nodes, eq.converged, eq.iterations, eq.residual
 
 
 class SceneEvaluator(AbstractEvaluator):
@@ -169,7 +169,7 @@ class SceneEvaluator(AbstractEvaluator):
             conv = conv & ok
             iters = iters + jnp.asarray(n_it, jnp.int32)
             res = jnp.maximum(res, r)
-        return outputs, tuple(new_carry), _diag(conv, iters, res)
+        return outputs, tuple(new_carry), solver_diagnostics(conv, iters, res)
 
     def describe(self):
         sc = self.model.scene

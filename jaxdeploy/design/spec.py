@@ -429,9 +429,9 @@ def _target(where, t, base_dir):
         except ValueError as err:
             raise ValueError(str(err)) from None
         norm["points"] = arr.tolist()
-        from jaxdeploy.design.targets import _finish
+        from jaxdeploy.design.targets import finish_points
 
-        arr = _finish(arr, f"{where}.points", opts.get("scale", 1.0), opts.get("offset", (0.0, 0.0)),
+        arr = finish_points(arr, f"{where}.points", opts.get("scale", 1.0), opts.get("offset", (0.0, 0.0)),
                       opts.get("closed", False))
         return arr, norm
     full = _path(f"{where}.file", t["file"], base_dir)

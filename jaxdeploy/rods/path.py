@@ -63,7 +63,7 @@ from jaxdeploy.physics.tube import Tube
 from jaxdeploy.results import name as result_name
 from jaxdeploy.rods.planar import discrete as R
 from jaxdeploy.rods.planar.scene import Scene
-from jaxdeploy.rods.planar.solve import DENSE_STABILITY_MAX, _check_options, perturb, solve, stability
+from jaxdeploy.rods.planar.solve import DENSE_STABILITY_MAX, check_options, perturb, solve, stability
 
 __all__ = ["NUCLEATION", "SCHEMA", "bare_tube_stiffness", "network_for_scene", "ElementStates", "element_states",
            "segment_profile", "PathModel", "DeploymentPath", "deployment_path"]
@@ -381,7 +381,7 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     # refuse them only after it)
     if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or n_segments < 2:
         raise ValueError(f"n_segments must be an integer >= 2, got {n_segments!r}")
-    _check_options(max_steps, None, None, stability_tol, linear_solver)
+    check_options(max_steps, None, None, stability_tol, linear_solver)
     V.positive("snap_tol", snap_tol)
     V.in_range("bisect_rtol", bisect_rtol, 0.0, 1.0, lower_open=True, upper_open=True)
     V.positive("branch_amplitude", branch_amplitude)

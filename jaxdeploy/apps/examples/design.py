@@ -183,7 +183,7 @@ def write_outputs(out_dir, name, res, report, fig=None):
     paths = {"json": json_path}
     if fig is not None:
         png = os.path.join(out_dir, f"{name}.png")
-        from jaxdeploy.apps.plot._style import save
+        from jaxdeploy.apps.plot.style import save
 
         save(fig, png, dpi=120, bbox_inches="tight")
         paths["figure"] = png
@@ -240,9 +240,9 @@ def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None,
             fig = outline_figure(spec.targets[i], start, res.outputs["outline"], res.history, title=title,
                                  rms_over_span=rep.get("rms_over_span"))
         else:
-            from jaxdeploy.apps.plot.design import _plt, plot_history
+            from jaxdeploy.apps.plot.design import pyplot, plot_history
 
-            plt = _plt()
+            plt = pyplot()
             fig, ax = plt.subplots(figsize=(5.0, 3.8))
             plot_history(ax, res.history)
             ax.set_title(spec.name)
@@ -334,7 +334,7 @@ def run_sensitivity(out_dir=None, *, sweep_points=9):
         os.makedirs(out_dir, exist_ok=True)
         fig = sensitivity_figure(ranking, title="wing: which parameters move the tip most")
         png = os.path.join(out_dir, "sensitivity.png")
-        from jaxdeploy.apps.plot._style import save
+        from jaxdeploy.apps.plot.style import save
 
         save(fig, png, dpi=120, bbox_inches="tight")
         jpath = os.path.join(out_dir, "sensitivity.json")

@@ -15,7 +15,7 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
     import jax
 
     from jaxdeploy import _validate as V
-    from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
+    from jaxdeploy.rods.gridshell import compare_with_target, gridshell, solve_gridshell
     from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
@@ -36,10 +36,10 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
     net = chebyshev_net(s, a)
     shell = gridshell(net, s, DEFAULT_LAW, pressure=pressure, segments=segments, weight=weight)
     t0 = time.perf_counter()
-    eq = jax.block_until_ready(deploy(shell, stability=stability))
+    eq = jax.block_until_ready(solve_gridshell(shell, stability=stability))
     compile_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    eq = jax.block_until_ready(deploy(shell, stability=stability))
+    eq = jax.block_until_ready(solve_gridshell(shell, stability=stability))
     solve_s = time.perf_counter() - t0
     cmp = compare_with_target(shell, eq, net, s)
     summary = {

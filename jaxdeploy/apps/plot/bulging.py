@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.physics.bulging import SHELL_MODELS, bulge, contact_axial_stretch, maxwell
-from jaxdeploy.apps.plot._style import new_figure, save
+from jaxdeploy.apps.plot.style import new_figure, save
 from jaxdeploy.physics.tube import Tube, uniform_path
 
 

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["outline_figure", "loop_figure", "shell_figure", "sensitivity_figure", "plot_history"]
+__all__ = ["outline_figure", "loop_figure", "shell_figure", "sensitivity_figure", "plot_history", "pyplot"]
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -34,7 +35,7 @@ def plot_history(ax, history, keys=("loss",)):
 
 def outline_figure(target, start, result, history=None, *, title="wing outline", rms_over_span=None):
     """Target (black), start (grey dashed) and result (red) outlines; the loss history beside."""
-    plt = _plt()
+    plt = pyplot()
     ncols = 2 if history is not None else 1
     fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), squeeze=False)
     ax = axes[0, 0]
@@ -58,7 +59,7 @@ def outline_figure(target, start, result, history=None, *, title="wing outline",
 
 def loop_figure(nodes_start, nodes_result, nodes_reference=None, *, title="loop reconfiguration"):
     """Loop shapes: start (grey), result (red), reference state (blue dotted); nodes (E, N+1, 2)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.8, 4.2))
     for nodes, style, label in ((nodes_start, dict(color="0.6", ls="--"), "start"),
                                 (nodes_reference, dict(color="tab:blue", ls=":"), "reference state"),
@@ -79,7 +80,7 @@ def loop_figure(nodes_start, nodes_result, nodes_reference=None, *, title="loop 
 
 def shell_figure(ratios, required, fluctuation, margin, design_ratio, *, title="shell for synchronised deployment"):
     """``P_m/P_p - 1`` against ``R_s/R`` with the fluctuation level, the margin and the design."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 3.8))
     ax.plot(ratios, required, "k-", label=r"$P_m/P_p - 1$ (needed overshoot)")
     ax.axhline(fluctuation, color="tab:blue", ls="--", label=f"fluctuation F = {fluctuation:g}")
@@ -95,7 +96,7 @@ def shell_figure(ratios, required, fluctuation, margin, design_ratio, *, title="
 
 def sensitivity_figure(ranking, *, title="tip sensitivity", unit="m per 100 % change"):
     """Horizontal bars of ``|S|`` from :func:`jaxdeploy.design.sensitivity.rank`, largest on top."""
-    plt = _plt()
+    plt = pyplot()
     keys = [r[0] for r in ranking][::-1]
     mags = [r[1] for r in ranking][::-1]
     fig, ax = plt.subplots(figsize=(5.0, 0.35 * len(keys) + 1.2))

@@ -7,7 +7,7 @@ import numpy as np
 
 
 def _save(fig, path):
-    from jaxdeploy.apps.plot._style import save  # atomic, closes the figure
+    from jaxdeploy.apps.plot.style import save  # atomic, closes the figure
 
     return save(fig, path, bbox_inches="tight")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdeploy.apps.plot._style import plt
-from jaxdeploy.apps.plot._style import save as _save
+from jaxdeploy.apps.plot.style import plt
+from jaxdeploy.apps.plot.style import save as _save
 
 _SHELL_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown")
 

@@ -15,8 +15,8 @@ import shutil
 
 import numpy as np
 
-from jaxdeploy.apps.plot._style import plt
-from jaxdeploy.apps.plot._style import save as _save
+from jaxdeploy.apps.plot.style import plt
+from jaxdeploy.apps.plot.style import save as _save
 from jaxdeploy.jsonio import atomic_path
 
 __all__ = ["path_figure", "path_animation"]

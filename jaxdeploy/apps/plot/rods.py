@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdeploy.apps.plot._style import new_figure, save
+from jaxdeploy.apps.plot.style import new_figure, save
 
 __all__ = ["plot_three_point", "plot_loop", "plot_shapes"]
 

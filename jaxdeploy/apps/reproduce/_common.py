@@ -80,7 +80,7 @@ def save_figure(fig, ctx: Context, name: str, out: SectionOutput, caption: str) 
     """Save ``fig`` as ``name.png`` (150 dpi) and ``name.svg``, close it and record both files."""
     import matplotlib.pyplot as plt
 
-    from jaxdeploy.apps.plot._style import savefig_atomic
+    from jaxdeploy.apps.plot.style import savefig_atomic
 
     ctx.out.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -94,12 +94,12 @@ def save_figure(fig, ctx: Context, name: str, out: SectionOutput, caption: str) 
 @contextlib.contextmanager
 def _vector_twin():
     """While active, every figure the plotting layer saves as ``path.png`` (through
-    :func:`jaxdeploy.apps.plot._style.savefig_atomic`, atomically) also goes to ``path.svg``.
+    :func:`jaxdeploy.apps.plot.style.savefig_atomic`, atomically) also goes to ``path.svg``.
 
     Lets a library plotting function, which saves one file and closes its figure, be run once
     for both formats. Patches ``savefig_atomic`` in the plotting layer for the duration of the
     block only (the reproduction is single-threaded) and restores it on exit, error or not."""
-    from jaxdeploy.apps.plot import _style
+    from jaxdeploy.apps.plot import style as _style
 
     original = _style.savefig_atomic
 

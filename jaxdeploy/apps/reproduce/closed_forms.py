@@ -128,7 +128,7 @@ def greenhill(ctx: Context) -> SectionOutput:
     converges from above as ``a h + b h^2`` (the torque acts on the end edge)."""
     import matplotlib.pyplot as plt
 
-    from jaxdeploy.rods.spatial import solve3
+    from jaxdeploy.rods.spatial import solve
     from jaxdeploy.rods.spatial.greenhill import critical_torque, twisted_column
 
     out = SectionOutput()
@@ -138,7 +138,7 @@ def greenhill(ctx: Context) -> SectionOutput:
     verdicts = []
 
     def stable(M, n):
-        eq = solve3(twisted_column(M, T, n), linear_solver="sparse", stability=True)
+        eq = solve(twisted_column(M, T, n), linear_solver="sparse", stability=True)
         ok = bool(eq.converged)
         verdicts.append(ok)
         return ok and bool(eq.stable)

@@ -38,7 +38,8 @@ import numpy as np
 from jaxdeploy.rods.core.proximity import candidate_segment_pairs, point_segment_distance
 from jaxdeploy.rods.planar.scene import Scene
 
-__all__ = ["PairCandidate", "PlaneCandidate", "contact_candidates", "contact_radii", "excluded_pairs", "node_segment_candidates"]
+__all__ = ["PairCandidate", "PlaneCandidate", "contact_candidates", "contact_radii", "excluded_pairs", "node_segment_candidates",
+           "nearest_candidates"]
 
 
 class PairCandidate(NamedTuple):
@@ -115,7 +116,7 @@ def excluded_pairs(scene: Scene, n: int, c: int, seg_pairs) -> np.ndarray:
     return out
 
 
-def _nearest(cands, nodes, per_node):
+def nearest_candidates(cands, nodes, per_node):
     """Keep, per (element_a, node, element_b, contact), the ``per_node`` nearest segments."""
     if per_node is None or not cands:
         return set(cands)
@@ -173,5 +174,5 @@ def contact_candidates(scene: Scene, n: int, shapes, margin: float, per_node: in
             found = node_segment_candidates(seg, c)
             # a node of one element against a segment that ends at that node never separates
             found = {p for p in found if not (p.element_a == p.element_b and p.node in (p.segment, p.segment + 1))}
-            pairs |= _nearest(found, nodes, per_node)
+            pairs |= nearest_candidates(found, nodes, per_node)
     return tuple(sorted(pairs)), tuple(sorted(planes))

@@ -31,10 +31,12 @@ import optimistix as optx
 
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.gridshell.nets import ChebyshevNet
-from jaxdeploy.rods.gridshell.nets._surfaces import AbstractSurface, points, tangents
-from jaxdeploy.rods.spatial import Equilibrium3, Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve3
+from jaxdeploy.rods.gridshell.nets import AbstractSurface, points, tangents
+from jaxdeploy._deprecate import alias
+from jaxdeploy.rods.spatial import Equilibrium, Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve
 
-__all__ = ["Gridshell", "gridshell", "with_lengths", "deploy", "compare_with_target", "distance_to_surface"]
+__all__ = ["Gridshell", "gridshell", "with_lengths", "solve_gridshell", "compare_with_target", "distance_to_surface",
+           "check_shell", "check_net_on", "deploy"]
 
 
 class Gridshell(eqx.Module):
@@ -52,13 +54,14 @@ class Gridshell(eqx.Module):
     attach_point: np.ndarray
 
 
-def _check_shell(shell) -> None:
+def check_shell(shell) -> None:
+    """``shell`` must be a :class:`Gridshell` (``ValueError`` naming its type otherwise)."""
     if not isinstance(shell, Gridshell):
         raise ValueError(f"shell must be a Gridshell (see jaxdeploy.rods.gridshell.gridshell), got "
                          f"{type(shell).__name__}")
 
 
-def _check_net_on(net, surface) -> None:
+def check_net_on(net, surface) -> None:
     """``net`` must be a :class:`ChebyshevNet` built on ``surface``: its joints at the surface's
     points of their parameters (to 1e-9 of the net's extent), else the normals and the target
     would belong to another surface."""
@@ -97,7 +100,7 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
     """
     from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw
 
-    _check_net_on(net, surface)
+    check_net_on(net, surface)
     V.one_of("ends", ends, ("pinned", "clamped"))
     V.finite("pressure", pressure)
     _scalar("pressure", pressure)
@@ -138,7 +141,7 @@ def gridshell(net: ChebyshevNet, surface: AbstractSurface, stiffness, *, pressur
         if len(mem) != 2:
             raise ValueError(f"net joint {j} lies on {len(mem)} grid lines, expected 2")
         joints.append(Joint3("scissor", tuple(mem)))
-    model = assemble(rods, supports, joints, segments=segments)
+    model = assemble(rods, supports, joints, n_segments=segments)
     n = int(segments)
     element_edges = tuple(tuple(range(k * n, (k + 1) * n)) for k in range(len(lengths)))
     # model node ids: rod r's node k (layout) is rod_node0 + k n
@@ -156,7 +159,7 @@ def with_lengths(shell: Gridshell, lengths):
     """The gridshell with new element lengths (m, one per element, in ``element_edges`` order):
     only leaves change, so a jitted solve does not recompile. Traceable (for design); concrete
     lengths are checked (one per element, finite, > 0)."""
-    _check_shell(shell)
+    check_shell(shell)
     if V.is_concrete(lengths):
         V.positive("lengths", lengths)
         want = (len(shell.element_lengths),)
@@ -175,10 +178,18 @@ def with_lengths(shell: Gridshell, lengths):
     return eqx.tree_at(lambda s: s.model, shell, m)
 
 
-def deploy(shell: Gridshell, *, stability=True, **kw):
-    """Deployed equilibrium of the gridshell (:func:`jaxdeploy.rods.spatial.solve3`) from the net."""
-    _check_shell(shell)
-    return solve3(shell.model, stability=stability, **kw)
+def solve_gridshell(shell: Gridshell, *, stability=True, throw: bool = False, **kw) -> Equilibrium:
+    """Deployed equilibrium of the gridshell from the net: :func:`jaxdeploy.rods.spatial.solve` of
+    its model (``kw``: that function's options), with the stability verdict by default; also
+    reached as :func:`jaxdeploy.rods.solve` of the :class:`Gridshell`. ``throw`` as in every
+    solver (:mod:`jaxdeploy.results`). Named apart from the inflation sequence's
+    :func:`jaxdeploy.physics.inflation.deploy`; ``deploy`` here is its deprecated alias."""
+    check_shell(shell)
+    return solve(shell.model, stability=stability, throw=throw, **kw)
+
+
+#: Deprecated alias of :func:`solve_gridshell` (warns once).
+deploy = alias(solve_gridshell, "jaxdeploy.rods.gridshell.deploy", "jaxdeploy.rods.gridshell.solve_gridshell")
 
 
 def _offset(uv, args):
@@ -219,10 +230,10 @@ def compare_with_target(shell: Gridshell, eq, net: ChebyshevNet, surface: Abstra
     ``max_distance`` over every rod node, ``apex_height`` (z of net joint (0, 0)),
     ``max_crossing_angle_error`` (rad, deployed crossing angles at the joints against the
     net's), ``max_attachment_error`` (m), ``converged``, ``stable``, ``max_axial_strain``."""
-    _check_shell(shell)
-    if not isinstance(eq, Equilibrium3):
-        raise ValueError(f"eq must be the Equilibrium3 of deploy(shell), got {type(eq).__name__}")
-    _check_net_on(net, surface)
+    check_shell(shell)
+    if not isinstance(eq, Equilibrium):
+        raise ValueError(f"eq must be the Equilibrium of solve_gridshell(shell), got {type(eq).__name__}")
+    check_net_on(net, surface)
     if np.shape(eq.nodes) != (shell.model.n_nodes, 3):
         raise ValueError(f"eq must be an equilibrium of this shell ({shell.model.n_nodes} nodes), got nodes of shape "
                          f"{np.shape(eq.nodes)}")

@@ -47,12 +47,13 @@ import numpy as np
 
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.core.contact_candidates import contact_candidates
+from jaxdeploy._deprecate import warn_once
 from jaxdeploy.rods.core.proximity import point_segment_distance
 from jaxdeploy.rods.planar.scene import Scene
 
 __all__ = ["Model", "assemble", "with_arrays", "energy", "constraints", "tie_gaps", "contact_gaps", "node_positions",
            "point_positions", "initial_guess", "split_state", "state_from_shape", "lagrangian", "scales",
-           "with_contact_candidates"]
+           "with_contact_candidates", "scene_arrays"]
 
 _END_TOL = 1e-12
 
@@ -362,7 +363,7 @@ def _stiffnesses(sc, supply_index, dtype, xp=jnp):
     return B[inv] if len(groups) > 1 else B
 
 
-def _scene_arrays(model: Model, xp=jnp) -> dict:
+def scene_arrays(model: Model, xp=jnp) -> dict:
     """The scene's parameters as stacked arrays (SI units), only those of declared effects:
     ``L``, ``B`` (E,); ``kappa``, ``weight`` (E,); ``offsets`` (joint angle offsets,
     concatenated); ``support_angle`` (S,), ``support_position`` (S, 2); ``force`` (loads, 2);
@@ -417,7 +418,7 @@ def with_arrays(model: Model) -> Model:
     """``model`` with :attr:`Model.arrays` set (stack once per trace; see there)."""
     if model.arrays is not None:
         return model
-    return eqx.tree_at(lambda m: m.arrays, model, _scene_arrays(model), is_leaf=lambda x: x is None)
+    return eqx.tree_at(lambda m: m.arrays, model, scene_arrays(model), is_leaf=lambda x: x is None)
 
 
 class _Ctx:
@@ -426,7 +427,7 @@ class _Ctx:
     def __init__(self, model: Model, q):
         E, n = model.n_elements, model.n
         self.model = model
-        self.a = a = model.arrays if model.arrays is not None else _scene_arrays(model)
+        self.a = a = model.arrays if model.arrays is not None else scene_arrays(model)
         L, B = a["L"], a["B"]
         self.L_ref = jnp.mean(L)
         self.B_ref = jnp.mean(B)
@@ -650,8 +651,14 @@ def contact_gaps(model: Model, q):
     return _contact_gaps(_Ctx(model, q))
 
 
-def lagrangian(q, lam, mu, model: Model):
-    """``E(q) + lam . c(q) + mu . g(q)`` (dimensionless; ``g``: tie gaps, then contact gaps)."""
+def lagrangian(model: Model, q, lam, mu):
+    """``E(q) + lam . c(q) + mu . g(q)`` (dimensionless; ``g``: tie gaps, then contact gaps).
+    The model comes first, as in :func:`energy` and :func:`constraints`; the former order
+    ``lagrangian(q, lam, mu, model)`` still works (deprecated, warns once)."""
+    if not isinstance(model, Model) and isinstance(mu, Model):
+        warn_once("jaxdeploy.rods.planar.discrete.lagrangian(q, lam, mu, model)",
+                  "lagrangian(model, q, lam, mu)")
+        model, q, lam, mu = mu, model, q, lam
     c = _Ctx(model, q)
     out = _energy(c)
     if model.n_eq:
@@ -692,7 +699,7 @@ def _layout_state(model: Model, xp):
     """:func:`initial_guess` with the array module ``xp`` (``numpy`` for a concrete model)."""
     sc = model.scene
     n = model.n
-    a = model.arrays if model.arrays is not None else _scene_arrays(model, xp)
+    a = model.arrays if model.arrays is not None else scene_arrays(model, xp)
     L = a["L"]
     dtype = L.dtype
     L_ref = xp.mean(L)

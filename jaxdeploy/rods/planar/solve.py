@@ -56,7 +56,6 @@ warm-started from the previous converged state.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
 
 import equinox as eqx
 import jax
@@ -66,150 +65,35 @@ import numpy as np
 import optimistix as optx
 
 from jaxdeploy import _validate as V
-from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
+from jaxdeploy._deprecate import warn_once
+from jaxdeploy.results import RESULTS, from_optimistix, is_successful, raise_if_failed, where
 from jaxdeploy.rods.planar import discrete as R
 from jaxdeploy.rods.planar import stability as _stab
+from jaxdeploy.rods.core.equilibrium import Equilibrium as BaseEquilibrium
 from jaxdeploy.rods.core.kkt_pattern import kkt_pattern
+from jaxdeploy.rods.core.newton import CONTACT_COMPLIANCE, DampedNewton  # noqa: F401  (re-exported)
 from jaxdeploy.rods.core.sparse import SparseKLU
+from jaxdeploy.rods.planar.kkt import kkt_residual
 # re-exported: the stability verdict lives in jaxdeploy.rods.planar.stability
 from jaxdeploy.rods.planar.stability import DENSE_STABILITY_MAX, sparse_min_eig, sparse_stability, stability  # noqa: F401
 
 __all__ = ["CONTACT_COMPLIANCE", "Equilibrium", "DampedNewton", "scale_loads", "solve", "continuation", "stack_models",
-           "perturb", "kkt_residual", "stability", "sparse_stability", "sparse_min_eig"]
-
-_FB_EPS = 1e-7
-
-#: Contact compliance (dimensionless, ``L_ref`` per ``B_ref / L_ref^2``): an active contact
-#: candidate penetrates by this times its multiplier. Why nonzero: node-segment gaps are
-#: redundant at a shared closest point and along a line contact, which makes the pure
-#: complementarity's Newton matrix singular; 1e-11 keeps penetrations below ~1e-9 ``L_ref``
-#: for forces up to ~100 ``B_ref / L_ref^2`` at a condition number ~1e11 (float64).
-CONTACT_COMPLIANCE = 1e-11
+           "perturb", "kkt_residual", "stability", "sparse_stability", "sparse_min_eig", "check_options",
+           "DENSE_STABILITY_MAX", "KLU_MAX_UNKNOWNS", "AUTO_SPARSE_MIN_UNKNOWNS", "PACK_MIN_LEAVES", "ADJOINTS"]
 
 
-class _DampedNewtonState(eqx.Module):
-    f: jnp.ndarray  # residual at the current iterate
-    diffsize: jnp.ndarray  # scaled size of the last step
-    result: optx.RESULTS
-    k: jnp.ndarray  # steps taken in the current mode
-    damped: jnp.ndarray  # False: plain Newton phase; True: line-searched phase
-    y0: jnp.ndarray  # the guess (restart point of the damped phase)
-    f0: jnp.ndarray
 
+class Equilibrium(BaseEquilibrium):
+    """A planar equilibrium (or the last iterate of a failed solve: check ``converged``); the
+    fields of :class:`jaxdeploy.rods.core.equilibrium.Equilibrium`.
 
-class DampedNewton(optx.AbstractRootFinder):
-    """Newton's method globalised by a restart with a backtracking Armijo line search.
-
-    Phase 1: plain (full-step) Newton from the guess for at most ``newton_steps`` steps; fast
-    and, from a good guess, the most robust. If it has not converged by then, or meets a
-    non-finite residual, phase 2 restarts from the guess with a backtracking Armijo line
-    search on ``||r||^2 / 2``: the full step is tried first, then halved up to
-    ``max_halvings`` times until ``||r(y + t p)||^2 <= (1 - 2e-4 t) ||r(y)||^2`` (finite).
-
-    Why our own: ``optimistix.Newton`` has no globalisation, and running a line-searched
-    Gauss-Newton through ``optimistix.root_find`` makes its implicit adjoint differentiate the
-    normal equations (third derivatives of the energy). As an ``AbstractRootFinder`` this
-    keeps optimistix's loop, ``max_steps``, result codes and ``ImplicitAdjoint`` on the KKT
-    residual itself. One Jacobian and one factorisation per step: dense (``jacfwd`` and a
-    lineax LU) by default, or sparse through ``linear_solver`` (colouring and KLU).
-    Terminates when ``max|r| <= atol`` and the last step is below ``atol + rtol |y|``.
-    """
-
-    rtol: float
-    atol: float
-    norm: Callable = eqx.field(static=True, default=optx.max_norm)
-    newton_steps: int = eqx.field(static=True, default=15)
-    max_halvings: int = eqx.field(static=True, default=20)
-    #: ``None``: dense Jacobian (``jacfwd``) and dense LU; else a lineax solver applied to the
-    #: residual's ``JacobianLinearOperator`` (e.g. :class:`jaxdeploy.rods.core.sparse.SparseKLU`).
-    linear_solver: lx.AbstractLinearSolver | None = None
-
-    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
-        f, _ = fn(y, args)
-        return _DampedNewtonState(f=f, diffsize=jnp.asarray(jnp.inf, f.dtype), result=optx.RESULTS.successful,
-                                  k=jnp.zeros((), jnp.int32), damped=jnp.asarray(False), y0=y, f0=f)
-
-    def step(self, fn, y, args, options, state, tags):
-        res = lambda z: fn(z, args)[0]  # noqa: E731
-        if self.linear_solver is None:
-            J = jax.jacfwd(res)(y)
-            sol = lx.linear_solve(lx.MatrixLinearOperator(J), -state.f, lx.LU(), throw=False)
-        else:
-            op = lx.JacobianLinearOperator(lambda z, a: fn(z, a)[0], y, args)
-            sol = lx.linear_solve(op, -state.f, self.linear_solver, throw=False)
-        p = jnp.where(jnp.isfinite(sol.value), sol.value, 0.0)
-        phi0 = jnp.sum(state.f**2)
-
-        def bad(t, f_new):
-            phi = jnp.sum(f_new**2)
-            return ~jnp.isfinite(phi) | (state.damped & (phi > (1 - 2e-4 * t) * phi0))
-
-        def cond(c):
-            t, k, f_new = c
-            return bad(t, f_new) & (k < self.max_halvings) & state.damped
-
-        def body(c):
-            t, k, _ = c
-            t = t / 2
-            return t, k + 1, res(y + t * p)
-
-        t0 = jnp.ones((), y.dtype)
-        t, _, f_new = jax.lax.while_loop(cond, body, (t0, jnp.zeros((), jnp.int32), res(y + p)))
-        new_y = y + t * p
-        finite = jnp.all(jnp.isfinite(f_new)) & jnp.all(jnp.isfinite(new_y))
-        diffsize = self.norm(t * p / (self.atol + self.rtol * jnp.abs(new_y)))
-        converged = (self.norm(f_new) <= self.atol) & (diffsize <= 1)
-        restart = ~state.damped & ~converged & (~finite | (state.k + 1 >= self.newton_steps))
-        new_y = jnp.where(restart, state.y0, jnp.where(finite, new_y, y))
-        f_new = jnp.where(restart, state.f0, jnp.where(finite, f_new, state.f))
-        diffsize = jnp.where(restart, jnp.inf, diffsize)
-        _, aux = fn(new_y, args)
-        result = optx.RESULTS.where(sol.result == lx.RESULTS.successful, optx.RESULTS.successful,
-                                    optx.RESULTS.singular)
-        result = optx.RESULTS.where(state.damped | restart, result, optx.RESULTS.successful)
-        new_state = _DampedNewtonState(f=f_new, diffsize=diffsize, result=result,
-                                       k=jnp.where(restart, 0, state.k + 1), damped=state.damped | restart,
-                                       y0=state.y0, f0=state.f0)
-        return new_y, new_state, aux
-
-    def terminate(self, fn, y, args, options, state, tags):
-        small = (self.norm(state.f) <= self.atol) & (state.diffsize <= 1)
-        exact = self.norm(state.f) <= self.atol * 1e-3
-        return small | exact, optx.RESULTS.successful
-
-    def postprocess(self, fn, y, aux, args, options, state, tags, result):
-        return y, aux, {}
-
-
-def kkt_residual(y, model: R.Model):
-    """KKT residual (dimensionless) of the flat solver vector ``y``; a module-level function
-    so that optimistix and jit see the same object on every call."""
-    q, lam, mu = R.split_state(model, y)
-    gq = jax.grad(R.lagrangian)(q, lam, mu, model)
-    parts = [gq]
-    if model.n_eq:
-        parts.append(R.constraints(model, q))
-    nt = len(model.ties)
-    if nt:
-        g = R.tie_gaps(model, q)
-        parts.append(mu[:nt] - g - jnp.sqrt(mu[:nt] ** 2 + g**2 + _FB_EPS**2))
-    if model.n_contacts:
-        m = mu[nt:]
-        b = CONTACT_COMPLIANCE * m - R.contact_gaps(model, q)
-        parts.append(m + b - jnp.sqrt(m**2 + b**2 + _FB_EPS**2))
-    return jnp.concatenate(parts)
-
-
-class Equilibrium(eqx.Module):
-    """An equilibrium (or the last iterate of a failed solve: check ``converged``).
-
-    ``y``: flat dimensionless solver vector (warm start for the next solve); ``nodes``: node
-    positions (m), shape (n_elements, n_segments + 1, 2); ``result``: a
+    ``y``: flat dimensionless solver vector ``(q, lam, mu)`` (warm start for the next solve);
+    ``nodes``: node positions (m), shape (n_elements, n_segments + 1, 2); ``result``: a
     :class:`jaxdeploy.results.RESULTS` member (``successful``; or ``nonfinite``,
     ``nonpositive_stiffness``, the Newton phase's own failure such as ``max_steps_reached`` or
     ``singular``, or ``residual_too_large`` when it stopped above the convergence tolerance);
     ``converged`` is derived from it; ``iterations``: Newton steps of both
-    phases; ``residual_norm``: max-norm of the dimensionless KKT residual; ``stable``;
+    phases; ``residual``: max-norm of the dimensionless KKT residual; ``stable``;
     ``min_eigenvalue`` (dimensionless, see module doc); ``mode``: its eigenvector in primal
     coordinates. With ``solve(..., stability=False)`` nothing was computed: ``min_eigenvalue``
     and ``mode`` are ``None`` (empty PyTree nodes, so the result still jits, vmaps and scans)
@@ -218,24 +102,11 @@ class Equilibrium(eqx.Module):
     and ``min_eigenvalue``, ``mode`` from shift-invert Lanczos (:func:`sparse_min_eig`).
     """
 
-    y: jnp.ndarray
-    nodes: jnp.ndarray
-    result: RESULTS
-    iterations: jnp.ndarray
-    residual_norm: jnp.ndarray
-    stable: jnp.ndarray
-    min_eigenvalue: jnp.ndarray | None
-    mode: jnp.ndarray | None
-
     @property
-    def stability_computed(self) -> bool:
-        """Whether the stability verdict was computed (``solve(..., stability=True)``)."""
-        return self.min_eigenvalue is not None
-
-    @property
-    def converged(self) -> jnp.ndarray:
-        """The solve succeeded (derived from ``result``; batched under :func:`continuation`)."""
-        return is_successful(self.result)
+    def residual_norm(self) -> jnp.ndarray:
+        """Deprecated name of :attr:`residual` (warns once)."""
+        warn_once("Equilibrium.residual_norm", "Equilibrium.residual")
+        return self.residual
 
 
 def _tolerances(dtype, rtol, atol):
@@ -327,7 +198,8 @@ def _solve_impl(model, y0, rtol, atol, max_steps, with_stability, stability_tol,
         lmin, mode = None, None
         stable = jnp.asarray(False)
     iters = sol.stats["num_steps"]
-    return Equilibrium(y, nodes, result, iters, rnorm, stable, lmin, mode)
+    return Equilibrium(y=y, nodes=nodes, result=result, iterations=iters, residual=rnorm, stable=stable,
+                       min_eigenvalue=lmin, mode=mode)
 
 
 _DISPATCH: dict = {}
@@ -346,7 +218,7 @@ def _host_arrays(treedef, leaves):
     flattened ``leaves``, stacked by NumPy on the host (a concrete model only: nothing to
     differentiate). One unflatten: equinox tree maps cost ~20 us per element each."""
     host = jax.tree_util.tree_unflatten(treedef, [np.asarray(x) if isinstance(x, jax.Array) else x for x in leaves])
-    return {k: jnp.asarray(v) for k, v in R._scene_arrays(host, np).items()}
+    return {k: jnp.asarray(v) for k, v in R.scene_arrays(host, np).items()}
 
 
 class _Compiled:
@@ -481,7 +353,7 @@ def _prepare_guess(model, guess):
     return _check_guess(_guess_array(model, guess), model.n_y)
 
 
-def _check_options(max_steps, rtol, atol, stability_tol, linear_solver=None):
+def check_options(max_steps, rtol, atol, stability_tol, linear_solver=None):
     """The options shared by :func:`solve` and :func:`continuation`, refused before tracing
     (a valid combination of hashable options is remembered: a warm call skips the checks)."""
     key = (type(max_steps), max_steps, type(rtol), rtol, type(atol), atol, type(stability_tol), stability_tol,
@@ -593,7 +465,7 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
     """
     if not isinstance(model, R.Model):
         raise ValueError(f"model must be a Model (see jaxdeploy.rods.assemble), got {type(model).__name__}")
-    _check_options(max_steps, rtol, atol, stability_tol)
+    check_options(max_steps, rtol, atol, stability_tol)
     if not isinstance(load_steps, int) or isinstance(load_steps, bool) or load_steps < 1:
         raise ValueError(f"load_steps must be an integer >= 1, got {load_steps!r}")
     if adjoint not in ADJOINTS:
@@ -612,9 +484,7 @@ def solve(model: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 
         leaves, treedef = jax.tree_util.tree_flatten(model)
         ent = _entry(model, leaves, treedef, opts, g.dtype)
         eq = _dispatch(model, _check_guess(g, ent.n_y), opts, leaves, treedef, ent)
-    if throw:
-        eq = eqx.error_if(eq, ~eq.converged, "jaxdeploy.solve: Newton did not converge")
-    return eq
+    return raise_if_failed(eq, eq.result, throw, "jaxdeploy.rods.solve (planar: Newton did not converge)")
 
 
 def stack_models(models) -> R.Model:
@@ -651,18 +521,20 @@ _continuation_jit = eqx.filter_jit(_continuation_impl)
 
 
 def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps: int = 100,
-                 stability: bool = True, stability_tol: float = 1e-9, linear_solver: str = "auto") -> Equilibrium:
+                 stability: bool = True, stability_tol: float = 1e-9, linear_solver: str = "auto",
+                 throw: bool = False) -> Equilibrium:
     """Follow a branch through stacked models (leading axis = steps), as one ``lax.scan``.
 
     Each step is warm-started from the previous converged state (a failed step keeps the
     last good one as the next guess). ``guess`` seeds the first step (default: the layout of
     the first model). Returns an :class:`Equilibrium` whose leaves have the leading axis.
     Build ``models`` with :func:`stack_models` (e.g. scenes at increasing load or pressure).
-    ``linear_solver`` as in :func:`solve`.
+    ``linear_solver`` as in :func:`solve`. ``throw``: raise (``eqx.error_if``, also under
+    ``jit``) when any step failed, instead of returning its ``result``.
     """
     if not isinstance(models, R.Model):
         raise ValueError(f"models must be Models stacked by stack_models, got {type(models).__name__}")
-    _check_options(max_steps, rtol, atol, stability_tol, linear_solver)
+    check_options(max_steps, rtol, atol, stability_tol, linear_solver)
     if jnp.ndim(models.scene.elements[0].length) != 1:
         raise ValueError("models must be Models stacked by stack_models (a leading step axis), got an "
                          "unstacked Model; use solve for one model")
@@ -670,8 +542,9 @@ def continuation(models: R.Model, guess=None, *, rtol=None, atol=None, max_steps
     first = eqx.combine(jax.tree_util.tree_map(lambda x: x[0], dyn), static)
     y0 = _strong(_prepare_guess(first, guess))
     kind = _pick_linear_solver(first, y0, linear_solver)
-    return _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol),
-                             kind)
+    eqs = _continuation_jit(_strong(models), y0, rtol, atol, max_steps, bool(stability), float(stability_tol),
+                            kind)
+    return raise_if_failed(eqs, eqs.result, throw, "jaxdeploy.rods.planar.solve.continuation (a step did not converge)")
 
 
 def perturb(model: R.Model, eq: Equilibrium, amplitude: float):

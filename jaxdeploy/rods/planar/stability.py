@@ -5,7 +5,8 @@ on the null space ``Z`` of the active constraint Jacobian (equalities, taut ties
 contacts), ``Z^T H Z``, in units of ``B_ref / L_ref`` per (dimensionless coordinate)^2;
 ``stable`` is ``mu_min > -stability_tol`` (``docs/theory/rods.md#stability``).
 
-Two paths, picked by size on the sparse solver path (``DENSE_STABILITY_MAX``):
+Two paths, picked by size on the sparse solver path (``DENSE_STABILITY_MAX``, the rods layer's
+one policy: :data:`jaxdeploy.rods.core.equilibrium.DENSE_STABILITY_MAX`):
 
 - dense (:func:`stability`): the Hessian and the constraint Jacobian in JAX, the null space
   by SVD and the eigenpair by ``eigh`` in LAPACK (``pure_callback``), ``O(n^3)``;
@@ -25,6 +26,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.rods.planar import discrete as R
+from jaxdeploy.rods.planar.kkt import kkt_residual
+from jaxdeploy.rods.core.equilibrium import DENSE_STABILITY_MAX
 from jaxdeploy.rods.core.kkt_pattern import kkt_pattern
 from jaxdeploy.rods.core.sparse import inertia_min_eig, inertia_verdict, sparse_jacobian_values
 
@@ -84,7 +87,7 @@ def stability(model: R.Model, y):
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
     q, lam, mu = R.split_state(model, y)
-    H = jax.hessian(R.lagrangian)(q, lam, mu, model)
+    H = jax.hessian(R.lagrangian, argnums=1)(model, q, lam, mu)
     n = H.shape[0]
     rows = [jnp.zeros((0, n), H.dtype)]
     if model.n_eq:
@@ -96,13 +99,6 @@ def stability(model: R.Model, y):
     return jax.pure_callback(_host_reduced_min_eig, out, H, A, vmap_method="sequential")
 
 
-#: On the sparse path, models with more primal unknowns than this get the stability verdict
-#: from the inertia of the KKT factorisation and the eigenpair from shift-invert Lanczos
-#: (:func:`sparse_min_eig`); smaller ones keep the dense eigenpair. Measured (jitted verdict
-#: alone, shared 2-core machine; benchmarks/PROFILE_rods.md): dense 0.35 ms vs sparse 1.3 ms
-#: at 27 primal unknowns, 1.4 vs 1.7 ms at 51 (wing), 6.5 vs 2.5 ms at 147 (wing), 16 vs
-#: 1.7 ms at 400; the sparse floor is SciPy's Python overhead (two factorisations, Lanczos).
-DENSE_STABILITY_MAX = 64
 
 
 def _sparse_stability_inputs(model: R.Model, y):
@@ -110,8 +106,6 @@ def _sparse_stability_inputs(model: R.Model, y):
     ``active`` marks the multiplier columns that count (equalities and taut ties)."""
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
-    from jaxdeploy.rods.planar.solve import kkt_residual  # same layer; solve imports this module
-
     pattern = kkt_pattern(model)
     _, mv = jax.linearize(lambda z: kkt_residual(z, model), y)
     tr = jax.linear_transpose(mv, y)

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.continuum._closed_form import elastica_closed_form
+from jaxdeploy.rods.continuum import elastica_closed_form
 from jaxdeploy.rods.planar.discrete import Model, assemble
 from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
 from jaxdeploy.rods.planar.solve import solve

@@ -4,7 +4,7 @@
 A rod is a chain of elements between consecutive layout points; element ``e`` has the
 deployed length ``lengths[e]`` (m), bending stiffness ``B[e]`` (N m^2) and twist stiffness
 ``C[e]`` (default ``(2/3) B``: ``C/B = GJ/EI = 1/(1 + nu)`` for a thin tube, ``nu = 1/2`` for an
-incompressible wall; ``docs/theory/gridshells.md#spatial-rods``) and is cut into ``segments`` straight edges.
+incompressible wall; ``docs/theory/gridshells.md#spatial-rods``) and is cut into ``n_segments`` straight edges.
 Points of a rod are named by their layout index ``node`` (element ends, 0 .. n_elements).
 """
 
@@ -14,6 +14,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdeploy._deprecate import keyword
 from jaxdeploy import _validate as V
 from jaxdeploy.rods.spatial._frames import darboux, frame_from_tangent
 from jaxdeploy.rods.spatial._model import SpatialModel
@@ -125,15 +126,21 @@ def _basis_normal_to(axis):
     return np.stack([n1, np.cross(a, n1)])
 
 
-def assemble(rods, supports=(), joints=(), loads=(), *, torques=(), segments: int = 4) -> SpatialModel:
-    """Assemble the network (module docstring); ``segments`` edges per element (>= 1);
-    ``torques``: :class:`Torque3` end torques (None of them: the term is not compiled)."""
-    if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
-        raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
+def assemble(rods, supports=(), joints=(), loads=(), *, torques=(), n_segments: int = 4,
+             **deprecated) -> SpatialModel:
+    """Assemble the network (module docstring); ``n_segments`` edges per element (>= 1; the former
+    keyword ``segments=`` still works, deprecated); ``torques``: :class:`Torque3` end torques (None
+    of them: the term is not compiled). The index-level builder: a JSON scene
+    (:class:`jaxdeploy.rods.spatial.scene.Scene3D`) goes through :func:`jaxdeploy.rods.assemble`."""
+    n_segments = keyword(deprecated, "segments", "n_segments", n_segments, 4, "jaxdeploy.rods.spatial.assemble")
+    if deprecated:
+        raise TypeError(f"assemble() got unexpected keyword arguments {sorted(deprecated)}")
+    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or n_segments < 1:
+        raise ValueError(f"n_segments must be an integer >= 1, got {n_segments!r}")
     rods = list(rods)
     if not rods:
         raise ValueError("rods must contain at least one Rod3")
-    n = int(segments)
+    n = int(n_segments)
     h, qref, x0, B, C, k0, w = [], [], [], [], [], [], []
     node_rod, node_lo, node_hi, edge_lo, edge_hi = [], [], [], [], []
     pa, pb, plen, pB, pC, pk = [], [], [], [], [], []

@@ -45,10 +45,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.rods.core.contact_candidates import PairCandidate, PlaneCandidate, _nearest, node_segment_candidates
+from jaxdeploy.rods.core.contact_candidates import PairCandidate, PlaneCandidate, nearest_candidates, node_segment_candidates
 from jaxdeploy.rods.core.proximity import (candidate_segment_pairs, point_segment_distance, segment_closest_parameters,
                                       segment_distance)
-from jaxdeploy.rods.planar.solve import _FB_EPS, CONTACT_COMPLIANCE
+from jaxdeploy.rods.core.newton import CONTACT_COMPLIANCE, fischer_burmeister
 
 __all__ = ["SKEW_MIN_SIN", "INTERIOR", "SegmentCandidate", "ContactItem3", "ContactSet3", "with_contact",
            "contact_candidates3", "contact_gaps3", "contact_scales", "contact_lagrangian", "contact_fb_rows",
@@ -202,7 +202,7 @@ def contact_candidates3(model, items, shapes, margin: float, per_node: int | Non
             found = {p for p in found if not (p.element_a == p.element_b and p.node in (p.segment, p.segment + 1))}
             width = max(len(p) for p in polys)
             padded = np.stack([np.concatenate([p, np.repeat(p[-1:], width - len(p), 0)]) for p in polys])
-            pairs |= _nearest(found, padded, per_node)
+            pairs |= nearest_candidates(found, padded, per_node)
     return tuple(sorted(pairs)), tuple(sorted(segs)), tuple(sorted(planes))
 
 
@@ -290,8 +290,7 @@ def contact_fb_rows(model, X, mu):
     """Smoothed Fischer-Burmeister rows ``FB(mu, c mu - g / L_ref)`` (dimensionless), with the
     planar solver's compliance ``c`` and ``eps``."""
     L, _ = contact_scales(model)
-    b = CONTACT_COMPLIANCE * mu - contact_gaps3(model, X) / L
-    return mu + b - jnp.sqrt(mu**2 + b**2 + _FB_EPS**2)
+    return fischer_burmeister(mu, CONTACT_COMPLIANCE * mu - contact_gaps3(model, X) / L)
 
 
 def _check(model):
@@ -304,10 +303,10 @@ def _check(model):
 
 
 def _check_eq(model, eq):
-    """The node positions (m) of ``eq``, an :class:`~jaxdeploy.rods.spatial.Equilibrium3` of ``model``."""
+    """The node positions (m) of ``eq``, an :class:`~jaxdeploy.rods.spatial.Equilibrium` of ``model``."""
     nodes = getattr(eq, "nodes", None)
     if nodes is None or getattr(eq, "contact_forces", None) is None:
-        raise ValueError(f"eq must be an Equilibrium3 of a model with contact (from solve3), got {type(eq).__name__}")
+        raise ValueError(f"eq must be an Equilibrium of a model with contact (from solve), got {type(eq).__name__}")
     X = np.asarray(nodes, float)
     if X.shape != (model.n_nodes, 3) or np.shape(eq.contact_forces) != (model.n_contacts,):
         raise ValueError(f"eq must be an equilibrium of this model: nodes ({model.n_nodes}, 3) and "
@@ -345,7 +344,7 @@ def _stale(model, X, tol):
 
 
 def contact_report3(model, eq) -> dict:
-    """Gaps (m) and forces (N) of every candidate at an :class:`~jaxdeploy.rods.spatial.Equilibrium3`.
+    """Gaps (m) and forces (N) of every candidate at an :class:`~jaxdeploy.rods.spatial.Equilibrium`.
 
     The planar report's fields (:func:`jaxdeploy.rods.planar.contact.contact_report`): ``pairs``
     (node-segment: ``contact``, ``element_a``, ``node``, ``element_b``, ``segment``, ``gap_m``,
@@ -382,7 +381,7 @@ def contact_report3(model, eq) -> dict:
 
 def refresh_contact3(model, eq, margin=None):
     """``(model, guess)``: candidates rebuilt from the shape of ``eq`` (an
-    :class:`~jaxdeploy.rods.spatial.Equilibrium3`) within ``margin`` (m, default as
+    :class:`~jaxdeploy.rods.spatial.Equilibrium`) within ``margin`` (m, default as
     :func:`with_contact`), and the guess ``(x, multipliers, contact multipliers)`` with the
     multipliers of candidates present in both lists carried over."""
     _check(model)

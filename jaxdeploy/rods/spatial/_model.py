@@ -32,6 +32,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from jaxdeploy._deprecate import model_first
 from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, qmul
 
 def ix(t):
@@ -196,8 +197,10 @@ def energy_of(model: SpatialModel, X, phi, q):
     return U
 
 
-def energy(x, model: SpatialModel):
-    """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced."""
+def energy(model: SpatialModel, x):
+    """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced.
+    Model first (the planar order); ``energy(x, model)`` still works (deprecated, warns once)."""
+    model, x = model_first(model, x, SpatialModel, "jaxdeploy.rods.spatial.energy")
     q = frames(model, x)
     X = nodes(model, x, q) if model.needs_nodes else None
     return energy_of(model, X, unpack(model, x)[1], q)
@@ -212,8 +215,10 @@ def _node_frame(d1, d3, before, after):
     return pick(d1, b) + pick(d1, a), pick(d3, b) + pick(d3, a)
 
 
-def constraints(x, model: SpatialModel):
-    """Constraint residuals ``c(x)`` (m for positions, dimensionless for frames)."""
+def constraints(model: SpatialModel, x):
+    """Constraint residuals ``c(x)`` (m for positions, dimensionless for frames). Model first
+    (the planar order); ``constraints(x, model)`` still works (deprecated, warns once)."""
+    model, x = model_first(model, x, SpatialModel, "jaxdeploy.rods.spatial.constraints")
     q = frames(model, x)
     return constraints_of(model, nodes(model, x, q), q)
 

@@ -12,7 +12,8 @@
   (:mod:`jaxdeploy.rods.spatial._sparse`: every row local), the Jacobian from its stencil by
   coloured products, KLU / SuperLU factorisation (:class:`jaxdeploy.rods.core.sparse.SparseKLU`),
   the planar solver's :class:`~jaxdeploy.rods.planar.solve.DampedNewton`; ``O(n)`` per step.
-  Float64 only. Above ``DENSE_STABILITY_MAX`` reduced unknowns the stability verdict comes from the
+  Float64 only. Above ``DENSE_STABILITY_MAX`` reduced unknowns (the planar models' threshold too:
+  :data:`jaxdeploy.rods.core.equilibrium.DENSE_STABILITY_MAX`) the stability verdict comes from the
   inertia of the KKT factorisation and ``min_eigenvalue`` from shift-invert Lanczos on one sparse
   factorisation (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`: the reduced Hessian in maximal
   coordinates, scaled by ``max B / l``: its sign is the dense path's, its value is not); below,
@@ -37,8 +38,12 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 
-from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
-from jaxdeploy.rods.planar.solve import KLU_MAX_UNKNOWNS, DampedNewton
+from jaxdeploy._deprecate import alias, warn_once
+from jaxdeploy.results import RESULTS, from_optimistix, is_successful, raise_if_failed, where
+from jaxdeploy.rods.core.equilibrium import DENSE_STABILITY_MAX
+from jaxdeploy.rods.core.equilibrium import Equilibrium as BaseEquilibrium
+from jaxdeploy.rods.core.newton import DampedNewton
+from jaxdeploy.rods.planar.solve import KLU_MAX_UNKNOWNS
 from jaxdeploy.rods.core.sparse import SparseKLU, inertia_min_eig, sparse_jacobian_values
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial import _sparse as S
@@ -46,21 +51,23 @@ from jaxdeploy.rods.spatial._assemble import initial_guess
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, edge_strain, energy, energy_of,
                                            frames, nodes)
 
-#: Reduced unknowns above which the spatial verdict comes from the sparse inertia (its own
-#: switch: the planar one, :data:`jaxdeploy.rods.planar.stability.DENSE_STABILITY_MAX`, was measured
-#: on the planar Lanczos path).
-DENSE_STABILITY_MAX = 400
 
-__all__ = ["Equilibrium3", "kkt_residual", "solve3", "stability3", "AUTO_SPARSE_MIN_UNKNOWNS"]
+__all__ = ["Equilibrium", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
+           "AUTO_SPARSE_MIN_UNKNOWNS", "DENSE_STABILITY_MAX"]
 
 #: ``linear_solver="auto"`` picks the sparse path from this many reduced unknowns plus
 #: multipliers on (float64). Measured: benchmarks/RESULTS_gridshell.md.
 AUTO_SPARSE_MIN_UNKNOWNS = 150
 
 
-def lagrangian(x, lam, model, mu=None):
-    """``U + lambda . c`` (J), plus the contact term ``(B_ref / L_ref) mu . g / L_ref`` when declared."""
-    out = energy(x, model) + jnp.dot(lam, constraints(x, model))
+def lagrangian(model: SpatialModel, x, lam, mu=None):
+    """``U + lambda . c`` (J), plus the contact term ``(B_ref / L_ref) mu . g / L_ref`` when declared.
+    The model comes first (the planar :func:`jaxdeploy.rods.planar.discrete.lagrangian`'s order);
+    the former ``lagrangian(x, lam, model, mu)`` still works (deprecated, warns once)."""
+    if not isinstance(model, SpatialModel) and isinstance(lam, SpatialModel):
+        warn_once("jaxdeploy.rods.spatial.lagrangian(x, lam, model, mu)", "lagrangian(model, x, lam, mu)")
+        model, x, lam = lam, model, x
+    out = energy(model, x) + jnp.dot(lam, constraints(model, x))
     if model.contact is not None:
         out = out + C.contact_lagrangian(model, nodes(model, x), mu)
     return out
@@ -75,63 +82,78 @@ def kkt_residual(y, model: SpatialModel):
     """``(dL/dx, c(x))`` for ``y = (x, lambda)``; with a declared contact ``y = (x, lambda, mu)``
     (``mu`` dimensionless, ``force / F_ref``) and the Fischer-Burmeister rows appended."""
     x, lam, mu = _split(model, y)
-    g = jax.grad(lagrangian)(x, lam, model, mu)
-    parts = [g, constraints(x, model)]
+    g = jax.grad(lagrangian, argnums=1)(model, x, lam, mu)
+    parts = [g, constraints(model, x)]
     if model.contact is not None:
         parts.append(C.contact_fb_rows(model, nodes(model, x), mu))
     return jnp.concatenate(parts)
 
 
-class Equilibrium3(eqx.Module):
-    """A solve's outcome: ``x`` (reduced unknowns: rod starts and Cayley vectors), ``multipliers``
-    (of the model's constraints, physical units), ``nodes`` (n, 3) m, ``frames`` (E, 4),
-    ``energy`` J; ``result``: a :class:`jaxdeploy.results.RESULTS` member (``successful``; or
-    the Newton iteration's failure such as ``max_steps_reached`` or ``singular``,
-    ``residual_too_large``, ``nonfinite``), ``converged`` derived from it; ``contact_forces``
-    (N, one per contact candidate; None without a declared contact); ``residual``
-    (max-norm of the KKT residual: in J per unit of the unknowns on the dense path,
-    dimensionless (scaled by ``max B / l``) on the sparse path), ``steps`` (Newton plus any
-    fallback steps), ``max_axial_strain``; when asked ``stable`` and ``min_eigenvalue`` (of the
-    reduced Hessian: J per unit of the reduced unknowns on the dense stability path; in maximal
-    coordinates, dimensionless, on the sparse one (module docstring); never NaN), else both None."""
+class Equilibrium(BaseEquilibrium):
+    """A spatial solve's outcome: the fields of :class:`jaxdeploy.rods.core.equilibrium.Equilibrium`
+    and the spatial ones.
+
+    Shared: ``y`` (flat state ``(x, multipliers, contact multipliers)``, reduced coordinates;
+    the contact multipliers dimensionless, ``force / F_ref``), ``nodes`` (n_nodes, 3) m,
+    ``result`` (a :class:`jaxdeploy.results.RESULTS` member: ``successful``; or the Newton
+    iteration's failure such as ``max_steps_reached`` or ``singular``, ``residual_too_large``,
+    ``nonfinite``), ``converged`` derived from it, ``iterations`` (Newton plus any fallback
+    steps), ``residual`` (max-norm of the KKT residual: in J per unit of the unknowns on the
+    dense path, dimensionless (scaled by ``max B / l``) on the sparse path), and when asked
+    (``stability=True``) ``stable``, ``min_eigenvalue`` (of the reduced Hessian: J per unit of the
+    reduced unknowns on the dense stability path; in maximal coordinates, dimensionless, on the
+    sparse one (module docstring); never NaN) and ``mode`` (its unit eigenvector in the reduced
+    unknowns ``x``; on the sparse path the Lanczos vector's rod starts and Cayley vectors), else
+    all three None.
+
+    Spatial: ``x`` (reduced unknowns: rod starts and Cayley vectors, ``y[:n_x]``), ``multipliers``
+    (of the model's constraints, physical units), ``frames`` (E, 4), ``energy`` J,
+    ``max_axial_strain``, ``contact_forces`` (N, one per contact candidate; None without a
+    declared contact)."""
 
     x: jnp.ndarray
     multipliers: jnp.ndarray
-    nodes: jnp.ndarray
     frames: jnp.ndarray
     energy: jnp.ndarray
-    result: RESULTS
-    residual: jnp.ndarray
-    steps: jnp.ndarray
     max_axial_strain: jnp.ndarray
-    stable: jnp.ndarray | None = None
-    min_eigenvalue: jnp.ndarray | None = None
     contact_forces: jnp.ndarray | None = None  # (n_contacts,) N, with a declared contact
 
     @property
-    def converged(self) -> jnp.ndarray:
-        """The solve succeeded (derived from ``result``)."""
-        return is_successful(self.result)
+    def steps(self) -> jnp.ndarray:
+        """Deprecated name of :attr:`iterations` (warns once)."""
+        warn_once("jaxdeploy.rods.spatial.Equilibrium.steps", "Equilibrium.iterations")
+        return self.iterations
+
+
+def _reduced_min_eig(H, J):
+    """``(min_eigenvalue, mode, max|eigenvalue|)`` of ``Z^T H Z``, ``Z`` the last ``n - m``
+    columns of the complete QR of ``J^T`` (``mode = Z v``, unit)."""
+    m = J.shape[0]
+    if m == 0:
+        Z = jnp.eye(H.shape[0], dtype=H.dtype)
+    else:
+        Q, _ = jnp.linalg.qr(J.T, mode="complete")
+        Z = Q[:, m:]
+    Hr = Z.T @ H @ Z
+    ev, v = jnp.linalg.eigh(0.5 * (Hr + Hr.T))
+    return ev[0], Z @ v[:, 0], jnp.max(jnp.abs(ev))
 
 
 def stability3(model: SpatialModel, x, lam, tol=1e-8):
     """``(stable, min_eigenvalue)``: the Hessian of the Lagrangian reduced to the tangent space of
     the constraints, ``Z^T H Z`` with ``Z`` the last ``n - m`` columns of the complete QR of
     ``(dc/dx)^T`` (assumes independent constraints). Exact symmetries give zero eigenvalues; the
-    verdict is ``min_eigenvalue > -tol * max|eigenvalue|``."""
-    H = jax.hessian(lagrangian)(x, lam, model)
-    J = jax.jacfwd(constraints)(x, model)
-    m = J.shape[0]
-    if m == 0:
-        Hr = H
-    else:
-        Q, _ = jnp.linalg.qr(J.T, mode="complete")
-        Z = Q[:, m:]
-        Hr = Z.T @ H @ Z
-    ev = jnp.linalg.eigvalsh(0.5 * (Hr + Hr.T))
-    lo = ev[0]
-    scale = jnp.max(jnp.abs(ev))
-    return lo > -tol * scale, lo
+    verdict is ``min_eigenvalue > -tol * max|eigenvalue|``. :func:`solve` also reports the
+    eigenvector (``Equilibrium.mode``)."""
+    return _dense_verdict(model, x, lam, tol)[:2]
+
+
+def _dense_verdict(model, x, lam, tol=1e-8):
+    """``(stable, min_eigenvalue, mode)`` of :func:`stability3`."""
+    H = jax.hessian(lagrangian, argnums=1)(model, x, lam)
+    J = jax.jacfwd(constraints, argnums=1)(model, x)
+    lo, mode, scale = _reduced_min_eig(H, J)
+    return lo > -tol * scale, lo, mode
 
 
 def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
@@ -141,9 +163,14 @@ def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
     contact, a shared closest point), so the null space comes from an SVD with a rank
     tolerance (``1e-8`` of the largest singular value) rather than a QR; the range directions
     are shifted far above the spectrum so that the smallest eigenvalue is the null space's."""
-    H = jax.hessian(lagrangian)(x, lam, model, mu)
+    return _contact_verdict(model, x, lam, mu, tol)[:2]
+
+
+def _contact_verdict(model, x, lam, mu, tol=1e-8):
+    """``(stable, min_eigenvalue, mode)`` of :func:`stability3_contact` (``mode`` unit, in ``x``)."""
+    H = jax.hessian(lagrangian, argnums=1)(model, x, lam, mu)
     X = lambda z: nodes(model, z)  # noqa: E731
-    Jc = jax.jacfwd(constraints)(x, model)
+    Jc = jax.jacfwd(constraints, argnums=1)(model, x)
     Jg = jax.jacfwd(lambda z: C.contact_gaps3(model, X(z)))(x)
     L, _ = C.contact_scales(model)
     act = (C.contact_gaps3(model, X(x)) > -1e-8 * L) | (mu > 1e-8)
@@ -156,9 +183,9 @@ def stability3_contact(model: SpatialModel, x, lam, mu, tol=1e-8):
     w = null.astype(H.dtype)
     Hn = w[:, None] * Hv * w[None, :]
     scale = jnp.max(jnp.abs(Hn))
-    ev = jnp.linalg.eigvalsh(0.5 * (Hn + Hn.T) + (1.0 - w) * (10.0 * scale + 1.0) * jnp.eye(n, dtype=H.dtype))
+    ev, v = jnp.linalg.eigh(0.5 * (Hn + Hn.T) + (1.0 - w) * (10.0 * scale + 1.0) * jnp.eye(n, dtype=H.dtype))
     lo = ev[0]
-    return lo > -tol * jnp.maximum(scale, 1e-300), lo
+    return lo > -tol * jnp.maximum(scale, 1e-300), lo, vt.T @ v[:, 0]
 
 
 def _contact_root(model, y0, rtol, atol, max_steps, linear_solver):
@@ -198,7 +225,7 @@ def _solve(model, y0, rtol, atol, max_steps, linear_solver, stability):
 
 
 def _finish(model, sol, rtol, atol, stability, y=None, lm_ok=None, lm_steps=0, newton_ok=None):
-    """The :class:`Equilibrium3` of a root find (``y``, ``lm_ok``, ``newton_ok``: the dense
+    """The :class:`Equilibrium` of a root find (``y``, ``lm_ok``, ``newton_ok``: the dense
     path's Levenberg-Marquardt fallback, when it ran)."""
     if y is None:
         y = sol.value
@@ -213,19 +240,20 @@ def _finish(model, sol, rtol, atol, stability, y=None, lm_ok=None, lm_steps=0, n
                    from_optimistix(sol.result))
     result = where(newton_ok, RESULTS.successful, result)
     result = where(jnp.all(jnp.isfinite(y)) & jnp.isfinite(res), result, RESULTS.nonfinite)
-    stable = lo = None
+    stable = lo = mode = None
     if stability:
         sg = jax.lax.stop_gradient
         if model.contact is None:
-            stable, lo = stability3(model, sg(x), sg(lam))
+            stable, lo, mode = _dense_verdict(model, sg(x), sg(lam))
         else:
-            stable, lo = stability3_contact(model, sg(x), sg(lam), sg(mu))
+            stable, lo, mode = _contact_verdict(model, sg(x), sg(lam), sg(mu))
         stable = stable & is_successful(result)
+        mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
     forces = None if model.contact is None else mu * C.contact_scales(model)[1]
-    return Equilibrium3(x=x, multipliers=lam, nodes=nodes(model, x, q), frames=q, energy=energy(x, model),
-                        result=result, residual=res, steps=sol.stats["num_steps"] + lm_steps,
-                        max_axial_strain=axial_strain(model, x), stable=stable, min_eigenvalue=lo,
-                        contact_forces=forces)
+    return Equilibrium(y=y, x=x, multipliers=lam, nodes=nodes(model, x, q), frames=q, energy=energy(model, x),
+                       result=result, residual=res, iterations=sol.stats["num_steps"] + lm_steps,
+                       max_axial_strain=axial_strain(model, x), stable=stable, min_eigenvalue=lo, mode=mode,
+                       contact_forces=forces)
 
 
 #: Diagonal regularisation of the sparse Newton matrix (scaled units; + on the primal rows, -
@@ -248,7 +276,14 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
     the constraints' tangent space (``H`` the Hessian of the Lagrangian scaled by ``max B / l``),
     from the inertia of the regularised KKT matrix, and the smallest eigenvalue of ``Z^T H Z`` by
     shift-invert Lanczos (:func:`jaxdeploy.rods.core.sparse.inertia_min_eig`; never NaN: ``-inf`` for
-    a non-finite Hessian). Host-side sparse factorisations; no gradient flows."""
+    a non-finite Hessian). Host-side sparse factorisations; no gradient flows. :func:`solve` also
+    reports the Lanczos eigenvector, mapped onto the reduced unknowns (``Equilibrium.mode``)."""
+    return _sparse_verdict(model, y, tol)[:2]
+
+
+def _sparse_verdict(model, y, tol=1e-8):
+    """``(stable, min_eigenvalue, mode)`` of :func:`sparse_stability3`; ``mode`` is the Lanczos
+    eigenvector's rod-start and Cayley-vector components (the reduced unknowns' layout), unit."""
     y = jax.lax.stop_gradient(y)
     model = jax.lax.stop_gradient(model)
     pattern = S.spatial_kkt_pattern(model)
@@ -261,8 +296,10 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
         L, _ = C.contact_scales(model)
         touching = (C.contact_gaps3(model, X) > -1e-8 * L) | (mu_c > 1e-8)
         active = active & jnp.concatenate([jnp.ones(pattern.n - model.n_contacts, bool), touching])
-    verdict, lo, _ = inertia_min_eig(pattern, vals, npr, active, tol)
-    return verdict == 1, lo
+    verdict, lo, vec = inertia_min_eig(pattern, vals, npr, active, tol)
+    mode = S.from_extended(model, jnp.concatenate([vec, jnp.zeros(pattern.n - npr, vec.dtype)]))[0]
+    norm = jnp.linalg.norm(mode)
+    return verdict == 1, lo, mode / jnp.where(norm > 0, norm, 1.0)
 
 
 @eqx.filter_jit
@@ -279,41 +316,53 @@ def _solve_sparse(model, y0, rtol, atol, max_steps, stability):
     x, lam, X, phi = S.from_extended(model, y)
     mu_c = S.contact_multipliers(model, y)
     q = frames(model, x)
-    stable = lo = None
+    stable = lo = mode = None
     if stability:
         sg = jax.lax.stop_gradient
         if model.n_x <= DENSE_STABILITY_MAX and model.contact is not None:
-            stable, lo = stability3_contact(model, sg(x), sg(lam), sg(mu_c))
+            stable, lo, mode = _contact_verdict(model, sg(x), sg(lam), sg(mu_c))
         elif model.n_x <= DENSE_STABILITY_MAX:
-            stable, lo = stability3(model, jax.lax.stop_gradient(x), jax.lax.stop_gradient(lam))
+            stable, lo, mode = _dense_verdict(model, sg(x), sg(lam))
         else:
-            stable, lo = sparse_stability3(model, y)
+            stable, lo, mode = _sparse_verdict(model, y)
         stable = stable & is_successful(result)
+        mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
     forces = None if model.contact is None else mu_c * C.contact_scales(model)[1]
-    return Equilibrium3(x=x, multipliers=lam, nodes=X, frames=q, energy=energy_of(model, X, phi, q), result=result,
-                        residual=res, steps=sol.stats["num_steps"], max_axial_strain=edge_strain(model, X),
-                        stable=stable, min_eigenvalue=lo, contact_forces=forces)
+    return Equilibrium(y=jnp.concatenate([x, lam, mu_c]), x=x, multipliers=lam, nodes=X, frames=q,
+                       energy=energy_of(model, X, phi, q), result=result, residual=res,
+                       iterations=sol.stats["num_steps"], max_axial_strain=edge_strain(model, X), stable=stable,
+                       min_eigenvalue=lo, mode=mode, contact_forces=forces)
 
 
 _LINEAR_SOLVERS = ("auto", "dense", "sparse")
 
 
-def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps=100,
-           linear_solver="auto", stability=False) -> Equilibrium3:
-    """Equilibrium of ``model`` from ``guess`` (unknowns ``x``, or ``(x, multipliers)``, or an
-    :class:`Equilibrium3`; default: the layout). ``linear_solver``: ``"auto"`` (default),
+def solve(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps=100,
+          linear_solver="auto", stability=False, throw: bool = False) -> Equilibrium:
+    """Equilibrium of ``model`` from ``guess`` (an :class:`Equilibrium`; its flat ``y``; the
+    unknowns ``x``; or a tuple ``(x, multipliers)`` or ``(x, multipliers, contact multipliers)``;
+    default: the layout). ``linear_solver``: ``"auto"`` (default),
     ``"dense"``, ``"sparse"`` (module docstring), or a lineax solver for the dense KKT step
-    (``SVD`` for scenes with exact symmetries). Jitted (compiled once per topology and path);
-    differentiable in every leaf of ``model`` through the implicit function theorem. Never
-    raises for non-convergence: read ``result`` / ``converged``."""
+    (``SVD`` for scenes with exact symmetries). ``stability``: compute the verdict, the smallest
+    eigenvalue and its mode (off by default: the dense path's cost is an ``O(n^3)``
+    eigendecomposition). ``throw``: raise (``eqx.error_if``, also under ``jit``) instead of
+    returning an unconverged result. Jitted (compiled once per topology and path);
+    differentiable in every leaf of ``model`` through the implicit function theorem. Without
+    ``throw`` it never raises for non-convergence: read ``result`` / ``converged``."""
     if not isinstance(model, SpatialModel):
-        raise ValueError(f"model must be a SpatialModel (see jaxdeploy.rods.spatial.assemble), got {type(model).__name__}")
+        raise ValueError(f"model must be a SpatialModel (see jaxdeploy.rods.assemble), got {type(model).__name__}")
+    if not isinstance(throw, bool):
+        raise ValueError(f"throw must be a bool, got {throw!r}")
     if guess is None:
         guess = initial_guess(model)
-    if isinstance(guess, Equilibrium3):
+    if isinstance(guess, Equilibrium):
         mu = None if guess.contact_forces is None or model.contact is None else \
             guess.contact_forces / C.contact_scales(model)[1]
         guess = (guess.x, guess.multipliers) if mu is None else (guess.x, guess.multipliers, mu)
+    n_y = model.n_x + model.n_constraints + model.n_contacts
+    if not isinstance(guess, tuple) and n_y != model.n_x and getattr(guess, "shape", None) == (n_y,):
+        g = jnp.asarray(guess)  # a flat state y = (x, multipliers, contact multipliers)
+        guess = (g[:model.n_x], g[model.n_x:model.n_x + model.n_constraints], g[model.n_x + model.n_constraints:])
     if not isinstance(guess, tuple):
         guess = (guess,)
     if not 1 <= len(guess) <= 3:
@@ -337,7 +386,20 @@ def solve3(model: SpatialModel, guess=None, *, rtol=1e-10, atol=1e-10, max_steps
             linear_solver = "sparse" if (f64 and big) else "dense"
     if linear_solver == "sparse":
         y0 = S.to_extended(model, x0, lam0, nodes(model, x0), mu0)
-        return _solve_sparse(model, y0, rtol, atol, max_steps, stability)
-    if linear_solver == "dense":
-        linear_solver = lx.LU()
-    return _solve(model, jnp.concatenate([x0, lam0, mu0]), rtol, atol, max_steps, linear_solver, stability)
+        eq = _solve_sparse(model, y0, rtol, atol, max_steps, stability)
+    else:
+        if linear_solver == "dense":
+            linear_solver = lx.LU()
+        eq = _solve(model, jnp.concatenate([x0, lam0, mu0]), rtol, atol, max_steps, linear_solver, stability)
+    return raise_if_failed(eq, eq.result, throw, "jaxdeploy.rods.solve (spatial)")
+
+
+#: Deprecated alias of :func:`solve` (warns once).
+solve3 = alias(solve, "jaxdeploy.rods.spatial.solve3", "jaxdeploy.rods.spatial.solve")
+
+
+def __getattr__(name):
+    if name == "Equilibrium3":
+        warn_once("jaxdeploy.rods.spatial.Equilibrium3", "jaxdeploy.rods.spatial.Equilibrium")
+        return Equilibrium
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

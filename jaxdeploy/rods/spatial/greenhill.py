@@ -64,4 +64,4 @@ def twisted_column(M: float, T: float, n: int, B: float = 1.0, L: float = 1.0, C
     sup = [Support3("pinned", 0, 0, np.zeros(3)),
            Support3("roller", 0, n, np.array([0, 0, L]), axis=np.array([0, 0, 1.0]))]
     return assemble([rod], sup, loads=[Load3(0, n, np.array([0, 0, -T]))],
-                    torques=[Torque3(0, 0, np.array([0, 0, -M])), Torque3(0, n, np.array([0, 0, M]))], segments=1)
+                    torques=[Torque3(0, 0, np.array([0, 0, -M])), Torque3(0, n, np.array([0, 0, M]))], n_segments=1)

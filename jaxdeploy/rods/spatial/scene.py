@@ -35,11 +35,12 @@ import numpy as np
 from jaxdeploy import _validate as V
 from jaxdeploy.jsonio import load_json_file, write_atomic
 from jaxdeploy.rods.planar.scene import Contact, sections_from_dict
-from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, assemble, with_contact
+from jaxdeploy._deprecate import alias, module_getattr
+from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, with_contact
+from jaxdeploy.rods.spatial import assemble as assemble_rods
 from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_to_dict
 
-__all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d",
-           "contact_items"]
+__all__ = ["Element", "Supply", "Joint", "Support", "PointLoad", "Scene3D", "assemble", "contact_items"]
 
 JOINT_KINDS = ("ball", "scissor", "rigid")
 SUPPORT_KINDS = ("clamped", "pinned", "roller")
@@ -75,7 +76,7 @@ def _node(what, v):
     return int(v)
 
 
-class Element3(eqx.Module):
+class Element(eqx.Module):
     name: str = eqx.field(static=True)
     points: np.ndarray
     supply: str = eqx.field(static=True)
@@ -88,7 +89,7 @@ class Element3(eqx.Module):
 
     def __init__(self, name, points, supply, law, lengths=None, normal=(0.0, 0.0, 1.0), curvature=None, weight=None,
                  radius=None):
-        self.name = _name("Element3.name", name)
+        self.name = _name("Element.name", name)
         V.finite(f"element {name!r} points", points)
         P = np.asarray(points, float)
         if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
@@ -120,17 +121,17 @@ class Element3(eqx.Module):
         self.radius = radius
 
 
-class Supply3(eqx.Module):
+class Supply(eqx.Module):
     name: str = eqx.field(static=True)
     pressure: float
 
     def __init__(self, name, pressure):
-        self.name = _name("Supply3.name", name)
+        self.name = _name("Supply.name", name)
         V.finite(f"supply {name!r} pressure", pressure)
         self.pressure = float(pressure)
 
 
-class JointSpec3(eqx.Module):
+class Joint(eqx.Module):
     name: str = eqx.field(static=True)
     kind: str = eqx.field(static=True)
     members: tuple = eqx.field(static=True)
@@ -151,7 +152,7 @@ class JointSpec3(eqx.Module):
         self.members = tuple(mem)
 
 
-class SupportSpec3(eqx.Module):
+class Support(eqx.Module):
     name: str = eqx.field(static=True)
     kind: str = eqx.field(static=True)
     element: str = eqx.field(static=True)
@@ -177,7 +178,7 @@ class SupportSpec3(eqx.Module):
             raise ValueError(f"support {name!r} (roller) needs an axis")
 
 
-class LoadSpec3(eqx.Module):
+class PointLoad(eqx.Module):
     name: str = eqx.field(static=True)
     element: str = eqx.field(static=True)
     node: int = eqx.field(static=True)
@@ -191,11 +192,11 @@ class LoadSpec3(eqx.Module):
 
 
 _FIELDS = {
-    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight", "radius")),
-    "supplies": (Supply3, ("name", "pressure"), ()),
-    "joints": (JointSpec3, ("name", "kind", "members"), ()),
-    "supports": (SupportSpec3, ("name", "kind", "element", "node", "position"), ("tangent", "normal", "axis")),
-    "loads": (LoadSpec3, ("name", "element", "node", "force"), ()),
+    "elements": (Element, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight", "radius")),
+    "supplies": (Supply, ("name", "pressure"), ()),
+    "joints": (Joint, ("name", "kind", "members"), ()),
+    "supports": (Support, ("name", "kind", "element", "node", "position"), ("tangent", "normal", "axis")),
+    "loads": (PointLoad, ("name", "element", "node", "force"), ()),
     "contact": (Contact, ("name", "kind"), ("elements", "radius", "point", "normal", "exclusion")),
 }
 
@@ -343,8 +344,10 @@ def contact_items(scene: Scene3D) -> tuple:
     return tuple(out)
 
 
-def assemble_scene3d(scene: Scene3D, segments: int = 4, *, contact_shapes=None, contact_margin=None) -> SpatialModel:
-    """The :class:`SpatialModel` of ``scene`` with ``segments`` edges per sub-element. A
+def assemble(scene: Scene3D, n_segments: int = 4, *, contact_shapes=None, contact_margin=None) -> SpatialModel:
+    """The :class:`SpatialModel` of ``scene`` with ``n_segments`` edges per sub-element (the
+    planar :func:`jaxdeploy.rods.planar.discrete.assemble`'s signature; both behind
+    :func:`jaxdeploy.rods.assemble`). A
     declared ``contact`` is compiled with candidates from ``contact_shapes`` (node arrays
     ``(n_nodes, 3)`` m; default the layout) within ``contact_margin`` (m; default a tenth of
     the mean element length); without one there are no contact rows
@@ -363,10 +366,24 @@ def assemble_scene3d(scene: Scene3D, segments: int = 4, *, contact_shapes=None, 
            for p in scene.supports]
     jts = [Joint3(j.kind, tuple((idx[el], node) for el, node in j.members)) for j in scene.joints]
     lds = [Load3(idx[ld.element], ld.node, ld.force) for ld in scene.loads]
-    model = assemble(rods, sup, jts, lds, segments=segments)
+    model = assemble_rods(rods, sup, jts, lds, n_segments=n_segments)
     if scene.contact:
         return with_contact(model, contact_items(scene), [e.name for e in scene.elements], contact_shapes,
                             contact_margin)
     if contact_shapes is not None or contact_margin is not None:
         raise ValueError("contact_shapes/contact_margin given, but the scene declares no contact")
     return model
+
+
+def _assemble_scene3d(scene: Scene3D, segments: int = 4, **kw) -> SpatialModel:
+    return assemble(scene, segments, **kw)
+
+
+#: Deprecated alias of :func:`assemble` (warns once).
+assemble_scene3d = alias(_assemble_scene3d, "jaxdeploy.rods.spatial.scene.assemble_scene3d",
+                         "jaxdeploy.rods.assemble(scene, n_segments=...)")
+
+__getattr__ = module_getattr(__name__, {
+    old: (f"{__name__}.{new}", (lambda new=new: globals()[new])) for old, new in
+    {"Element3": "Element", "Supply3": "Supply", "JointSpec3": "Joint", "SupportSpec3": "Support",
+     "LoadSpec3": "PointLoad"}.items()})
