@@ -34,7 +34,7 @@ import pytest
 from jaxdeploy.rods.core.proximity import point_segment_distance, segment_distance
 from jaxdeploy.rods.planar.scene import Contact, Element, Scene, Supply, Support
 from jaxdeploy.rods.spatial.scene import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
-from jaxdeploy.rods.spatial import contact_report3, kkt_residual, refresh_contact3, solve3
+from jaxdeploy.rods.spatial import contact_report3, kkt_residual, refresh_contact3, solve
 from jaxdeploy.rods.spatial._contact import SegmentCandidate
 from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
@@ -178,7 +178,7 @@ SEG = 3  # 15 edges per rod; crossing in the middle of edge 7 of each
 @pytest.fixture(scope="module")
 def crossing():
     models = [assemble_scene3d(crossing_scene(F), SEG) for F in LOADS]
-    eqs = [solve3(m, stability=True) for m in models]
+    eqs = [solve(m, stability=True) for m in models]
     return models, eqs, [contact_report3(m, e) for m, e in zip(models, eqs)]
 
 
@@ -230,7 +230,7 @@ def test_cantilever_pressed_on_a_tilted_plane():
     for F in (0.5 * F0_TIP, 3.0 * F0_TIP):
         sc, e1, e2 = tilted_cantilever_scene(F)
         m = assemble_scene3d(sc, 8, contact_margin=0.05)
-        eq = solve3(m, stability=True)
+        eq = solve(m, stability=True)
         rep = contact_report3(m, eq)
         assert bool(eq.converged) and bool(eq.stable) and rep["candidates_ok"]
         assert rep["max_penetration_m"] < 1e-9
@@ -249,7 +249,7 @@ def _force(models, i, F, rad):
     (values swapped into the compiled model: no new topology)."""
     m = eqx.tree_at(lambda m: (m.load_force, m.contact.rad_seg), models[i],
                     (jnp.array([[0.0, 0.0, -1.0]]) * F, jnp.atleast_1d(rad)))
-    eq = solve3(m)
+    eq = solve(m)
     return jnp.sum(eq.contact_forces)
 
 
@@ -275,7 +275,7 @@ def test_gradients_with_contact_active_match_finite_differences(crossing):
 @pytest.mark.slow
 def test_unconverged_contact_solve_is_reported_without_nan():
     m = assemble_scene3d(crossing_scene(8 * F0_CROSS), 1)
-    eq = solve3(m, max_steps=1)
+    eq = solve(m, max_steps=1)
     assert not bool(eq.converged)
     assert np.all(np.isfinite(np.asarray(eq.nodes))) and np.all(np.isfinite(np.asarray(eq.contact_forces)))
     # a stale list is reported, and a rebuild keeps the shapes
@@ -313,7 +313,7 @@ def test_elastica_in_a_tilted_v_groove_matches_the_planar_wall_force():
     for P in loads:
         m = assemble_scene3d(scene(P), n, contact_margin=0.5)
         # the sparse path (its diagonal shift copes with the pinned rod's exact twist symmetry)
-        guess = solve3(m, guess, stability=True, linear_solver="sparse")
+        guess = solve(m, guess, stability=True, linear_solver="sparse")
         assert bool(guess.converged) and bool(guess.stable), P
         reps[P] = contact_report3(m, guess)
     for P, Q in ((P_MID, Q_MID), (P_09, Q_09)):
@@ -331,7 +331,7 @@ def test_sparse_path_matches_the_dense_one_with_contact(crossing):
     path's state, forces and stability verdict."""
     models, eqs, _ = crossing
     m, dense = models[2], eqs[2]
-    sparse = solve3(m, linear_solver="sparse", stability=True)
+    sparse = solve(m, linear_solver="sparse", stability=True)
     assert bool(sparse.converged) and bool(sparse.stable)
     np.testing.assert_allclose(np.asarray(sparse.nodes), np.asarray(dense.nodes), atol=1e-12)
     np.testing.assert_allclose(np.asarray(sparse.contact_forces), np.asarray(dense.contact_forces), atol=1e-10)

@@ -266,7 +266,7 @@ def _c3d_model(contact=True):
 
 
 def _c3d_eq(nodes=None, forces=None, model=None):
-    """A stand-in for ``Equilibrium3`` with the two fields the report reads (no solve compiled)."""
+    """A stand-in for ``Equilibrium`` with the two fields the report reads (no solve compiled)."""
     m = model or _c3d_model()
     return types.SimpleNamespace(nodes=np.zeros((m.n_nodes, 3)) if nodes is None else nodes,
                                  contact_forces=np.zeros(m.n_contacts) if forces is None else forces)
@@ -334,13 +334,13 @@ CONTACT3D_INVALID = [
          _c3d_model(False), _c3d_eq(model=_c3d_model(False))), "declares no contact"),
     ("report on a non-model", lambda: __import__("jaxdeploy.rods.spatial", fromlist=["x"]).contact_report3(
         "m", _c3d_eq()), "SpatialModel"),
-    ("report of a non-equilibrium", _report(lambda m: np.zeros(3)), "Equilibrium3"),
+    ("report of a non-equilibrium", _report(lambda m: np.zeros(3)), "Equilibrium"),
     ("report of another model's state", _report(lambda m: _c3d_eq(nodes=np.zeros((4, 3)), forces=np.zeros(2),
                                                                   model=m)), "this model"),
     ("report of nan nodes", _report(lambda m: _c3d_eq(nodes=np.full((m.n_nodes, 3), np.nan), model=m)), "eq.nodes"),
     ("refresh margin negative", _refresh(lambda m: _c3d_eq(model=m), margin=-1.0), "contact_margin"),
     ("refresh of nan nodes", _refresh(lambda m: _c3d_eq(nodes=np.full((m.n_nodes, 3), np.inf), model=m)), "eq.nodes"),
-    ("refresh of a non-equilibrium", _refresh(lambda m: {"nodes": 1}), "Equilibrium3"),
+    ("refresh of a non-equilibrium", _refresh(lambda m: {"nodes": 1}), "Equilibrium"),
 ]
 
 

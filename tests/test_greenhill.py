@@ -46,7 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.spatial import TWIST_RATIO, solve3
+from jaxdeploy.rods.spatial import TWIST_RATIO, solve
 from jaxdeploy.rods.spatial import greenhill
 from jaxdeploy.rods.spatial._frames import cayley, qmul
 
@@ -67,7 +67,7 @@ def column(M, n):
 def stable(M, n):
     """The solve's stability verdict (the reduced-Hessian eigenvalue up to 133 reduced unknowns,
     ``n <= 43``; the inertia of the sparse KKT factorisation above)."""
-    eq = solve3(column(M, n), linear_solver="sparse", stability=True)
+    eq = solve(column(M, n), linear_solver="sparse", stability=True)
     assert bool(eq.converged) and float(jnp.max(jnp.abs(eq.x))) < 1e-4  # the straight, twisted state
     return bool(eq.stable)
 

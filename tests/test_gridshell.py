@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell, with_lengths
+from jaxdeploy.rods.gridshell import compare_with_target, gridshell, solve_gridshell, with_lengths
 from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells
 from jaxdeploy.rods.spatial import constraints, initial_guess
 
@@ -45,7 +45,7 @@ def test_builder_bookkeeping(shell):
 @pytest.mark.slow
 def test_deployed_hemisphere(shell, count_compiles):
     s, net, sh = shell
-    eq = deploy(sh)
+    eq = solve_gridshell(sh)
     out = compare_with_target(sh, eq, net, s)
     assert out["converged"] and out["stable"]
     assert out["max_attachment_error"] < 1e-12 and out["max_axial_strain"] <= 1e-8
@@ -54,10 +54,10 @@ def test_deployed_hemisphere(shell, count_compiles):
     assert abs(out["apex_height"] - R) < 0.02 * R
     L = jnp.asarray(sh.element_lengths)
     sh1 = with_lengths(sh, L * 1.001)
-    deploy(sh1)
+    solve_gridshell(sh1)
     with count_compiles() as c:
         sh2 = with_lengths(sh, L * 0.999)
-        eq2 = deploy(sh2)
+        eq2 = solve_gridshell(sh2)
     assert c["n"] == 0 and bool(eq2.converged)
     # shorter elements pull the dome down (the boundary is fixed)
     out2 = compare_with_target(sh2, eq2, net, s)
@@ -91,7 +91,7 @@ def test_pressure_matters_only_through_a_load(shell):
         for P in (3e4, 6e4):
             sh = gridshell(net, s, DEFAULT_LAW, pressure=P, segments=2, weight=w)
             assert ("gravity" in sh.model.effects) == (w is not None)
-            eq = deploy(sh, stability=False)
+            eq = solve_gridshell(sh, stability=False)
             assert bool(eq.converged)
             X[w, P] = np.asarray(eq.nodes)
     np.testing.assert_allclose(X[None, 3e4], X[None, 6e4], rtol=0, atol=1e-10)

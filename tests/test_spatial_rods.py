@@ -23,7 +23,7 @@ from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import brentq
 
 from jaxdeploy.rods.continuum import elastica_closed_form
-from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, assemble, solve3
+from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, assemble, solve
 
 B, L = 1.0, 1.0
 
@@ -61,14 +61,14 @@ def cant16():
 
 
 def test_cantilever_matches_bisshopp_drucker(cant16, count_compiles):
-    eq = solve3(cant16)
+    eq = solve(cant16)
     assert bool(eq.converged) and float(eq.max_axial_strain) <= 1e-8
     x, d = cantilever_closed_form(3.0)
     tip = np.asarray(eq.nodes[-1])
     assert abs(tip[0] - x) < 6e-4 and abs(-tip[2] - d) < 3e-4  # O(h^2), h = L / 16
     assert abs(tip[1]) < 1e-12  # stays in its plane
     with count_compiles() as c:  # a new load is a new leaf value: no recompilation
-        eq1 = solve3(_set_load(cant16, 1.0))
+        eq1 = solve(_set_load(cant16, 1.0))
     assert c["n"] == 0 and bool(eq1.converged)
     x1, d1 = cantilever_closed_form(1.0)
     assert abs(float(eq1.nodes[-1, 0]) - x1) < 6e-4 and abs(-float(eq1.nodes[-1, 2]) - d1) < 6e-4
@@ -79,7 +79,7 @@ def test_gradient_matches_finite_differences(cant16):
     def tip_drop(P, scale):
         m = _set_load(cant16, P)
         m = eqx.tree_at(lambda m: (m.pair_B, m.pair_C), m, (m.pair_B * scale, m.pair_C * scale))
-        return -solve3(m).nodes[-1, 2]
+        return -solve(m).nodes[-1, 2]
 
     g = jax.grad(tip_drop, argnums=(0, 1))(3.0, 1.0)
     eps = 1e-5
@@ -103,7 +103,7 @@ def _elastica(n, theta0=1.0):
     phi = np.zeros((E, 3))
     phi[:, 2] = 2 * np.tan(th / 2)
     # spinning about the chord and a uniform twist are exact symmetries: minimum-norm steps
-    eq = solve3(m, jnp.concatenate([jnp.zeros(3), jnp.asarray(phi.ravel())]), stability=True,
+    eq = solve(m, jnp.concatenate([jnp.zeros(3), jnp.asarray(phi.ravel())]), stability=True,
                 linear_solver=lx.SVD())
     return eq, chord, amp
 
@@ -130,7 +130,7 @@ def test_cantilever_converges_at_second_order():
     x, d = cantilever_closed_form(3.0)
     errs = []
     for n in (16, 32, 64):
-        tip = np.asarray(solve3(cantilever(3.0, n)).nodes[-1])
+        tip = np.asarray(solve(cantilever(3.0, n)).nodes[-1])
         errs.append((abs(tip[0] - x), abs(-tip[2] - d)))
     errs = np.asarray(errs)
     assert np.all(np.log2(errs[:-1] / errs[1:]) > 1.7), errs
@@ -141,7 +141,7 @@ def test_natural_curvature_gives_the_circular_arc_and_gravity_the_linear_sag():
     k = 2.0  # natural Darboux vector along d2: bends in the plane of d1 (= y) and the tangent
     m = cantilever(0.0, 16, kappa0=(0.0, k, 0.0))
     assert "natural_curvature" in m.effects and "gravity" not in m.effects
-    eq = solve3(m)
+    eq = solve(m)
     tip = np.asarray(eq.nodes[-1])
     # arc of radius 1/k in the x-(d1 or -d1) plane, chord 2 sin(kL/2)/k
     np.testing.assert_allclose(np.linalg.norm(tip), 2 * math.sin(k * L / 2) / k, rtol=3e-3)  # O((k h)^2)
@@ -149,7 +149,7 @@ def test_natural_curvature_gives_the_circular_arc_and_gravity_the_linear_sag():
     w = 1e-4
     m = cantilever(0.0, 16, weight=w)
     assert "gravity" in m.effects
-    sag = -float(solve3(m).nodes[-1, 2])
+    sag = -float(solve(m).nodes[-1, 2])
     np.testing.assert_allclose(sag, w * L**4 / (8 * B), rtol=6e-3)  # midpoint quadrature: (h / L)^2
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from jaxdeploy.results import RESULTS
 from jaxdeploy.rods.core.sparse import sparse_jacobian_values, to_dense
-from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, Torque3, assemble, nodes, solve3
+from jaxdeploy.rods.spatial import Joint3, Load3, Rod3, Support3, Torque3, assemble, nodes, solve
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._solve import stability3
 
@@ -80,8 +80,8 @@ def test_pattern_covers_and_colouring_recovers_the_jacobian():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_sparse_and_dense_solves_agree(seed):
     m = scene(seed)
-    d = solve3(m, linear_solver="dense", stability=True)
-    s = solve3(m, linear_solver="sparse", stability=True)
+    d = solve(m, linear_solver="dense", stability=True)
+    s = solve(m, linear_solver="sparse", stability=True)
     assert d.result == RESULTS.successful and s.result == RESULTS.successful
     assert bool(s.converged) and bool(d.stable) and bool(s.stable)
     assert float(s.max_axial_strain) <= 1e-10
@@ -91,7 +91,7 @@ def test_sparse_and_dense_solves_agree(seed):
     np.testing.assert_allclose(np.asarray(s.multipliers), np.asarray(d.multipliers), rtol=0, atol=1e-10 * lam)
     np.testing.assert_allclose(float(s.energy), float(d.energy), rtol=1e-12)
     # a warm start from the other path's equilibrium converges at once
-    assert int(solve3(m, d, linear_solver="sparse").steps) <= 2
+    assert int(solve(m, d, linear_solver="sparse").steps) <= 2
 
 
 @pytest.mark.slow
@@ -100,7 +100,7 @@ def test_sparse_gradients_match_finite_differences_and_the_dense_path():
 
     def drop(f, scale, kind):
         mm = eqx.tree_at(lambda m: (m.load_force, m.pair_B), m, (m.load_force * f, m.pair_B * scale))
-        return solve3(mm, linear_solver=kind).nodes[4, 2]  # rod 0's loaded node
+        return solve(mm, linear_solver=kind).nodes[4, 2]  # rod 0's loaded node
 
     g = jax.grad(drop, argnums=(0, 1))(1.0, 1.0, "sparse")
     gd = jax.grad(drop, argnums=(0, 1))(1.0, 1.0, "dense")
@@ -127,7 +127,7 @@ def test_sparse_verdict_matches_the_reduced_hessian(monkeypatch):
     for P, stable in ((0.9, True), (1.1, False)):
         # (a uniform twist is a symmetry: a zero eigenvalue, which both verdicts count as stable)
         m = assemble([rod], sup, loads=[Load3(0, 1, np.array([0, 0, -P * np.pi**2 * B / L**2]))], segments=16)
-        eq = solve3(m, linear_solver="sparse", stability=True)
+        eq = solve(m, linear_solver="sparse", stability=True)
         assert bool(eq.converged) and np.isfinite(float(eq.min_eigenvalue))  # the inertia + Lanczos path
         ok, lo = eqx.filter_jit(stability3)(m, eq.x, eq.multipliers)
         assert bool(eq.stable) == stable and bool(ok) == stable, (P, float(lo))

@@ -1,4 +1,5 @@
-"""Subcommands of the rod layer: ``three-point``, ``loop``, ``wing`` and ``rod-scene`` (JSON and figures)."""
+"""Subcommands of the rod layer: ``three-point``, ``loop``, ``wing`` and ``rod-scene`` (JSON and figures;
+``rod-scene`` reads planar and 3D scene files, told apart by their content: :func:`is_spatial_scene`)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import os
 
 from jaxdeploy.apps.examples.beams import run_three_point, run_wing
 from jaxdeploy.jsonio import dump_json, with_schema
+
+__all__ = ["LOOP_CONTACT_RADIUS_OVER_LO", "is_spatial_scene", "register"]
 
 #: ``loop --contact`` default contact radius over ``l_o`` (docs/theory/contact.md#the-loop: the
 #: paper's ``R_s = 9.1 mm`` is half the loop's height at ``l_o = 17.5 cm``, beyond a slender rod).
@@ -84,21 +87,29 @@ def _wing(args) -> int:
     return 0 if ok.all() else 1
 
 
+def is_spatial_scene(d) -> bool:
+    """A scene JSON object describes a 3D scene: an element carries layout ``points`` or a
+    ``normal`` (the planar elements have ``start``/``angle`` instead)."""
+    els = d.get("elements") if isinstance(d, dict) else None
+    return isinstance(els, list) and any(isinstance(e, dict) and ("points" in e or "normal" in e) for e in els)
+
+
 def _scene(args) -> int:
+    from jaxdeploy.jsonio import load_json_file
+
+    data = load_json_file(args.file, "scene file")
+    if is_spatial_scene(data):
+        return _scene3d(args, data)
     import numpy as np
 
-    from jaxdeploy.rods.planar.discrete import assemble
+    from jaxdeploy.rods.api import assemble, solve
     from jaxdeploy.rods.planar.scene import Scene
-    from jaxdeploy.rods.planar.solve import solve
 
-    scene = Scene.load(args.file)
+    scene = Scene.from_dict(data)
     model = assemble(scene, args.n_segments)
     eq = solve(model, load_steps=args.load_steps)
     nodes = np.asarray(eq.nodes)
-    out = {"converged": bool(eq.converged), "stable": bool(eq.stable), "iterations": int(eq.iterations),
-           "residual_norm": float(eq.residual_norm), "min_eigenvalue": float(eq.min_eigenvalue),
-           "effects": list(model.effects),
-           "elements": [{"name": n, "nodes_m": nodes[i]} for i, n in enumerate(scene.element_names)]}
+    out = _report(eq, model, [(n, nodes[i]) for i, n in enumerate(scene.element_names)])
     if "contact" in model.effects:  # declared only: a scene without contact keeps its JSON shape
         from jaxdeploy.rods.planar.contact import contact_report
         from jaxdeploy.rods.planar.discrete import scales
@@ -106,21 +117,73 @@ def _scene(args) -> int:
         rep = contact_report(model, eq)
         L_ref, B_ref = (float(v) for v in scales(model))
         tiny = 1e-9 * B_ref / L_ref**2  # the smoothed complementarity's floor on inactive forces
-        out["contact"] = {"plane_forces_n": rep["plane_forces_n"], "max_penetration_m": rep["max_penetration_m"],
-                          "candidates_ok": rep["candidates_ok"],
-                          "touching": [p for p in rep["pairs"] + rep["planes"] if p["force_n"] > tiny]}
-        out["converged"] = out["converged"] and rep["candidates_ok"]
+        _contact_keys(out, rep, tiny)
     if not args.no_plot:
         from jaxdeploy.apps.plot.rods import plot_shapes
 
         out["figure"] = str(plot_shapes([nodes], [args.file], os.path.join(args.out, "scene.png"), args.file))
+    return _print_scene(args, out)
+
+
+def _scene3d(args, data) -> int:
+    """``rod-scene`` of a 3D scene file: the planar report's keys (``elements[].nodes_m`` rows of
+    three coordinates), stability from the spatial solve (its sparse path from
+    :data:`jaxdeploy.rods.spatial.AUTO_SPARSE_MIN_UNKNOWNS` unknowns on)."""
+    import numpy as np
+
+    from jaxdeploy.rods.api import assemble, solve
+    from jaxdeploy.rods.spatial.scene import Scene3D
+
+    if args.load_steps != 1:
+        raise ValueError(f"--load-steps applies to planar scenes only, got {args.load_steps} for the 3D scene "
+                         f"{args.file!r}")
+    if isinstance(args.n_segments, bool) or args.n_segments < 1:
+        raise ValueError(f"--n-segments must be an integer >= 1, got {args.n_segments}")
+    scene = Scene3D.from_dict(data)
+    model = assemble(scene, args.n_segments)
+    eq = solve(model, stability=True)
+    nodes = np.asarray(eq.nodes)
+    rod = np.asarray(model.node_rod)
+    per = [(e.name, nodes[rod == i]) for i, e in enumerate(scene.elements)]
+    out = _report(eq, model, per)
+    if model.contact is not None:
+        from jaxdeploy.rods.spatial import contact_report3, contact_scales
+
+        rep = contact_report3(model, eq)
+        _contact_keys(out, rep, 1e-9 * float(contact_scales(model)[1]))  # the planar floor, in N
+    if not args.no_plot:
+        from jaxdeploy.apps.plot.rods import plot_shapes
+
+        out["figure"] = str(plot_shapes([el[None, :, :2] for _, el in per], [n for n, _ in per],
+                                        os.path.join(args.out, "scene.png"), f"{args.file} (x-y projection)"))
+    return _print_scene(args, out)
+
+
+def _report(eq, model, elements) -> dict:
+    """The ``rod-scene`` report's keys, the same for planar and 3D scenes (``residual_norm``: the
+    equilibrium's ``residual``, under the key the planar report always had)."""
+    return {"converged": bool(eq.converged), "stable": bool(eq.stable), "iterations": int(eq.iterations),
+            "residual_norm": float(eq.residual), "min_eigenvalue": float(eq.min_eigenvalue),
+            "effects": list(model.effects), "elements": [{"name": n, "nodes_m": x} for n, x in elements]}
+
+
+def _contact_keys(out, rep, tiny) -> None:
+    out["contact"] = {"plane_forces_n": rep["plane_forces_n"], "max_penetration_m": rep["max_penetration_m"],
+                      "candidates_ok": rep["candidates_ok"],
+                      "touching": [p for p in rep["pairs"] + rep.get("segments", []) + rep["planes"]
+                                   if p["force_n"] > tiny]}
+    out["converged"] = out["converged"] and rep["candidates_ok"]
+
+
+def _print_scene(args, out) -> int:
     if args.json:
         print(dump_json(with_schema("rod-scene", out)))
     else:
         print(f"converged={out['converged']} stable={out['stable']} iterations={out['iterations']} "
               f"residual={out['residual_norm']:.3g} effects={out['effects']}")
         for el in out["elements"]:
-            print(f"  {el['name']}: end at ({el['nodes_m'][-1][0]:.6g}, {el['nodes_m'][-1][1]:.6g}) m")
+            end = ", ".join(f"{v:.6g}" for v in el["nodes_m"][-1])
+            print(f"  {el['name']}: end at ({end}) m")
     return 0 if out["converged"] else 1
 
 
@@ -158,9 +221,10 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print JSON: {schema, rows: [one object per stiffness ratio]}")
     p.set_defaults(func=_loop)
 
-    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene (see jaxdeploy.rods.planar.scene.Scene.save)")
+    p = subparsers.add_parser("rod-scene", help="solve a JSON rod scene, planar or 3D (see Scene.save, Scene3D.save)")
     p.add_argument("file", help="scene JSON file")
-    p.add_argument("--n-segments", type=int, default=32, help="segments per element (error ~ n^-2)")
+    p.add_argument("--n-segments", type=int, default=32,
+                   help="segments per element (per sub-element of a 3D element; error ~ n^-2)")
     p.add_argument("--load-steps", type=int, default=1, help="ramp the loads in this many steps (large deflection)")
     p.add_argument("--out", default="out", help="figure folder (default ./out/)")
     p.add_argument("--no-plot", action="store_true", help="skip the figure")

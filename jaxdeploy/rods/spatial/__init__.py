@@ -19,7 +19,7 @@ The modules with a leading underscore are this package's own: import from
 ``jaxdeploy.rods.spatial`` (its public names below), never from them.
 """
 
-from jaxdeploy.rods.spatial._contact import (ContactItem3, ContactSet3, SegmentCandidate, contact_gaps3,
+from jaxdeploy.rods.spatial._contact import (ContactItem3, ContactSet3, SegmentCandidate, contact_gaps3, contact_scales,
                                              contact_report3, refresh_contact3, with_contact)
 from jaxdeploy.rods.spatial._assemble import TWIST_RATIO, Joint3, Load3, Rod3, Support3, Torque3, assemble, initial_guess
 from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, frame_from_tangent, qmul, qrotate
@@ -35,7 +35,7 @@ __all__ = [
     "SpatialModel", "axial_strain", "constraints", "constraints_of", "energy", "energy_of", "frames", "nodes",
     "torque_energy",
     "DENSE_STABILITY_MAX", "Equilibrium", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
-    "ContactItem3", "ContactSet3", "SegmentCandidate", "contact_gaps3", "contact_report3", "refresh_contact3",
+    "ContactItem3", "ContactSet3", "SegmentCandidate", "contact_gaps3", "contact_scales", "contact_report3", "refresh_contact3",
     "with_contact",
 ]
 

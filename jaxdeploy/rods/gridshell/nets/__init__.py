@@ -21,11 +21,14 @@ from jaxdeploy.rods.gridshell.nets._surfaces import (
     gaussian_curvature,
     hemisphere,
     paraboloid,
+    points,
     spherical_cap,
+    tangents,
 )
 
 __all__ = [
     "chebyshev_net", "step_for_cells", "ChebyshevNet", "GridLine", "cell_angle_defects", "cell_curvature",
     "AbstractSurface", "Cylinder", "HeightSurface", "Paraboloid", "ParametricSurface", "StereographicCap",
     "area_element", "cylinder", "ellipsoid_cap", "gaussian_curvature", "hemisphere", "paraboloid", "spherical_cap",
+    "points", "tangents",
 ]
