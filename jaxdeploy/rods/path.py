@@ -355,7 +355,7 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
                     inflation_steps: int = 2400, n_segments: int = 16, nucleation: str = "start",
                     snap_tol: float = 0.25, max_refine: int = 5, bisect_rtol: float = 1e-6,
                     branch_amplitude: float = 0.02, stability_tol: float = 1e-9, linear_solver: str = "auto",
-                    max_steps: int = 100) -> DeploymentPath:
+                    max_steps: int = 100, throw: bool = False) -> DeploymentPath:
     """The deployment path of ``scene`` inflated as ``network`` (element ``i`` of the network is
     element ``i`` of the scene; default :func:`network_for_scene`).
 
@@ -370,10 +370,14 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     (cost: each halving one more solve). ``bisect_rtol``: bifurcation located to this
     fraction of ``v_end``. ``branch_amplitude`` (rad): initial mode amplitude when following a
     branch. The frames at the grid volumes carry the inflation layer's numbers unchanged.
+    ``throw``: raise a ``RuntimeError`` naming the failed frames (and the inflation sequence's
+    failure) instead of returning them with ``converged = False`` and their ``result`` names.
     """
     t0 = time.perf_counter()
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a Scene, got {type(scene).__name__}")
+    if not isinstance(throw, bool):
+        raise ValueError(f"throw must be a bool, got {throw!r}")
     frames = _count("frames", frames, 2)
     inflation_steps = _count("inflation_steps", inflation_steps, 1)
     max_refine = _count("max_refine", max_refine, 0, 12)
@@ -407,7 +411,7 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
     V.positive("v_end", v_end)
     per = -(-inflation_steps // (frames - 1))
     injected = linear_injection(float(v_end), per * (frames - 1))
-    seq = simulate(dmodel, injected)
+    seq = simulate(dmodel, injected, throw=throw)
     states = element_states(seq, dmodel)
     pm = PathModel(scene, states, [bare_tube_stiffness(e.tube) for e in network.elements], n_segments, nucleation)
     names = scene.element_names
@@ -536,4 +540,8 @@ def deployment_path(scene: Scene, network: Network | None = None, *, frames: int
               "solves": counters["solves"], "seconds": time.perf_counter() - t0,
               "max_volume_error": float(np.max(np.asarray(seq.volume_error)))},
         sequence=seq, states=states)
+    if throw and not out.ok:
+        bad = [i for i in range(frames) if not out.converged[i]]
+        raise RuntimeError(f"jaxdeploy.rods.path.deployment_path: frames {bad} failed "
+                           f"({sorted({out.result[i] for i in bad})}; see DeploymentPath.result)")
     return out

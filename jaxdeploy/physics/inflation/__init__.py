@@ -23,9 +23,12 @@ from jaxdeploy.physics.inflation.paper import paper_network, paper_tube
 from jaxdeploy.physics.inflation.sequence import Sequence, linear_injection, simulate
 
 
-def deploy(network: Network, injected, *, n_newton: int = 4, record: bool = True, **assemble_knobs) -> Sequence:
-    """``simulate(deployment_model(network, **assemble_knobs), injected, ...)``."""
-    return simulate(deployment_model(network, **assemble_knobs), injected, n_newton=n_newton, record=record)
+def deploy(network: Network, injected, *, n_newton: int = 4, record: bool = True, throw: bool = False,
+           **assemble_knobs) -> Sequence:
+    """``simulate(deployment_model(network, **assemble_knobs), injected, ...)``: the inflation
+    sequence (not the gridshell solve, :func:`jaxdeploy.rods.gridshell.solve_gridshell`)."""
+    return simulate(deployment_model(network, **assemble_knobs), injected, n_newton=n_newton, record=record,
+                    throw=throw)
 
 
 __all__ = [

@@ -55,7 +55,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxdeploy.results import RESULTS, is_successful, where
+from jaxdeploy.results import RESULTS, is_successful, raise_if_failed, where
 from jaxdeploy.physics.inflation import fluctuations as _fl
 from jaxdeploy.physics.inflation import gas as _gas
 from jaxdeploy.physics.inflation.model import DeploymentModel
@@ -316,7 +316,8 @@ def _run(model: DeploymentModel, injected, n_newton: int, record: bool):
     return out, nuc, s, v_nuc, v_cap
 
 
-def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: bool = True) -> Sequence:
+def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: bool = True,
+             throw: bool = False) -> Sequence:
     """Run the sequence for the cumulative injection schedule ``injected`` (m^3).
 
     ``injected``: shape ``(steps,)`` (the same schedule on every supply) or ``(steps,
@@ -325,7 +326,9 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
     step is the accuracy knob (events are resolved to one step). ``n_newton``: Newton
     iterations per step for the pressure (default 4). ``record``: keep per-step lengths,
     volumes and fractions (``N x steps`` arrays) or only the per-supply pressure.
-    Compiled once per (network structure, number of steps, knobs).
+    Compiled once per (network structure, number of steps, knobs). ``throw``: raise
+    (``eqx.error_if``, also under ``jit``) when a step's pressure solve failed, instead of
+    returning ``result = bracket_failed``.
     """
     if not isinstance(model, DeploymentModel):
         raise ValueError(f"model must be a DeploymentModel (see deployment_model), got {type(model).__name__}")
@@ -337,6 +340,8 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
         raise ValueError(f"injected must have {k} columns (one per supply {model.supply_names}), got shape {arr.shape}")
     if not (isinstance(n_newton, int) and 1 <= n_newton <= 64):
         raise ValueError(f"n_newton must be an integer in [1, 64], got {n_newton!r}")
+    if not isinstance(throw, bool):
+        raise ValueError(f"throw must be a bool, got {throw!r}")
     dt = model.pm.dtype
     out, nuc, s, v_nuc, v_cap = _run(model, jnp.asarray(arr, dt), n_newton, bool(record))
     sv = jnp.where(nuc, s, 0.0)
@@ -349,7 +354,7 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
         P = out["P"][-1] / model.pressure_ref
         _, _, _, l2r = tubes.state(P, nuc, s)
         final_lengths = jnp.minimum(model.length * ((1.0 - sv) * l2r + sv * model.l2b), model.cap_length)
-    return Sequence(
+    seq = Sequence(
         injected=jnp.asarray(arr, dt),
         pressure=out["P"],
         lengths=out.get("lengths"),
@@ -367,6 +372,7 @@ def simulate(model: DeploymentModel, injected, *, n_newton: int = 4, record: boo
         supply_index=model.supply_index,
         effects=model.effects,
     )
+    return raise_if_failed(seq, seq.result, throw, "jaxdeploy.physics.inflation.simulate")
 
 
 def linear_injection(v_end, n_steps: int, n_supplies: int | None = None):
