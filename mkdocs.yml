@@ -78,6 +78,7 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Architecture: architecture.md
   - Theory:
       - Materials and tubes: theory/materials-and-tubes.md
       - Bulging and shells: theory/bulging.md
@@ -93,7 +94,7 @@ nav:
       - Physics: api/physics.md
       - Inflation: api/inflation.md
       - Rods: api/rods.md
-      - Sparse core, 3D rods, gridshells: api/rods3d.md
+      - Sparse core, 3D contact, gridshells: api/rods3d.md
       - Continuum reference solver: api/continuum.md
       - Paper scenes: api/scenes.md
       - Design: api/design.md

@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
+__all__ = ["default_tolerances", "shrink", "bracketed_root", "hybrid_root"]
+
 
 def default_tolerances(dtype, rtol=None, atol=None):
     """``(rtol, atol)`` defaults near machine precision for ``dtype``; explicit values are floored."""

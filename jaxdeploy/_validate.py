@@ -14,6 +14,8 @@ from collections.abc import Iterable
 import jax
 import numpy as np
 
+__all__ = ["is_concrete", "finite", "positive", "nonnegative", "in_range", "greater_than", "one_of"]
+
 
 def is_concrete(value) -> bool:
     """True when ``value`` holds data we can inspect now (not a JAX tracer)."""

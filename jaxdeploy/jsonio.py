@@ -14,6 +14,9 @@ from typing import Any
 
 import numpy as np
 
+__all__ = ["to_jsonable", "SCHEMA_VERSION", "schema_id", "with_schema", "dump_json", "loads_strict",
+           "load_json_file", "atomic_path", "write_atomic"]
+
 
 def to_jsonable(obj: Any) -> Any:
     """Convert arrays/scalars to plain Python; non-finite floats become ``None`` (JSON null)."""

@@ -108,10 +108,10 @@ CLI_INVALID = [
 ]
 
 
-def test_every_subcommand_has_invalid_classes_and_there_are_thirty():
+def test_every_subcommand_has_invalid_classes():
+    """(The table's size is counted with the others in test_fuzz_tables.py.)"""
     covered = {argv[0] for _, argv, _ in CLI_INVALID}
     assert set(SUBCOMMANDS) <= covered
-    assert len(CLI_INVALID) >= 30 and len({c[0] for c in CLI_INVALID}) == len(CLI_INVALID)
 
 
 @pytest.mark.parametrize("name,argv,words", CLI_INVALID, ids=[c[0] for c in CLI_INVALID])

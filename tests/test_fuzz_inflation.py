@@ -96,10 +96,6 @@ INVALID = [
 ]
 
 
-def test_at_least_thirty_invalid_classes():
-    assert len(INVALID) >= 30
-
-
 @pytest.mark.parametrize("name,make,field", INVALID, ids=[c[0] for c in INVALID])
 def test_invalid_input_is_a_named_value_error(name, make, field):
     assert_named_value_error(name, make, field)

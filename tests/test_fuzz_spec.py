@@ -136,13 +136,6 @@ def test_spec_file_faults_are_named_value_errors(tmp_path, monkeypatch):
         parse_spec(_base(), str(tmp_path)).save(blocker / "s.json")
 
 
-def test_at_least_thirty_invalid_classes():
-    """Counted with the hand-written table of test_design_spec.py and the file faults."""
-    n = len(BAD) + len(SPEC_INVALID) + 8  # 7 file faults above, 1 unreadable, 1 unwritable - the shared NaN one
-    assert len(SPEC_INVALID) >= 30 and n >= 80
-    assert len({c[0] for c in SPEC_INVALID}) == len(SPEC_INVALID)
-
-
 @pytest.mark.parametrize("name,make,field", SPEC_INVALID, ids=[c[0] for c in SPEC_INVALID])
 def test_invalid_spec_is_a_named_value_error(name, make, field):
     assert_named_value_error(name, make, field)

@@ -2,3 +2,5 @@
 
 Composes the physics, rods and design layers; nothing below imports from here.
 """
+
+__all__ = []

@@ -4,3 +4,5 @@ and the deployment sequence of tube networks.
 ``materials`` -> ``tube`` -> ``bulging`` -> ``inflation``. Nothing here imports the rod, design
 or apps layers. Theory: ``docs/theory/bulging.md`` and ``docs/theory/inflation.md``.
 """
+
+__all__ = []

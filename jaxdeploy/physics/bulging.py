@@ -57,6 +57,9 @@ from jaxdeploy.results import RESULTS, from_regime, is_successful, raise_if_fail
 from jaxdeploy._roots import bracketed_root, default_tolerances, hybrid_root, shrink
 from jaxdeploy.physics.tube import Tube, axial_stretch, energy, extrema, pressure, pressure_scale
 
+__all__ = ["SHELL_MODELS", "DEFAULT_SHELL_MODEL", "REGIMES", "BulgeResult", "check_inputs",
+           "contact_axial_stretch", "maxwell", "bulge", "master_curve"]
+
 SHELL_MODELS = ("sliding", "wall")
 DEFAULT_SHELL_MODEL = "sliding"
 REGIMES = ("BULGING", "NO_PEAK", "NO_PROPAGATION", "SHELL_BELOW_PEAK", "SHELL_INACTIVE", "SHELL_ACTIVE")

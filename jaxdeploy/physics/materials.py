@@ -20,6 +20,9 @@ import jax.numpy as jnp
 
 from jaxdeploy import _validate
 
+__all__ = ["invariants", "Material", "NeoHookean", "Gent", "MooneyRivlin", "Ogden", "stress_derivatives",
+           "LATEX_JM", "latex"]
+
 
 def invariants(l1, l2):
     """``(I1, I2)`` of the incompressible membrane with principal stretches ``l1, l2, 1/(l1 l2)``."""

@@ -36,6 +36,10 @@ from jaxdeploy.results import RESULTS, from_optimistix, is_successful, raise_if_
 from jaxdeploy._roots import bracketed_root, default_tolerances, shrink
 from jaxdeploy.physics.materials import Material, latex
 
+__all__ = ["END_CONDITIONS", "THIN_WALL_WARN", "THIN_WALL_MAX", "Tube", "pressure_scale", "volume_scale",
+           "axial_stretch", "pressure", "pressure_slope", "volume", "energy", "grand_potential", "state",
+           "stretch_limit", "Extrema", "extrema", "uniform_path"]
+
 END_CONDITIONS = ("closed", "zero_axial_force", "fixed_stretch")
 
 #: ``H/R`` from which the thin-wall assumption is flagged with a warning.

@@ -23,6 +23,8 @@ import os
 import pkgutil
 import sys
 
+__all__ = ["CACHE_ENV", "cache_dir", "build_parser", "EXIT_BROKEN_PIPE", "main"]
+
 CACHE_ENV = "JAXDEPLOY_CACHE_DIR"
 _OFF = ("", "0", "off", "none", "false")
 

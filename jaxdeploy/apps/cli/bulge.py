@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from jaxdeploy.jsonio import dump_json, with_schema
 
+__all__ = ["register"]
+
 _DEFAULT_JM = 97.2
 
 

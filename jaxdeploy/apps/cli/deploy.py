@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from jaxdeploy.jsonio import dump_json, with_schema
 
+__all__ = ["register"]
+
 
 def _run(args) -> int:
     import numpy as np

@@ -29,6 +29,8 @@ import os
 
 from jaxdeploy.jsonio import dump_json, with_schema
 
+__all__ = ["EXAMPLES", "register"]
+
 EXAMPLES = ("wing", "loop", "shell", "sensitivity")
 _KEEP = ("example", "rms_over_span", "meets_goal", "iterations", "seconds_incl_compile", "status",
          "amplitude_over_lo", "amplitude_error_over_lo", "meets_1e-4", "reconfiguration_over_lo", "P_i_pa",

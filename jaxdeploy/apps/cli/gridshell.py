@@ -8,6 +8,8 @@ import os
 from jaxdeploy.apps.examples.gridshell import run_gridshell
 from jaxdeploy.jsonio import dump_json, with_schema, write_atomic
 
+__all__ = ["register"]
+
 
 def _gridshell(args) -> int:
     if args.cells < 2:

@@ -15,6 +15,8 @@ import os
 
 from jaxdeploy.jsonio import dump_json, write_atomic
 
+__all__ = ["register"]
+
 
 def _scene(name, weight):
     from jaxdeploy.rods.planar.scene import Scene

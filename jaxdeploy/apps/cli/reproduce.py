@@ -10,6 +10,8 @@ validation row fails or a section raised, else 0.
 
 from __future__ import annotations
 
+__all__ = ["register"]
+
 
 def _run(args) -> int:
     from jaxdeploy.apps.reproduce import reproduce

@@ -4,6 +4,8 @@ the ``design_examples/`` scripts."""
 
 from __future__ import annotations
 
+__all__ = ["run_three_point", "run_wing"]
+
 
 def run_three_point(pressures, span=0.14, max_deflection_ratio=0.12, n_forces=24, n_segments=32):
     """Force-deflection curves at each pressure and the B_eq(P) fit (small-deflection range)."""

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 import time
 
+__all__ = ["run_gridshell"]
+
 
 def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, pressure=5e4, segments=2, stability=True,
                   weight=None):

@@ -10,6 +10,8 @@ from jaxdeploy.physics.bulging import SHELL_MODELS, bulge, contact_axial_stretch
 from jaxdeploy.apps.plot.style import new_figure, save
 from jaxdeploy.physics.tube import Tube, uniform_path
 
+__all__ = ["master_curve_figure", "pv_figure"]
+
 
 def master_curve_figure(tube: Tube, path, *, n_points=1000, ratio_max=7.0):
     """Drop ``(P_m - P_p)/P_m`` against ``R_s/R`` for both shell readings, thresholds marked.

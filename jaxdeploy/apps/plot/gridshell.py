@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["plot_flat_pattern", "plot_deployed", "plot_crossing_angles"]
+
 
 def _save(fig, path):
     from jaxdeploy.apps.plot.style import save  # atomic, closes the figure

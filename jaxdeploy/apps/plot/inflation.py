@@ -7,6 +7,8 @@ import numpy as np
 from jaxdeploy.apps.plot.style import plt
 from jaxdeploy.apps.plot.style import save as _save
 
+__all__ = ["deployment_figure"]
+
 _SHELL_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown")
 
 

@@ -13,6 +13,8 @@ import matplotlib.pyplot as plt
 
 from jaxdeploy.jsonio import atomic_path
 
+__all__ = ["new_figure", "savefig_atomic", "save"]
+
 
 def new_figure(width=6.0, height=4.2, **kwargs):
     """A figure and axes with the library's default size (inches)."""

@@ -18,6 +18,8 @@ import numpy as np
 
 from jaxdeploy.jsonio import write_atomic
 
+__all__ = ["VERDICTS", "Context", "Row", "check", "SectionOutput", "save_figure", "save_with", "write_csv"]
+
 #: Verdicts a validation row may carry.
 VERDICTS = ("pass", "fail", "explained")
 

@@ -15,6 +15,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, Row, SectionOutput, check, save_figure, save_with, write_csv
 
+__all__ = ["JM", "scipy_free_construction", "fig2ab", "fig2c"]
+
 JM = 97.2
 _FIG2C = "Jones et al. 2023, Fig. 2c and its text"
 

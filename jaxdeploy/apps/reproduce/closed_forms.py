@@ -19,6 +19,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, SectionOutput, check, save_figure, write_csv
 
+__all__ = ["closed_form_l2", "closed_end", "elastica", "greenhill"]
+
 _SM = "Jones et al. 2023, closed-end tube (docs/theory/materials-and-tubes.md)"
 
 

@@ -13,6 +13,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, SectionOutput, check, save_with, write_csv
 
+__all__ = ["RADIUS", "fig4"]
+
 _NET = "Chebyshev nets (Baek et al., PNAS 115, 75, 2018; docs/theory/gridshells.md)"
 RADIUS = 0.25  # m, the hemisphere of the example
 

@@ -19,6 +19,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, Row, SectionOutput, check, save_figure, save_with, write_csv
 
+__all__ = ["LOWER_ENVELOPE", "fig2d", "read_plateau", "experiment"]
+
 _FIG2D = "Jones et al. 2023, Fig. 2d and its text"
 
 #: Why a volume-controlled experiment reads a plateau below the mean front resistance.

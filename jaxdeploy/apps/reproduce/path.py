@@ -17,6 +17,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, SectionOutput, check, save_with, write_csv
 
+__all__ = ["fig1_path"]
+
 _FIG1 = "Jones et al. 2023, Fig. 1b"
 
 

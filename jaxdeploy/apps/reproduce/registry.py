@@ -12,6 +12,8 @@ from __future__ import annotations
 import dataclasses
 import importlib
 
+__all__ = ["Section", "SECTIONS", "keys", "select"]
+
 
 @dataclasses.dataclass(frozen=True)
 class Section:

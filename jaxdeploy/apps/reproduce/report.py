@@ -18,6 +18,8 @@ import pathlib
 from jaxdeploy.apps.reproduce._common import VERDICTS
 from jaxdeploy.jsonio import to_jsonable, with_schema, write_atomic
 
+__all__ = ["counts", "markdown", "html_report", "as_json", "write"]
+
 _MARK = {"pass": "pass", "fail": "**FAIL**", "explained": "explained difference"}
 
 

@@ -12,6 +12,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, Row, SectionOutput, check, save_with, write_csv
 
+__all__ = ["fig3ab", "drop_elastica_am", "fig3cd", "fig1"]
+
 _FIG3 = "Jones et al. 2023, Fig. 3 and its text"
 
 

@@ -10,6 +10,8 @@ import traceback
 from jaxdeploy.apps.reproduce import registry
 from jaxdeploy.apps.reproduce._common import Context, Row, SectionOutput
 
+__all__ = ["environment", "reproduce"]
+
 
 def environment() -> dict:
     """Versions (python, jax, numpy, scipy, matplotlib, equinox, optimistix), precision and device."""

@@ -23,6 +23,9 @@ from jaxdeploy.physics.bulging import bulge
 from jaxdeploy.results import name as result_name
 from jaxdeploy.physics.inflation.sequence import Sequence
 
+__all__ = ["nucleation_volumes", "nucleation_order", "synchrony", "summary", "required_fluctuation",
+           "synchrony_margin"]
+
 
 def nucleation_volumes(seq: Sequence) -> list:
     """Per tube, the injected volume (m^3) at nucleation, ``None`` if it never nucleates."""

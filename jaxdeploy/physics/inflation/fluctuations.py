@@ -21,6 +21,8 @@ import numpy as np
 
 from jaxdeploy import _validate
 
+__all__ = ["FLOOR", "Fluctuations", "NoiseParams", "params", "path", "front_factor"]
+
 #: Floor of ``1 + F xi``.
 FLOOR = 0.05
 

@@ -22,6 +22,8 @@ import jax.numpy as jnp
 
 from jaxdeploy import _validate
 
+__all__ = ["CONTROLS", "P_ATM", "Gas", "GasParams", "supply_volume_change"]
+
 CONTROLS = ("stroke", "moles")
 #: Standard atmosphere, Pa.
 P_ATM = 101325.0

@@ -17,6 +17,8 @@ import numpy as np
 
 from jaxdeploy import _validate
 
+__all__ = ["FIELDS", "Imperfections", "factors", "apply"]
+
 FIELDS = ("thickness", "radius")
 
 

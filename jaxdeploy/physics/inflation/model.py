@@ -34,6 +34,8 @@ from jaxdeploy.physics.inflation import imperfections as _imp
 from jaxdeploy.physics.inflation.network import Network
 from jaxdeploy.physics.tube import Tube, axial_stretch, pressure, pressure_scale, volume_scale
 
+__all__ = ["BATCH", "STIFF_COMPLIANCE", "DeploymentModel", "deployment_model", "full_deployment_volume"]
+
 #: Shell ratios per compiled Maxwell call (padded).
 BATCH = 8
 #: Default dimensionless compliance ``dv/dp`` of a capped tube's stiffening term.

@@ -22,6 +22,8 @@ from jaxdeploy.physics.inflation.gas import Gas
 from jaxdeploy.physics.inflation.imperfections import Imperfections
 from jaxdeploy.physics.tube import Tube
 
+__all__ = ["EFFECTS", "SupplyLine", "Inflatable", "Network", "check_injection", "finite_positive"]
+
 #: Every effect name a network can declare.
 EFFECTS = ("imperfections", "fluctuations", "gas", "supplies")
 

@@ -33,6 +33,9 @@ from jaxdeploy.physics.inflation.network import Inflatable, Network, SupplyLine
 from jaxdeploy.physics.materials import latex
 from jaxdeploy.physics.tube import Tube
 
+__all__ = ["RADIUS", "LENGTH", "SHELL_RADIUS", "SHELL_LENGTH", "THICKNESS", "SHEAR_MODULUS", "FLUCTUATION",
+           "CORRELATION", "paper_tube", "paper_network"]
+
 RADIUS = 3.7e-3
 LENGTH = 0.10
 SHELL_RADIUS = 9.1e-3

@@ -61,6 +61,8 @@ from jaxdeploy.physics.inflation import gas as _gas
 from jaxdeploy.physics.inflation.model import DeploymentModel
 from jaxdeploy.physics.inflation.network import check_injection
 
+__all__ = ["TIE_RTOL", "Sequence", "simulate", "linear_injection"]
+
 #: Relative tolerance for two fronts to count as tied.
 TIE_RTOL = 1e-12
 

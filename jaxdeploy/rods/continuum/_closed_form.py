@@ -13,6 +13,8 @@ from typing import NamedTuple
 
 from jaxdeploy import _validate
 
+__all__ = ["PinnedElastica", "elastica_closed_form"]
+
 
 class PinnedElastica(NamedTuple):
     """Closed-form first-mode pinned elastica: modulus ``k``, end slope ``theta0`` [rad], compressive

@@ -27,6 +27,8 @@ from jaxtyping import Array, Float
 
 from jaxdeploy import _validate
 
+__all__ = ["KINEMATIC", "STATIC", "EndCondition", "pinned", "clamped", "free", "roller"]
+
 KINEMATIC = ("x", "y", "theta")
 STATIC = ("force_x", "force_y", "moment")
 

@@ -18,6 +18,8 @@ import jax.numpy as jnp
 
 from jaxdeploy.rods.continuum._network import ShootingElement
 
+__all__ = ["straight_guess"]
+
 
 def straight_guess(elements: Sequence[ShootingElement]):
     """Start-state guess ``(E, 6)`` of ``(x, y, theta, n_x, n_y, m)`` per element (SI units)."""

@@ -35,6 +35,8 @@ from jaxtyping import Array, Float
 from jaxdeploy import _validate
 from jaxdeploy.rods.continuum._conditions import EndCondition
 
+__all__ = ["JOINTS", "ShootingElement", "Topology", "topology", "Stacked", "as_arrays", "stack"]
+
 JOINTS = ("rigid", "pinned")
 
 

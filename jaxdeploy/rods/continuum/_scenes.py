@@ -16,6 +16,9 @@ from jaxdeploy.rods.continuum._conditions import clamped, free, pinned, roller
 from jaxdeploy.rods.continuum._network import ShootingElement
 from jaxdeploy.rods.continuum._shooting import ContinuumResult, ShootingConfig, solve_network
 
+__all__ = ["elastica_chord_guess", "elastica_force_angle_guess", "solve_elastica_chord",
+           "solve_elastica_force", "solve_cantilever", "midspan_amplitude"]
+
 
 def _ellip_KE(m, iters: int = 8):
     """Complete elliptic integrals ``K(m), E(m)`` (parameter ``m = k^2``) by the arithmetic-geometric

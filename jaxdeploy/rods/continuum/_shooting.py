@@ -38,6 +38,8 @@ from jaxdeploy.results import RESULTS, from_optimistix, is_successful, where
 from jaxdeploy.rods.continuum._guess import straight_guess
 from jaxdeploy.rods.continuum._network import ShootingElement, Stacked, Topology, as_arrays, stack, topology
 
+__all__ = ["SOLVERS", "ShootingConfig", "ContinuumResult", "solve_network"]
+
 _DEFAULT_FRACTIONS = np.linspace(0.0, 1.0, 65)
 SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
 

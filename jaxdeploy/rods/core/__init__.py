@@ -4,3 +4,5 @@ distances and the broad phase of contact (``proximity``, ``contact_candidates``)
 extrapolation over the segment count (``richardson``). Imports only the physics layer and the base
 modules. Theory: ``docs/theory/rods.md``.
 """
+
+__all__ = []

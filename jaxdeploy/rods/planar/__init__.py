@@ -3,3 +3,5 @@ the discrete Kirchhoff model in reduced coordinates (``discrete``), Newton equil
 gradients (``solve``), stability by inertia and Lanczos (``stability``) and frictionless contact
 forces (``contact``). Theory: ``docs/theory/rods.md``, ``docs/theory/contact.md``.
 """
+
+__all__ = []
