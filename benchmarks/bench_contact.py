@@ -19,7 +19,7 @@ Scenes (``docs/theory/contact.md``):
 - 3D rods (``jaxdeploy.rods.spatial``, dense and sparse paths): two perpendicular cantilevers ``L = 1 m``,
   ``B = 1 N m^2``, crossing at mid-span with a centre-line gap of ``1e-3 m`` beyond
   ``r_a + r_b`` (``r = 0.01 m``), the upper tip loaded by ``0.05 N`` (five times the load that
-  closes the gap; ``tests/test_contact3d.py``), 15 edges each; with the declared contact
+  closes the gap; ``tests/test_rods_contact3d.py``), 15 edges each; with the declared contact
   against the same scene without it: one solve from the layout, stability off
   (``--spatial-only`` reruns just this section and rewrites it in the results file).
 

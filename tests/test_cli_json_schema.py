@@ -22,11 +22,11 @@ CASES = {
                     "three-point"),
     "loop": (["--li-over-lo", "0.55", "--stiffness-ratio", "10", "--n-segments", "8", "--json"], "loop"),
     "wing": (["--pressure", "5e4", "--n-segments", "4", "--no-plot", "--json"], "wing"),
-    "rod-scene": (["{tmp}/scene.json", "--n-segments", "32", "--no-plot", "--json"], "rod-scene"),  # test_scene's
+    "rod-scene": (["{tmp}/scene.json", "--n-segments", "32", "--no-plot", "--json"], "rod-scene"),  # test_rods_scene's
 }
 #: cheap enough for the default run (the others run under ``-m slow``; their default-run tests
 #: in test_cli_bulge, test_inflation_cli, test_scenes_loop and test_scenes_wing check the stamp;
-#: the rod-scene case shares test_scene's compilation)
+#: the rod-scene case shares test_rods_scene's compilation)
 QUICK = {"rod-scene"}
 #: subcommands whose JSON is checked in a slower or own test (a design run, the gridshell, the path) or that
 #: write JSON files only (reproduce's report.json), or no JSON at all (figures).

@@ -23,7 +23,7 @@ def _column_file(tmp_path):
     return path
 
 
-@pytest.mark.slow  # 10 s: the path itself is covered by tests/test_path.py in the default run
+@pytest.mark.slow  # 10 s: the path itself is covered by tests/test_rods_path.py in the default run
 def test_deploy_path_scene_file_writes_frames_figure_and_gif(tmp_path, capsys):
     scene = _column_file(tmp_path)
     out = tmp_path / "path"

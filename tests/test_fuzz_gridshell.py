@@ -53,7 +53,7 @@ def _net(radius, cells):
 @given(radius=st.floats(0.05, 2.0), stiffness=st.floats(1e-5, 1.0) | st.tuples(st.floats(0.0, 1e5)),
        segments=st.integers(1, 3), ends=st.sampled_from(["pinned", "clamped"]), weight=st.none() | st.floats(0.0, 1.0))
 def test_gridshell_builder_bookkeeping(radius, stiffness, segments, ends, weight):
-    s, net = _net(radius, 4)  # one net size: test_fuzz_spatial's and test_nets' compile
+    s, net = _net(radius, 4)  # one net size: test_fuzz_spatial's and test_rods_nets' compile
     if isinstance(stiffness, tuple):
         law, pressure = LinearStiffness(1e-4, 1e-8), stiffness[0]
         sh = G.gridshell(net, s, law, pressure=pressure, segments=segments, ends=ends, weight=weight)

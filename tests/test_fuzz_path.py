@@ -52,7 +52,7 @@ def _stationarity(model, nodes):
     return float(np.max(np.abs(g + J.T @ lam)))
 
 
-@pytest.mark.slow  # 10 s of compiles; the thorough profile (-m "slow or not slow") runs it, test_path.py covers paths by default
+@pytest.mark.slow  # 10 s of compiles; the thorough profile (-m "slow or not slow") runs it, test_rods_path.py covers paths by default
 @PATH_PROFILE
 @example(frames=4, nucleation="start", fluctuation=0.125, seed=39)  # found thorough: stiff share 0.998 at v_end
 @example(frames=4, nucleation="start", fluctuation=0.25, seed=4)  # found thorough: 0.4 % short of L_s

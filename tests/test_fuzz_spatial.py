@@ -157,7 +157,7 @@ SCENE3D_INVALID = [
 # ---------------------------------------------------------------------------------------
 # Chebyshev nets
 @NET_PROFILE
-@given(radius=st.floats(0.1, 2.0), cells=st.integers(2, 9) if THOROUGH else st.just(4),  # quick: test_nets' compile
+@given(radius=st.floats(0.1, 2.0), cells=st.integers(2, 9) if THOROUGH else st.just(4),  # quick: test_rods_nets' compile
        kind=st.sampled_from(["hemisphere", "paraboloid"] if THOROUGH else ["hemisphere"]),  # one compile, quick
        aspect=st.floats(0.3, 1.0))
 def test_chebyshev_net_edges_have_the_step_length(radius, cells, kind, aspect):

@@ -168,3 +168,14 @@ def test_the_private_checker_can_fail():
     # a package's own private module is allowed
     assert violations("jaxdeploy.rods.spatial._solve", "from jaxdeploy.rods.spatial import _sparse as S\n") == []
     assert violations("jaxdeploy.rods.planar.solve", "from jaxdeploy import _validate as V\n") == []
+
+
+def test_docstrings_name_no_tracker_or_outside_file():
+    """The package's text cites the project's own docs and tests, never a tracker entry or a file
+    outside the project."""
+    import re
+
+    pattern = re.compile(r"\bissue\s*#?\d|github\.com|/work/|\.\./shared", re.IGNORECASE)
+    bad = [f"{p.relative_to(PKG)}:{i}" for p in FILES for i, line in enumerate(p.read_text().splitlines(), 1)
+           if pattern.search(line)]
+    assert not bad, bad

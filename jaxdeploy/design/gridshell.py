@@ -1,4 +1,4 @@
-"""Correction design of a gridshell beyond the Chebyshev lengths (issue 10, item 5): element
+"""Correction design of a gridshell beyond the Chebyshev lengths: element
 lengths ``L = L_cheb exp(p)`` optimised with Adam (optax) so that the deployed rods lie closer
 to the target surface; gradients by the implicit adjoint of the equilibrium solve.
 

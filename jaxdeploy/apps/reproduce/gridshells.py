@@ -16,7 +16,7 @@ from jaxdeploy.apps.reproduce._common import Context, SectionOutput, check, save
 __all__ = ["RADIUS", "fig4"]
 
 _NET = "Chebyshev nets (Baek et al., PNAS 115, 75, 2018; docs/theory/gridshells.md)"
-RADIUS = 0.25  # m, the hemisphere of the example
+RADIUS = 0.25  # m, the hemisphere of Fig. 4a-b
 
 
 def fig4(ctx: Context) -> SectionOutput:

@@ -44,7 +44,7 @@ __all__ = ["loop_scene", "loop_guess", "loop_sweep", "loop_metrics"]
 _SLOPE = 1e-8  # N m^2 / Pa: B = slope * P for both elements
 
 
-#: Paper's shell radius ``R_s`` (m), ``/work/shared`` PHYSICS: 9.1 mm on ``L_s = 17.5 cm``
+#: Paper's shell radius ``R_s`` (m; the paper's Methods): 9.1 mm on ``L_s = 17.5 cm``
 #: tubes; the default contact radius of the loop's elements.
 SHELL_RADIUS = 9.1e-3
 

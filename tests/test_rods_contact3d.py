@@ -17,7 +17,7 @@ inextensible, the deflections here ~1e-2 L so the geometric nonlinearity is ~1e-
   ``xy``, loaded by ``F`` at mid-span towards a rigid plane parallel to it at ``gap`` below the
   tip's contact distance: the tip reaction is ``R = (G(L, L/2) F - gap) / G(L, L)`` once
   ``F > F_0 = gap / G(L, L/2)``.
-* **Elastica in a V-groove** (the planar wall check of ``tests/test_contact.py`` in 3D): a
+* **Elastica in a V-groove** (the planar wall check of ``tests/test_rods_contact.py`` in 3D): a
   pinned elastica in a plane tilted out of ``xy`` buckles into a right-angled groove whose two
   faces contain the chord direction; the centre line touches both faces at the height ``h`` of
   the planar wall, so the resultant of the two faces' forces is the planar wall force ``Q``
@@ -285,11 +285,11 @@ def test_unconverged_contact_solve_is_reported_without_nan():
 
 @pytest.mark.slow
 def test_elastica_in_a_tilted_v_groove_matches_the_planar_wall_force():
-    """The point-contact phase of the planar wall check (``tests/test_contact.py``) through the
+    """The point-contact phase of the planar wall check (``tests/test_rods_contact.py``) through the
     3D rods: the two faces' forces are equal and their resultant is the planar ``Q``, at
     ``beta = beta*/2`` and ``beta = 0.9 beta*`` (``P = 0.85 P*``)."""
     from scipy.spatial.transform import Rotation
-    from test_contact import BETA_STAR, H, P_MID, P_TOUCH, Q_MID, point_contact
+    from test_rods_contact import BETA_STAR, H, P_MID, P_TOUCH, Q_MID, point_contact
 
     P_09, Q_09 = point_contact(0.9 * BETA_STAR)
     Rm = Rotation.from_euler("xz", [30, 20], degrees=True).as_matrix()
