@@ -163,33 +163,33 @@ def comb_rows(Ms, n, repeat):
 
 
 def crossing_scene3d(contact, F=0.05, r=0.01, gap=1e-3, k=5):
-    from jaxdeploy.rods.spatial.scene import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3
+    from jaxdeploy.rods.spatial.scene import Element, PointLoad, Scene3D, Supply, Support
 
     xs = np.linspace(0.0, 1.0, k + 1)
     U = np.stack([xs, 0 * xs, 0 * xs + 2 * r + gap], 1)
     D = np.stack([0 * xs + 0.5, xs - 0.5, 0 * xs], 1)
-    return Scene3D([Element3("upper", U, "p", ConstantStiffness(1.0), radius=r),
-                    Element3("lower", D, "p", ConstantStiffness(1.0), radius=r)], [Supply3("p", 0.0)], [],
-                   [SupportSpec3("cu", "clamped", "upper", 0, U[0], tangent=(1, 0, 0)),
-                    SupportSpec3("cd", "clamped", "lower", 0, D[0], tangent=(0, 1, 0))],
-                   [LoadSpec3("F", "upper", k, (0, 0, -F))], [Contact("touch", "elements")] if contact else [])
+    return Scene3D([Element("upper", U, "p", ConstantStiffness(1.0), radius=r),
+                    Element("lower", D, "p", ConstantStiffness(1.0), radius=r)], [Supply("p", 0.0)], [],
+                   [Support("cu", "clamped", "upper", 0, U[0], tangent=(1, 0, 0)),
+                    Support("cd", "clamped", "lower", 0, D[0], tangent=(0, 1, 0))],
+                   [PointLoad("F", "upper", k, (0, 0, -F))], [Contact("touch", "elements")] if contact else [])
 
 
 def spatial_rows(repeat, segments=3):
-    from jaxdeploy.rods.spatial.scene import assemble_scene3d
-    from jaxdeploy.rods.spatial import contact_report3, solve3
+    from jaxdeploy.rods.spatial.scene import assemble
+    from jaxdeploy.rods.spatial import contact_report3, solve
 
     rows = []
     for ls in ("dense", "sparse"):
         for contact in (False, True):
-            m = assemble_scene3d(crossing_scene3d(contact), segments)
-            fn = lambda: solve3(m, linear_solver=ls).x  # noqa: E731
+            m = assemble(crossing_scene3d(contact), segments)
+            fn = lambda: solve(m, linear_solver=ls).x  # noqa: E731
             comp = _compile_time(fn)
             t = _best(fn, repeat)
-            eq = solve3(m, linear_solver=ls)
+            eq = solve(m, linear_solver=ls)
             force = contact_report3(m, eq)["total_force_n"] if contact else 0.0
             rows.append((ls, "with" if contact else "without", m.n_contacts, m.n_x + m.n_constraints + m.n_contacts,
-                         int(eq.steps), bool(eq.converged), force, t, comp))
+                         int(eq.iterations), bool(eq.converged), force, t, comp))
             print(rows[-1], flush=True)
     return rows
 

@@ -1,7 +1,6 @@
 """Every former name of the rods vocabulary runs once: it warns (``DeprecationWarning`` naming the
 new spelling) and gives the new name's answer."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -28,7 +27,7 @@ def spatial():
     from jaxdeploy.rods.spatial import solve
 
     m = _rod(n_segments=3)
-    return m, solve(m, stability=True)
+    return m, solve(m, linear_solver="dense")
 
 
 def test_spatial_solve3_equilibrium3_steps(spatial):
@@ -36,7 +35,7 @@ def test_spatial_solve3_equilibrium3_steps(spatial):
 
     m, eq = spatial
     with pytest.warns(DeprecationWarning, match="solve3 is deprecated: use jaxdeploy.rods.spatial.solve"):
-        old = sp.solve3(m, stability=True)
+        old = sp.solve3(m, linear_solver="dense")
     np.testing.assert_array_equal(np.asarray(old.nodes), np.asarray(eq.nodes))
     with pytest.warns(DeprecationWarning, match="Equilibrium3"):
         from jaxdeploy.rods.spatial import Equilibrium3
@@ -104,15 +103,14 @@ def test_planar_residual_norm_and_lagrangian_order():
 
 
 def test_gridshell_deploy():
+    """``deploy`` is ``solve_gridshell`` under its former name: same function, same refusal (the
+    solve itself runs in tests/test_rods_gridshell.py)."""
     from jaxdeploy.rods import gridshell as G
-    from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells
-    from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
-    s = hemisphere(0.25)
-    shell = G.gridshell(chebyshev_net(s, step_for_cells(s, 2)), s, DEFAULT_LAW, pressure=5e4, segments=1)
-    new = G.solve_gridshell(shell, stability=False)
+    assert G.deploy.__wrapped__ is G.solve_gridshell
+    with pytest.raises(ValueError, match="shell must be a Gridshell") as new:
+        G.solve_gridshell(object())
     with pytest.warns(DeprecationWarning, match="use jaxdeploy.rods.gridshell.solve_gridshell"):
-        old = G.deploy(shell, stability=False)
-    assert bool(new.converged)
-    np.testing.assert_array_equal(np.asarray(old.nodes), np.asarray(new.nodes))
-    assert jnp.shape(new.y) == (shell.model.n_x + shell.model.n_constraints,)
+        with pytest.raises(ValueError, match="shell must be a Gridshell") as old:
+            G.deploy(object())
+    assert str(old.value) == str(new.value)

@@ -179,3 +179,39 @@ def test_docstrings_name_no_tracker_or_outside_file():
     bad = [f"{p.relative_to(PKG)}:{i}" for p in FILES for i, line in enumerate(p.read_text().splitlines(), 1)
            if pattern.search(line)]
     assert not bad, bad
+
+
+def test_every_module_declares_all():
+    """Every module lists its public names in ``__all__`` (the ``__main__`` entry point aside), and
+    each listed name is defined, imported or served by the module's ``__getattr__``."""
+    missing, unknown = [], []
+    for mod, path in MODULES.items():
+        if mod.endswith("__main__"):
+            continue
+        tree = ast.parse(path.read_text())
+        decl = [n for n in tree.body if isinstance(n, ast.Assign)
+                and any(getattr(t, "id", None) == "__all__" for t in n.targets)]
+        if not decl:
+            missing.append(mod)
+            continue
+        try:
+            names = ast.literal_eval(decl[0].value)
+        except ValueError:  # computed (e.g. sorted(...)): checked by importing elsewhere
+            continue
+        defined = set()
+        for n in ast.walk(tree):
+            if isinstance(n, (ast.FunctionDef, ast.ClassDef)):
+                defined.add(n.name)
+            elif isinstance(n, ast.Assign):
+                defined |= {t.id for t in n.targets if isinstance(t, ast.Name)}
+            elif isinstance(n, (ast.Import, ast.ImportFrom)):
+                defined |= {(a.asname or a.name).split(".")[0] for a in n.names}
+        if "__getattr__" in defined:  # lazy re-exports (PEP 562): resolve them
+            import importlib
+
+            module = importlib.import_module(mod)
+            unknown += [f"{mod}.{x}" for x in names if x not in defined and not hasattr(module, x)]
+        else:
+            unknown += [f"{mod}.{x}" for x in names if x not in defined]
+    assert not missing, f"modules without __all__: {missing}"
+    assert not unknown, f"names in __all__ that the module does not define: {unknown}"

@@ -35,7 +35,8 @@ from jaxdeploy.rods.core.proximity import point_segment_distance, segment_distan
 from jaxdeploy.rods.planar.scene import Contact, Element, Scene, Supply, Support
 from jaxdeploy.rods.spatial.scene import Element3, LoadSpec3, Scene3D, Supply3, SupportSpec3, assemble_scene3d
 from jaxdeploy.rods.spatial import contact_report3, kkt_residual, refresh_contact3, solve
-from jaxdeploy.rods.spatial._contact import SegmentCandidate
+from jaxdeploy.rods.spatial._contact import SegmentCandidate, contact_scales
+from jaxdeploy.rods.spatial._solve import stability3_contact
 from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
 L, B, R_TUBE, GAP = 1.0, 1.0, 0.01, 1e-3
@@ -331,8 +332,12 @@ def test_sparse_path_matches_the_dense_one_with_contact(crossing):
     path's state, forces and stability verdict."""
     models, eqs, _ = crossing
     m, dense = models[2], eqs[2]
-    sparse = solve(m, linear_solver="sparse", stability=True)
-    assert bool(sparse.converged) and bool(sparse.stable)
+    sparse = solve(m, linear_solver="sparse", stability=True)  # 96 reduced unknowns: inertia + Lanczos verdict
+    assert bool(sparse.converged) and bool(sparse.stable) and float(sparse.min_eigenvalue) > 0
     np.testing.assert_allclose(np.asarray(sparse.nodes), np.asarray(dense.nodes), atol=1e-12)
     np.testing.assert_allclose(np.asarray(sparse.contact_forces), np.asarray(dense.contact_forces), atol=1e-10)
-    assert float(sparse.min_eigenvalue) == pytest.approx(float(dense.min_eigenvalue), rel=1e-8)
+    # the dense reduced-Hessian eigenvalue at the sparse state is the dense solve's (the sparse
+    # path's own value is in maximal coordinates: its sign is the dense one's, its value is not)
+    mu = sparse.contact_forces / contact_scales(m)[1]
+    ok, lo = stability3_contact(m, sparse.x, sparse.multipliers, mu)
+    assert bool(ok) and float(lo) == pytest.approx(float(dense.min_eigenvalue), rel=1e-8)

@@ -65,8 +65,8 @@ def column(M, n):
 
 
 def stable(M, n):
-    """The solve's stability verdict (the reduced-Hessian eigenvalue up to 133 reduced unknowns,
-    ``n <= 43``; the inertia of the sparse KKT factorisation above)."""
+    """The solve's stability verdict (the reduced-Hessian eigenvalue up to ``DENSE_STABILITY_MAX``
+    = 64 reduced unknowns, ``n <= 20``; the inertia of the sparse KKT factorisation above)."""
     eq = solve(column(M, n), linear_solver="sparse", stability=True)
     assert bool(eq.converged) and float(jnp.max(jnp.abs(eq.x))) < 1e-4  # the straight, twisted state
     return bool(eq.stable)

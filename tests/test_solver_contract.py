@@ -120,6 +120,20 @@ def test_deployment_path_raises_with_throw():
         deployment_path(sc, throw=True, **kw)
 
 
+def test_gridshell_solve_passes_throw_to_the_spatial_solve(monkeypatch):
+    """``solve_gridshell`` is the spatial solve of the shell's model (whose ``throw`` is tested
+    above): it hands ``throw`` on. The full gridshell solve with a forced failure is in the slow set."""
+    from jaxdeploy.rods.gridshell import shell as S
+
+    seen = {}
+    monkeypatch.setattr(S, "check_shell", lambda shell: None)
+    monkeypatch.setattr(S, "solve", lambda model, **kw: seen.update(kw) or "eq")
+    fake = type("Shell", (), {"model": "model"})()
+    assert S.solve_gridshell(fake, throw=True, max_steps=3) == "eq"
+    assert seen == {"stability": True, "throw": True, "max_steps": 3}
+
+
+@pytest.mark.slow
 def test_gridshell_solve_raises_with_throw():
     from jaxdeploy.rods.gridshell import gridshell, solve_gridshell
     from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells

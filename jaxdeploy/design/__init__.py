@@ -23,3 +23,11 @@ from jaxdeploy.design.spec import DesignSpec, load_spec, parse_spec
 from jaxdeploy.design.spec_run import run_spec
 from jaxdeploy.design.starts import latin_hypercube, multistart, screen_starts
 from jaxdeploy.design.targets import load_csv, load_svg, load_target
+
+__all__ = ["Margin", "Objective", "OutlineTerm", "PointTargets", "RangePenalty", "Smoothness",
+           "TargetValue", "Term", "chamfer", "check_target", "curve_distance", "outline_span",
+           "resample_polyline", "rms_outline_distance", "Optimizer", "compiled_steps", "load_checkpoint",
+           "optimize", "DesignSpace", "Param", "apply_to_scene", "length_params", "pressure_params",
+           "AbstractEvaluator", "BulgeEvaluator", "FunctionEvaluator", "Problem", "DesignResult",
+           "ChainEvaluator", "DesignSpec", "load_spec", "parse_spec", "run_spec", "latin_hypercube",
+           "multistart", "screen_starts", "load_csv", "load_svg", "load_target"]
