@@ -1,10 +1,12 @@
 """Every former name of the rods vocabulary runs once: it warns (``DeprecationWarning`` naming the
 new spelling) and gives the new name's answer."""
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from jaxdeploy import _deprecate
+from jaxdeploy.results import RESULTS
 
 
 @pytest.fixture(autouse=True)
@@ -24,24 +26,36 @@ def _rod(**kw):
 
 @pytest.fixture(scope="module")
 def spatial():
-    from jaxdeploy.rods.spatial import solve
+    """A small model and a state (the layout, random multipliers): the aliases are checked without
+    compiling a solve (the solves themselves run in the rods tests)."""
+    from jaxdeploy.rods.spatial import initial_guess
 
     m = _rod(n_segments=3)
-    return m, solve(m, linear_solver="dense")
+    x0 = jnp.asarray(initial_guess(m))
+    x = x0 + 0.01 * jnp.arange(m.n_x, dtype=x0.dtype) / m.n_x
+    return m, x, jnp.linspace(-1.0, 1.0, m.n_constraints, dtype=x0.dtype)
 
 
 def test_spatial_solve3_equilibrium3_steps(spatial):
     from jaxdeploy.rods import spatial as sp
 
-    m, eq = spatial
+    m, x, lam = spatial
+    assert sp.solve3.__wrapped__ is sp.solve
+    with pytest.raises(ValueError, match="model must be a SpatialModel") as new:
+        sp.solve(object())
     with pytest.warns(DeprecationWarning, match="solve3 is deprecated: use jaxdeploy.rods.spatial.solve"):
-        old = sp.solve3(m, linear_solver="dense")
-    np.testing.assert_array_equal(np.asarray(old.nodes), np.asarray(eq.nodes))
+        with pytest.raises(ValueError, match="model must be a SpatialModel") as old:
+            sp.solve3(object())
+    assert str(old.value) == str(new.value)
     with pytest.warns(DeprecationWarning, match="Equilibrium3"):
         from jaxdeploy.rods.spatial import Equilibrium3
-    assert Equilibrium3 is sp.Equilibrium and isinstance(old, Equilibrium3)
+    assert Equilibrium3 is sp.Equilibrium
+    z = jnp.zeros(())
+    eq = sp.Equilibrium(y=x, nodes=sp.nodes(m, x), result=RESULTS.successful, iterations=jnp.asarray(7), residual=z,
+                        stable=None, min_eigenvalue=None, mode=None, x=x, multipliers=lam, frames=sp.frames(m, x),
+                        energy=z, max_axial_strain=z)
     with pytest.warns(DeprecationWarning, match="use Equilibrium.iterations"):
-        assert int(eq.steps) == int(eq.iterations)
+        assert int(eq.steps) == int(eq.iterations) == 7
 
 
 def test_spatial_segments_keyword():
@@ -57,8 +71,7 @@ def test_spatial_segments_keyword():
 def test_spatial_argument_orders(spatial):
     from jaxdeploy.rods.spatial import constraints, energy, lagrangian
 
-    m, eq = spatial
-    x, lam = eq.x, eq.multipliers
+    m, x, lam = spatial
     with pytest.warns(DeprecationWarning, match=r"energy\(x, model\)"):
         assert float(energy(x, m)) == float(energy(m, x))
     with pytest.warns(DeprecationWarning, match=r"constraints\(x, model\)"):
@@ -85,8 +98,8 @@ def test_scene3d_names_and_assemble_scene3d():
 
 
 def test_planar_residual_norm_and_lagrangian_order():
-    from jaxdeploy.rods import solve
     from jaxdeploy.rods.planar import discrete as R
+    from jaxdeploy.rods.planar.solve import Equilibrium
     from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
     from jaxdeploy.rods.core.stiffness import ConstantStiffness
 
@@ -94,10 +107,13 @@ def test_planar_residual_norm_and_lagrangian_order():
                supports=[Support("A", "clamped", "c", 0.0, (0.0, 0.0))],
                loads=[PointLoad("F", "c", 1.0, (0.0, -1e-3))])
     m = R.assemble(sc, 4)
-    eq = solve(m, stability=False, linear_solver="dense")
+    y = R.initial_guess(m) + 0.01
+    eq = Equilibrium(y=y, nodes=R.node_positions(m, R.split_state(m, y)[0]), result=RESULTS.successful,
+                     iterations=jnp.asarray(3), residual=jnp.asarray(2e-12), stable=jnp.asarray(False),
+                     min_eigenvalue=None, mode=None)
     with pytest.warns(DeprecationWarning, match="residual_norm"):
-        assert float(eq.residual_norm) == float(eq.residual)
-    q, lam, mu = R.split_state(m, eq.y)
+        assert float(eq.residual_norm) == float(eq.residual) == 2e-12
+    q, lam, mu = R.split_state(m, y)
     with pytest.warns(DeprecationWarning, match=r"lagrangian\(q, lam, mu, model\)"):
         assert float(R.lagrangian(q, lam, mu, m)) == float(R.lagrangian(m, q, lam, mu))
 

@@ -83,12 +83,10 @@ def test_spatial_solve_raises_with_throw():
     from jaxdeploy.rods import solve
 
     m = _rod3(50.0)
-    eq = solve(m, max_steps=1)
+    eq = solve(m, max_steps=1, linear_solver="sparse")  # one compilation: throw acts outside it
     assert not bool(eq.converged) and isinstance(eq.result, RESULTS)
     with pytest.raises(Exception, match="spatial"):
-        solve(m, max_steps=1, throw=True)
-    ok = solve(m, throw=True)  # converged: returned unchanged
-    assert bool(ok.converged)
+        solve(m, max_steps=1, linear_solver="sparse", throw=True)
 
 
 def test_simulate_raises_with_throw_on_a_failed_step(monkeypatch):

@@ -4,13 +4,11 @@
 Each dispatches on the type of its first argument to the model's own module, whose functions
 have the same signature (``docs/architecture.md#one-vocabulary``):
 
-================================  ===========================================  ==========================================
-first argument                    planar                                       spatial
-================================  ===========================================  ==========================================
-scene (``assemble``)              :class:`~jaxdeploy.rods.planar.scene.Scene`  :class:`~jaxdeploy.rods.spatial.scene.Scene3D`
-model (``solve``, ``energy``...)  :class:`~jaxdeploy.rods.planar.discrete.Model`  :class:`~jaxdeploy.rods.spatial.SpatialModel`
-result                            :class:`~jaxdeploy.rods.planar.solve.Equilibrium`  :class:`~jaxdeploy.rods.spatial.Equilibrium`
-================================  ===========================================  ==========================================
+| first argument | planar | spatial |
+|---|---|---|
+| scene (``assemble``) | :class:`~jaxdeploy.rods.planar.scene.Scene` | :class:`~jaxdeploy.rods.spatial.scene.Scene3D` |
+| model (``solve``, ``energy``, ...) | :class:`~jaxdeploy.rods.planar.discrete.Model` | :class:`~jaxdeploy.rods.spatial.SpatialModel` |
+| result | :class:`~jaxdeploy.rods.planar.solve.Equilibrium` | :class:`~jaxdeploy.rods.spatial.Equilibrium` |
 
 Both results carry the fields of :class:`jaxdeploy.rods.core.equilibrium.Equilibrium`. A
 :class:`~jaxdeploy.rods.gridshell.Gridshell` is solved too (its spatial model, stability on).
@@ -23,19 +21,22 @@ from __future__ import annotations
 __all__ = ["assemble", "solve", "energy", "constraints", "lagrangian"]
 
 
-def _kind(obj, what: str):
-    from jaxdeploy.rods.gridshell.shell import Gridshell
-    from jaxdeploy.rods.planar.discrete import Model
-    from jaxdeploy.rods.planar.scene import Scene
-    from jaxdeploy.rods.spatial import SpatialModel
-    from jaxdeploy.rods.spatial.scene import Scene3D
+#: ``(module, class, kind)`` accepted by each verb, tried in order; imported only when reached (a
+#: planar call never imports the spatial modules).
+_KINDS = {
+    "scene": (("jaxdeploy.rods.planar.scene", "Scene", "planar"), ("jaxdeploy.rods.spatial.scene", "Scene3D", "spatial")),
+    "model": (("jaxdeploy.rods.planar.discrete", "Model", "planar"), ("jaxdeploy.rods.spatial", "SpatialModel", "spatial"),
+              ("jaxdeploy.rods.gridshell.shell", "Gridshell", "gridshell")),
+}
 
-    kinds = {"scene": ((Scene, "planar"), (Scene3D, "spatial")),
-             "model": ((Model, "planar"), (SpatialModel, "spatial"), (Gridshell, "gridshell"))}[what]
-    for cls, kind in kinds:
-        if isinstance(obj, cls):
+
+def _kind(obj, what: str) -> str:
+    import importlib
+
+    for mod, cls, kind in _KINDS[what]:
+        if isinstance(obj, getattr(importlib.import_module(mod), cls)):
             return kind
-    names = " or ".join(c.__name__ for c, _ in kinds)
+    names = " or ".join(cls for _, cls, _ in _KINDS[what])
     raise ValueError(f"{what} must be a {names}, got {type(obj).__name__}")
 
 
