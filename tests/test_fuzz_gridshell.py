@@ -88,7 +88,7 @@ _REF = {}
 def _deployed(radius, B):
     s, net = _net(radius, 2)
     sh = G.gridshell(net, s, B)
-    return sh, G.deploy(sh, stability=False)
+    return sh, G.solve_gridshell(sh, stability=False)
 
 
 @pytest.mark.slow  # one compiled gridshell solve (~20 CPU s): the thorough run
@@ -138,7 +138,7 @@ GRIDSHELL_INVALID = [
     ("with_lengths zero", lambda: G.with_lengths(_SH, np.zeros(len(_SH.element_lengths))), "lengths"),
     ("with_lengths a string", lambda: G.with_lengths(_SH, "long"), "lengths"),
     ("with_lengths not a gridshell", lambda: G.with_lengths("shell", np.ones(3)), "shell"),
-    ("deploy not a gridshell", lambda: G.deploy("shell"), "shell"),
+    ("solve_gridshell not a gridshell", lambda: G.solve_gridshell("shell"), "shell"),
     ("compare not a gridshell", lambda: G.compare_with_target("shell", None, _N, _S), "shell"),
     ("compare not an equilibrium", lambda: G.compare_with_target(_SH, None, _N, _S), "eq"),
     ("distance points not 3-d", lambda: G.distance_to_surface(_S, np.zeros((3, 2)), np.zeros((3, 2))), "points"),

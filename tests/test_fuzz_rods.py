@@ -349,12 +349,12 @@ def test_converged_cantilever_satisfies_kkt_independently(load, direction, lengt
     force = (F * math.cos(direction), F * math.sin(direction))
     model = _CANTILEVER.with_scene(cantilever_scene(force, length, stiffness, angle))
     eq = solve(model, stability=False)
-    values = [np.asarray(x) for x in (eq.y, eq.nodes, eq.residual_norm)]
+    values = [np.asarray(x) for x in (eq.y, eq.nodes, eq.residual)]
     assert all(np.isfinite(v).all() for v in values) or not bool(eq.converged)
     if not bool(eq.converged):
         return
     stat, feas, _ = _independent_kkt(model, eq)
-    assert stat <= 1e-8 and feas <= 1e-8 and float(eq.residual_norm) <= 1e-8
+    assert stat <= 1e-8 and feas <= 1e-8 and float(eq.residual) <= 1e-8
     if load <= 0.02:  # linear regime: transverse deflection of the tip
         tip = np.asarray(eq.nodes)[0, -1]
         t, nrm = np.array([math.cos(angle), math.sin(angle)]), np.array([-math.sin(angle), math.cos(angle)])

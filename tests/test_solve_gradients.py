@@ -127,6 +127,6 @@ def test_vmap_over_pressures_equals_loop(frame):
 def test_cold_start_failure_is_flagged_and_load_ramp_fixes_it(frame):
     soft = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, jnp.asarray(2e4))
     cold = S.solve(soft, stability=False)
-    assert not bool(cold.converged) and float(cold.residual_norm) > 1e-3  # flagged, not silent
+    assert not bool(cold.converged) and float(cold.residual) > 1e-3  # flagged, not silent
     ramped = S.solve(soft, stability=False, load_steps=4)
-    assert bool(ramped.converged) and float(ramped.residual_norm) < 1e-10
+    assert bool(ramped.converged) and float(ramped.residual) < 1e-10

@@ -263,8 +263,8 @@ def test_host_packed_solve_equals_traced(monkeypatch):
 
 
 @pytest.mark.parametrize("linear_solver", ["dense", "sparse"])
-def test_residual_norm_is_the_residual_at_the_returned_state(linear_solver):
-    """``residual_norm`` comes from the Newton solver's last residual (no second evaluation):
+def test_residual_is_the_residual_at_the_returned_state(linear_solver):
+    """``residual`` comes from the Newton solver's last residual (no second evaluation):
     it must equal ``max|kkt_residual(y)|`` recomputed at the returned ``y``, for a converged
     solve, one stopped by ``max_steps`` mid-way (unconverged) and one stopped right after the
     damped restart (15 plain Newton steps not reaching the tolerance, then one damped step)."""
@@ -274,7 +274,7 @@ def test_residual_norm_is_the_residual_at_the_returned_state(linear_solver):
     for max_steps, rtol in ((100, None), (2, None), (16, 1e-300)):
         eq = S.solve(m, g, stability=False, linear_solver=linear_solver, max_steps=max_steps, rtol=rtol, atol=rtol)
         again = float(jnp.max(jnp.abs(S.kkt_residual(eq.y, with_arrays(m)))))
-        np.testing.assert_allclose(float(eq.residual_norm), again, rtol=1e-10, atol=1e-13)  # round-off at convergence
+        np.testing.assert_allclose(float(eq.residual), again, rtol=1e-10, atol=1e-13)  # round-off at convergence
         if max_steps < 100:
             assert not bool(eq.converged) and again > 0
         else:
