@@ -338,6 +338,7 @@ def test_sparse_path_matches_the_dense_one_with_contact(crossing):
     np.testing.assert_allclose(np.asarray(sparse.contact_forces), np.asarray(dense.contact_forces), atol=1e-10)
     # the dense reduced-Hessian eigenvalue at the sparse state is the dense solve's (the sparse
     # path's own value is in maximal coordinates: its sign is the dense one's, its value is not)
-    mu = sparse.contact_forces / contact_scales(m)[1]
-    ok, lo = stability3_contact(m, sparse.x, sparse.multipliers, mu)
-    assert bool(ok) and float(lo) == pytest.approx(float(dense.min_eigenvalue), rel=1e-8)
+    F_ref = contact_scales(m)[1]
+    ok, lo = stability3_contact(m, sparse.x, sparse.multipliers, sparse.contact_forces / F_ref)
+    ok_d, lo_d = stability3_contact(m, dense.x, dense.multipliers, dense.contact_forces / F_ref)
+    assert bool(ok) and bool(ok_d) and float(lo) == pytest.approx(float(lo_d), rel=1e-8)
