@@ -7,8 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.physics.bulging import SHELL_MODELS, bulge, contact_axial_stretch, maxwell
-from jaxdeploy.apps.plot._style import new_figure, save
+from jaxdeploy.apps.plot.style import new_figure, save
 from jaxdeploy.physics.tube import Tube, uniform_path
+
+__all__ = ["master_curve_figure", "pv_figure"]
 
 
 def master_curve_figure(tube: Tube, path, *, n_points=1000, ratio_max=7.0):

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxdeploy.apps.plot._style import plt
-from jaxdeploy.apps.plot._style import save as _save
+from jaxdeploy.apps.plot.style import plt
+from jaxdeploy.apps.plot.style import save as _save
+
+__all__ = ["deployment_figure"]
 
 _SHELL_COLORS = ("tab:red", "tab:orange", "tab:purple", "tab:brown")
 

@@ -19,6 +19,8 @@ import numpy as np
 
 from jaxdeploy.apps.reproduce._common import Context, SectionOutput, check, save_figure, write_csv
 
+__all__ = ["closed_form_l2", "closed_end", "elastica", "greenhill"]
+
 _SM = "Jones et al. 2023, closed-end tube (docs/theory/materials-and-tubes.md)"
 
 
@@ -128,7 +130,7 @@ def greenhill(ctx: Context) -> SectionOutput:
     converges from above as ``a h + b h^2`` (the torque acts on the end edge)."""
     import matplotlib.pyplot as plt
 
-    from jaxdeploy.rods.spatial import solve3
+    from jaxdeploy.rods.spatial import solve
     from jaxdeploy.rods.spatial.greenhill import critical_torque, twisted_column
 
     out = SectionOutput()
@@ -138,7 +140,7 @@ def greenhill(ctx: Context) -> SectionOutput:
     verdicts = []
 
     def stable(M, n):
-        eq = solve3(twisted_column(M, T, n), linear_solver="sparse", stability=True)
+        eq = solve(twisted_column(M, T, n), linear_solver="sparse", stability=True)
         ok = bool(eq.converged)
         verdicts.append(ok)
         return ok and bool(eq.stable)
