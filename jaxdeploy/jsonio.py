@@ -12,6 +12,9 @@ import os
 import pathlib
 from typing import Any
 
+__all__ = ["to_jsonable", "SCHEMA_VERSION", "schema_id", "with_schema", "dump_json", "loads_strict", "read_json",
+           "load_json_file", "atomic_path", "write_atomic"]
+
 import numpy as np
 
 
@@ -68,13 +71,79 @@ def _refuse_constant(name):
                      "use null for a missing value)")
 
 
+class _DuplicateKeys(dict):
+    """An object of the document that repeated a key (``duplicates``: the repeated keys)."""
+
+    duplicates: tuple = ()
+
+
+def _pairs(pairs, found):
+    d = dict(pairs)
+    if len(d) == len(pairs):
+        return d
+    seen, dup = set(), []
+    for k, _ in pairs:
+        if k in seen and k not in dup:
+            dup.append(k)
+        seen.add(k)
+    out = _DuplicateKeys(d)
+    out.duplicates = tuple(dup)
+    found.append(out)
+    return out
+
+
+def _find_duplicate(node, where):
+    """``(key, where)`` of the first repeated key in document order below ``node``."""
+    if isinstance(node, _DuplicateKeys):
+        return node.duplicates[0], where
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for k, v in items:
+        if isinstance(v, (dict, list)):
+            sub = f"{where}[{k}]" if isinstance(k, int) else (f"{where}.{k}" if where else str(k))
+            hit = _find_duplicate(v, sub)
+            if hit is not None:
+                return hit
+    return None
+
+
 def loads_strict(text: str, what: str = "JSON") -> Any:
-    """Parse ``text``; malformed JSON and ``NaN``/``Infinity``/``-Infinity`` literals raise
-    ``ValueError`` naming ``what`` (e.g. the file)."""
+    """Parse ``text``, the one strict JSON reader of every input (scenes, specs, checkpoint
+    metadata; files through :func:`read_json`): malformed JSON, ``NaN``/``Infinity``/
+    ``-Infinity`` literals and an object that repeats a key (Python's ``json`` silently keeps
+    the last one) raise ``ValueError`` naming ``what`` (e.g. the file), and for a repeated key
+    the key and the object holding it (``objectives[0].target``)."""
+    found: list = []
     try:
-        return json.loads(text, parse_constant=_refuse_constant)
+        doc = json.loads(text, parse_constant=_refuse_constant, object_pairs_hook=lambda p: _pairs(p, found))
     except ValueError as err:  # JSONDecodeError, or a refused NaN/Infinity literal
         raise ValueError(f"{what} is not valid JSON: {err}") from err
+    if found:
+        key, where = _find_duplicate(doc, "")
+        raise ValueError(f"{what} repeats the key {key!r} in {'the object at ' + where if where else 'its top-level object'}"
+                         " (each key may appear once per object)")
+    return doc
+
+
+def read_json(path, what: str = "file", *, label: str | None = None) -> Any:
+    """Read and strictly parse the JSON file ``path`` (:func:`loads_strict`: no NaN literals, no
+    repeated keys); a missing file, a folder or an unreadable file raises ``ValueError`` naming
+    ``what`` and the path (``scene 'x/' is a folder (a directory), expected a JSON file``);
+    ``label`` replaces ``"<what> '<path>'"`` in the messages (e.g. the spec field naming the file)."""
+    label = f"{what} {str(path)!r}" if label is None else label
+    if not os.path.exists(path):
+        raise ValueError(f"{label} does not exist")
+    if os.path.isdir(path):
+        raise ValueError(f"{label} is a folder (a directory), expected a JSON file")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{label} cannot be read: {getattr(err, 'strerror', None) or err}") from err
+    return loads_strict(text, label)
+
+
+#: Former name of :func:`read_json` (same function).
+load_json_file = read_json
 
 
 def _alive(pid: int) -> bool:
@@ -93,22 +162,6 @@ def _remove_stale_temporaries(path: pathlib.Path) -> None:
         pid = tmp.name[len(path.name) + 2: -len(".tmp")]
         if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
             tmp.unlink(missing_ok=True)
-
-
-def load_json_file(path, what: str = "file") -> Any:
-    """Read and strictly parse the JSON file ``path`` (see :func:`loads_strict`); a missing file
-    or a folder raises ``ValueError`` naming ``what`` and the path."""
-    label = f"{what} {str(path)!r}"
-    if not os.path.exists(path):
-        raise ValueError(f"{label} does not exist")
-    if os.path.isdir(path):
-        raise ValueError(f"{label} is a folder, not a JSON file")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"{label} cannot be read: {getattr(err, 'strerror', None) or err}") from err
-    return loads_strict(text, label)
 
 
 def _fsync(path: pathlib.Path) -> None:

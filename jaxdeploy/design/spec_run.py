@@ -1,4 +1,10 @@
-"""Running a design spec (:mod:`jaxdeploy.design.spec`): the optimisation and its report."""
+"""Running a design spec (:mod:`jaxdeploy.design.spec`): the optimisation and its report.
+
+:func:`run_spec` is the one entry point of every spec run (``jaxdeploy design SPEC.json``,
+``jaxdeploy design wing`` and Python alike): it returns a
+:class:`~jaxdeploy.design.result.DesignResult` with its ``report`` and writes nothing but the
+optimiser's checkpoint when one is asked for; the files and figures are the apps layer's
+(:mod:`jaxdeploy.apps.design_files`)."""
 
 from __future__ import annotations
 
@@ -12,36 +18,71 @@ from jaxdeploy.design.spec import DesignSpec
 __all__ = ["run_spec", "spec_report"]
 
 
-def run_spec(spec: DesignSpec, *, steps: int | None = None, progress=None, space=None, checkpoint=True,
-             checkpoint_every: int | None = None):
-    """Optimise ``spec``'s problem; returns a :class:`~jaxdeploy.design.result.DesignResult`
-    whose ``report`` holds ``parameters`` (every key's final value), ``status``, ``iterations``,
-    ``loss``, ``terms``, and with an outline objective ``rms_over_span`` (hard RMS outline
-    distance over the target's span, :func:`~jaxdeploy.design.objectives.rms_outline_distance`,
-    a mean over vertices), ``arclength_rms_over_span`` (the same distance as an arc-length mean,
-    independent of sampling: the square root of the outline term) and ``start_rms_over_span``; with shells also ``deploy_ratio``, ``deployed`` and
-    ``required_fluctuation`` per shell. ``steps`` overrides the spec's; ``space`` another
-    start; ``checkpoint=False`` ignores the spec's checkpoint, a path replaces it (resumed when
-    it exists); ``checkpoint_every`` overrides its interval (iterations)."""
-    from jaxdeploy.design.optimize import Optimizer, optimize
+def run_spec(spec, *, steps: int | None = None, progress=None, space=None, checkpoint=True,
+             checkpoint_every: int | None = None, starts: int | None = None, seed: int = 0, screen: bool = False,
+             throw: bool = False):
+    """Optimise ``spec``'s problem (``spec``: a :class:`DesignSpec` or a spec file path);
+    returns a :class:`~jaxdeploy.design.result.DesignResult` whose ``report`` holds
+    ``parameters`` (every key's final value), ``status``, ``iterations``, ``loss``, ``terms``,
+    and with an outline objective ``rms_over_span`` (hard RMS outline distance over the
+    target's span, :func:`~jaxdeploy.design.objectives.rms_outline_distance`, a mean over
+    vertices), ``arclength_rms_over_span`` (the same distance as an arc-length mean,
+    independent of sampling: the square root of the outline term) and ``start_rms_over_span``;
+    with shells also ``deploy_ratio``, ``deployed`` and ``required_fluctuation`` per shell.
 
-    if steps is not None and not (isinstance(steps, int) and steps >= 0):
+    ``steps`` overrides the spec's; ``space`` another start; ``checkpoint=False`` ignores the
+    spec's checkpoint, a path replaces it (resumed when it exists); ``checkpoint_every``
+    overrides its interval (iterations). ``starts``: K Latin-hypercube starts
+    (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under
+    ``report["starts"]``; ``screen`` first evaluates every start in one vmapped call and skips
+    those that cannot be solved (no checkpoint with starts). ``throw``: raise when the run
+    failed (``result`` not successful and status ``"failed"``); by default the result says so
+    (``result``, ``status``)."""
+    if not isinstance(spec, DesignSpec):
+        from jaxdeploy.design.spec import load_spec
+
+        spec = load_spec(spec)
+    if steps is not None and not (isinstance(steps, int) and not isinstance(steps, bool) and steps >= 0):
         raise ValueError(f"steps must be an integer >= 0, got {steps!r}")
+    if starts is not None:
+        if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+            raise ValueError(f"starts must be an integer >= 1, got {starts!r}")
+        if checkpoint not in (True, False):
+            raise ValueError("checkpoint applies to a single run, not with starts")
+        from jaxdeploy.design.starts import multistart
+
+        res, runs, best = multistart(lambda sp: _run_one(spec, steps, False, sp, False, None),
+                                     spec.space, starts, seed=seed, progress=progress,
+                                     screen=spec.problem() if screen else None)
+        res.report["starts"] = {"k": starts, "seed": seed, "best": best, "screened": bool(screen), "runs": runs}
+    elif screen:
+        raise ValueError("screen applies with starts")
+    else:
+        res = _run_one(spec, steps, progress, space, checkpoint, checkpoint_every)
+    if throw and res.status == "failed":
+        raise ValueError(f"design run {spec.name!r} failed after {res.iterations} iterations: {res.summary()}")
+    return res
+
+
+def _run_one(spec: DesignSpec, steps, progress, space, checkpoint, checkpoint_every):
+    from jaxdeploy.design.optimize import optimize
+
     prob = spec.problem(space=space)
     o = spec.optimizer
-    opt = Optimizer.create(o.get("method", "lbfgs"), o.get("learning_rate"), memory_size=o.get("memory_size", 10))
-    kw = {k: o[k] for k in ("target_loss", "gtol", "ftol", "max_failures") if k in o}
+    kw = o.stop_options()
     if checkpoint is True or checkpoint is False:
         ck = spec.checkpoint if checkpoint else None
     else:
         path = os.fspath(checkpoint)
         if not path.endswith(".npz"):
             raise ValueError(f"checkpoint must be a path ending in '.npz', got {path!r}")
-        ck = {"path": path, "every": (spec.checkpoint or {}).get("every", 10), "resume": True}
+        from jaxdeploy.design.spec_model import CheckpointSettings
+
+        ck = CheckpointSettings(path, spec.checkpoint.every if spec.checkpoint else 10, True)
     if ck:
-        kw.update(checkpoint=ck["path"], checkpoint_every=checkpoint_every or ck["every"], resume=ck["resume"])
-    res = optimize(prob, method=opt, steps=o.get("steps", 200) if steps is None else steps, progress=progress,
-                   keep_outputs=True, **kw)
+        kw.update(checkpoint=ck.path, checkpoint_every=checkpoint_every or ck.every, resume=ck.resume)
+    n = (200 if o.steps is None else o.steps) if steps is None else steps
+    res = optimize(prob, method=o.optimizer(), steps=n, progress=progress, keep_outputs=True, **kw)
     res.report = spec_report(spec, prob, res)
     return res
 
@@ -51,14 +92,14 @@ def spec_report(spec: DesignSpec, prob, res) -> dict:
     rep = {"name": spec.name, "parameters": dict(res.values), "status": res.status, "iterations": res.iterations,
            "loss": res.final.get("loss"), "terms": res.final.get("terms"), "converged_solve": res.final.get("converged"),
            "elapsed_s": res.elapsed}
-    i = spec.outline_term_index()
-    if i is not None:
-        term = prob.objective.terms[prob.objective.names.index(spec.data["objectives"][i]["name"])]
+    outline = spec.outline
+    if outline is not None:
+        term = prob.objective.terms[prob.objective.names.index(outline.name)]
         rep["span_m"] = term.span
         if res.outputs is not None:
             rep["rms_over_span"] = float(term.rms(res.outputs["outline"]))
             if term.mode == "distance" and term.smoothing == 0:  # the term is the arc-length mean square / span^2
-                rep["arclength_rms_over_span"] = math.sqrt(max(res.final["terms"][spec.data["objectives"][i]["name"]], 0.0))
+                rep["arclength_rms_over_span"] = math.sqrt(max(res.final["terms"][outline.name], 0.0))
         if res.start_outputs is not None:
             rep["start_rms_over_span"] = float(term.rms(res.start_outputs["outline"]))
     out = res.outputs or {}

@@ -32,14 +32,16 @@ import numpy as np
 
 from jaxdeploy.design.objectives import check_target
 
-__all__ = ["load_csv", "load_svg", "load_target", "PX_IN_M", "TARGET_FORMATS"]
+__all__ = ["load_csv", "load_svg", "load_target", "place_target", "PX_IN_M", "TARGET_FORMATS"]
 
 #: One svgelements pixel in m: 1e-3 m over svgelements' own px per mm (3.7795296, module docstring).
 PX_IN_M = 1e-3 / 3.7795296
 TARGET_FORMATS = ("csv", "svg")
 
 
-def _finish(pts, name, scale, offset, closed):
+def place_target(pts, name, scale, offset, closed):
+    """``scale * pts + offset`` (m) as a checked (M, 2) target, closed (first point repeated at
+    the end) when ``closed``; ``name`` labels the errors."""
     arr = np.asarray(pts, float).reshape(-1, 2)
     off = np.asarray(offset, float)
     if off.shape != (2,) or not np.all(np.isfinite(off)):
@@ -78,7 +80,7 @@ def load_csv(path, *, scale: float = 1.0, offset=(0.0, 0.0), closed: bool = Fals
             rows.append(vals)
     if len(rows) < 2:
         raise ValueError(f"target file {str(path)!r} must hold at least 2 points, got {len(rows)}")
-    return _finish(rows, f"target file {str(path)!r}", float(scale), offset, closed)
+    return place_target(rows, f"target file {str(path)!r}", float(scale), offset, closed)
 
 
 def _shape_points(shape, curve_samples):
@@ -147,7 +149,7 @@ def load_svg(path, *, element_id: str | None = None, scale: float | None = None,
     if flip_y:
         pts = pts * np.array([1.0, -1.0])
     s = PX_IN_M if scale is None else scale
-    return _finish(pts, name, s, offset, shape_closed if closed is None else bool(closed))
+    return place_target(pts, name, s, offset, shape_closed if closed is None else bool(closed))
 
 
 def load_target(path, **options) -> np.ndarray:
