@@ -46,6 +46,7 @@ import optax
 from jaxdeploy.design.params import as_numpy
 from jaxdeploy.design.problem import Problem
 from jaxdeploy.design.result import DesignResult
+from jaxdeploy.jsonio import loads_strict
 
 __all__ = ["optimize", "Optimizer", "load_checkpoint", "compiled_steps", "METHODS"]
 
@@ -247,7 +248,7 @@ def load_checkpoint(path, problem: Problem, template, optimizer: dict | None = N
     (or, when ``optimizer`` is given, of another optimiser description)."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
+            meta = loads_strict(str(data["meta"]), f"checkpoint {str(path)!r} metadata")
             leaves = [data[k] for k in sorted(k for k in data.files if k.startswith("leaf_"))]
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as err:
         raise ValueError(f"checkpoint {str(path)!r} is not a jaxdeploy design checkpoint (truncated or foreign; "

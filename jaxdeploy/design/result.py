@@ -19,7 +19,7 @@ import json
 import numpy as np
 
 from jaxdeploy.design.params import DesignSpace
-from jaxdeploy.jsonio import load_json_file, write_atomic
+from jaxdeploy.jsonio import read_json, write_atomic
 
 __all__ = ["DesignResult"]
 
@@ -117,7 +117,7 @@ class DesignResult:
 
     @classmethod
     def load(cls, path) -> "DesignResult":
-        return cls.from_dict(load_json_file(path, "result file"))
+        return cls.from_dict(read_json(path, "result file"))
 
     def summary(self) -> str:
         vals = ", ".join(f"{k}={v:.6g}" for k, v in self.values.items())

@@ -11,8 +11,10 @@ parameters, best kept, all reported (``starts``); ``--screen`` first evaluates e
 one vmapped call (the sweep machinery) and skips those that cannot be solved. Exit code 0 when the run converged
 (``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
 
-``jaxdeploy design wing [--out DIR] [--steps N]``: the wing network matched to its target
-outline from a deliberately wrong design; reads ``design_examples/wing.json``.
+``jaxdeploy design wing [--out DIR] [--steps N] [--checkpoint PATH.npz]``: the wing network
+matched to its target outline from a deliberately wrong design; runs
+``design_examples/wing.json`` through the same spec path as any spec
+(:func:`jaxdeploy.design.wing.wing_job`), checkpoints included.
 ``jaxdeploy design loop``: inner-supply pressure of the two-element loop for a target inner
 amplitude (``DIR/loop.png``, ``DIR/loop.json``).
 ``jaxdeploy design shell``: shell ratio of the four-tube network for synchronised deployment
@@ -73,13 +75,16 @@ def _run(args) -> int:
         return _run_spec(args)
     if args.starts is not None:
         raise ValueError(f"--starts applies to spec files, not to the example {args.example!r}")
-    if args.checkpoint is not None:
-        raise ValueError(f"--checkpoint applies to spec files (e.g. design_examples/wing.json), not to the "
+    if args.checkpoint_every is not None and args.checkpoint_every < 1:
+        raise ValueError(f"--checkpoint-every must be an integer >= 1, got {args.checkpoint_every}")
+    if (args.checkpoint is not None or args.checkpoint_every is not None) and args.example != "wing":
+        raise ValueError(f"--checkpoint applies to spec files and to the example 'wing' (a spec run), not to the "
                          f"example {args.example!r}")
     kw = {} if args.steps is None else {"steps": args.steps}
     progress = False if args.no_progress else None
     if args.example == "wing":
-        rep, paths = X.run_wing(args.out, progress=progress, **kw)
+        rep, paths = X.run_wing(args.out, progress=progress, checkpoint=True if args.checkpoint is None else
+                                args.checkpoint, checkpoint_every=args.checkpoint_every, **kw)
     elif args.example == "loop":
         rep, paths = X.run_loop(args.out, progress=progress, **kw)
     elif args.example == "shell":
@@ -108,7 +113,7 @@ def register(subparsers) -> None:
     p.add_argument("--screen", action="store_true",
                    help="with --starts: evaluate all starts in one vmapped call first, skip unsolvable ones")
     p.add_argument("--checkpoint", default=None, metavar="PATH.npz",
-                   help="checkpoint file (spec files): written atomically, resumed when it exists; a truncated or "
+                   help="checkpoint file (spec files and 'wing'): written atomically, resumed when it exists; a truncated or "
                         "foreign file is refused, never overwritten")
     p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
                    help="iterations between checkpoints (default: the spec's, else 10)")

@@ -7,7 +7,8 @@
 * :func:`shell_design`: one shell ratio ``R_s / R`` for the four-tube network of the paper
   (:func:`jaxdeploy.physics.inflation.paper.paper_tube`) such that the plateau fluctuation ``F``
   nucleates every tube with a margin: ``F - drop / (1 - drop) = margin``.
-* :mod:`jaxdeploy.apps.examples.wing`: the wing outline match and the wing sensitivity study.
+* :mod:`jaxdeploy.design.wing`: the wing outline match (the main job, run like any spec by
+  :func:`run_wing`) and the wing sensitivity study.
 
 Each ``*_design`` returns ``(result, report)``; ``report`` is a JSON-ready dict of the
 numbers that the example must show, also stored in ``result.report``.
@@ -15,7 +16,6 @@ numbers that the example must show, also stored in ``result.report``.
 
 from __future__ import annotations
 
-import math
 import os
 
 import numpy as np
@@ -24,6 +24,8 @@ from jaxdeploy.design.objectives import Margin, Objective, OutlineTerm, PointTar
 from jaxdeploy.design.optimize import optimize
 from jaxdeploy.design.params import DesignSpace, Param, length_params, pressure_params
 from jaxdeploy.design.problem import BulgeEvaluator, Problem
+from jaxdeploy.design.wing import EXAMPLES_DIR, WING_SPEC  # noqa: F401  (re-exported: their former home)
+from jaxdeploy.apps.design_files import write_outputs  # noqa: F401  (re-exported: its former home)
 
 __all__ = ["demo_scene", "demo_problem", "loop_design", "shell_design", "LOOP_TARGET", "SHELL_MARGIN"]
 
@@ -175,107 +177,47 @@ def shell_design(margin=SHELL_MARGIN, *, fluctuation=None, start=4.5, steps=40, 
     return res, report
 
 
-def write_outputs(out_dir, name, res, report, fig=None):
-    """Write ``<name>.json`` (the result with its report) and ``<name>.png`` into ``out_dir``."""
-    os.makedirs(out_dir, exist_ok=True)
-    json_path = os.path.join(out_dir, f"{name}.json")
-    res.save(json_path)
-    paths = {"json": json_path}
-    if fig is not None:
-        png = os.path.join(out_dir, f"{name}.png")
-        from jaxdeploy.apps.plot._style import save
-
-        save(fig, png, dpi=120, bbox_inches="tight")
-        paths["figure"] = png
-    return paths
-
-
-def _finite(x):
-    return x if isinstance(x, float) and math.isfinite(x) else None
 
 
 # -- runners: figure + JSON (the CLI and design_examples/ call these) ------------------------
-#: The shipped spec files (templates): ``design_examples/`` of the source tree.
-EXAMPLES_DIR = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "design_examples"))
-WING_SPEC = os.path.join(EXAMPLES_DIR, "wing.json")
-
-
 def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, screen=False,
                   annotate=None, checkpoint=True, checkpoint_every=None):
-    """Run a design spec file (:mod:`jaxdeploy.design.spec`); writes ``<name>.json`` (the result
-    with its report) and ``<name>.png`` (outline figure with an outline objective, else the
-    history) into ``out_dir`` (if given). ``starts``: Latin-hypercube starts
-    (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under ``starts``.
-    ``screen``: first evaluate every start in one vmapped call
-    (:func:`jaxdeploy.design.starts.screen_starts`) and skip those that cannot be solved.
-    ``annotate(report)``: adds fields to the report before it is written. ``checkpoint``: the
-    spec's (True), none (False) or a path (resumed when it exists; see :func:`run_spec`).
-    Returns ``(report, paths)``."""
+    """Run a design spec file by :func:`jaxdeploy.design.spec_run.run_spec` and write
+    ``<name>.json`` (the result with its report) and ``<name>.png`` (outline figure with an
+    outline objective, else the history) into ``out_dir`` (if given,
+    :func:`jaxdeploy.apps.design_files.write_spec_run`). ``starts``, ``seed``, ``screen``,
+    ``checkpoint``, ``checkpoint_every``: those of ``run_spec``. ``annotate(report)``: adds
+    fields to the report before it is written. Returns ``(report, paths)``."""
     from jaxdeploy.design.spec import load_spec
     from jaxdeploy.design.spec_run import run_spec
 
     spec = load_spec(path)
-    if starts is not None:
-        from jaxdeploy.design.starts import multistart
-
-        res, runs, best = multistart(lambda sp: run_spec(spec, steps=steps, progress=False, space=sp,
-                                                         checkpoint=False),
-                                     spec.space, starts, seed=seed, progress=progress,
-                                     screen=spec.problem() if screen else None)
-        res.report["starts"] = {"k": starts, "seed": seed, "best": best, "screened": bool(screen), "runs": runs}
-    else:
-        res = run_spec(spec, steps=steps, progress=progress, checkpoint=checkpoint,
-                       checkpoint_every=checkpoint_every)
-    rep = res.report
+    res = run_spec(spec, steps=steps, progress=progress, starts=starts, seed=seed, screen=screen,
+                   checkpoint=checkpoint, checkpoint_every=checkpoint_every)
     if annotate is not None:
-        annotate(rep)
+        annotate(res.report)
+    return _write(spec, res, out_dir, f"{spec.name}: design from {os.path.basename(str(path))}")
+
+
+def _write(spec, res, out_dir, title):
     paths = {}
     if out_dir is not None:
-        from jaxdeploy.apps.plot.design import outline_figure
+        from jaxdeploy.apps.design_files import write_spec_run
 
-        i = spec.outline_term_index()
-        if i is not None:
-            title = f"{spec.name}: design from {os.path.basename(str(path))}"
-            start = res.start_outputs["outline"] if res.start_outputs is not None else res.outputs["outline"]
-            fig = outline_figure(spec.targets[i], start, res.outputs["outline"], res.history, title=title,
-                                 rms_over_span=rep.get("rms_over_span"))
-        else:
-            from jaxdeploy.apps.plot.design import _plt, plot_history
-
-            plt = _plt()
-            fig, ax = plt.subplots(figsize=(5.0, 3.8))
-            plot_history(ax, res.history)
-            ax.set_title(spec.name)
-        paths = write_outputs(out_dir, spec.name, res, rep, fig)
-    rep["files"] = paths
-    return rep, paths
+        paths = write_spec_run(spec, res, out_dir, title=title)
+    res.report["files"] = paths
+    return res.report, paths
 
 
-def run_wing(out_dir=None, *, steps=200, progress=None):
-    """Wing outline match; writes ``wing.png`` and ``wing.json`` into ``out_dir`` (if given).
+def run_wing(out_dir=None, *, steps=200, progress=None, checkpoint=True, checkpoint_every=None):
+    """The main job (:func:`jaxdeploy.design.wing.wing_job`: the wing spec run like any spec);
+    writes ``wing.png`` and ``wing.json`` into ``out_dir`` (if given). ``checkpoint``: a
+    ``.npz`` path (resumed when it exists). Returns ``(report, paths)``."""
+    from jaxdeploy.design.wing import wing_job
 
-    Reads the shipped spec ``design_examples/wing.json`` (a template for one's own designs)
-    when the source tree is there, else builds the same problem in Python
-    (:func:`jaxdeploy.apps.examples.wing.wing_design`)."""
-    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, WING_TARGET, WRONG_START, wing_design
-
-    if os.path.exists(WING_SPEC):
-        def annotate(rep):
-            rep.update({"example": "wing", "goal_rms_over_span": 0.01, "meets_goal": rep["rms_over_span"] < 0.01,
-                        "spec": WING_SPEC, "start": dict(WRONG_START), "true_design": dict(TRUE_DESIGN),
-                        "relative_parameter_error": {k: abs(rep["parameters"][k] / TRUE_DESIGN[k] - 1.0)
-                                                     for k in TRUE_DESIGN}})
-
-        return run_spec_file(WING_SPEC, out_dir, steps=steps, progress=progress, annotate=annotate)
-    res, rep = wing_design(steps=steps, progress=progress)
-    paths = {}
-    if out_dir is not None:
-        from jaxdeploy.apps.plot.design import outline_figure
-
-        fig = outline_figure(WING_TARGET, res.start_outputs["outline"], res.outputs["outline"], res.history,
-                             title="wing network", rms_over_span=rep["rms_over_span"])
-        paths = write_outputs(out_dir, "wing", res, rep, fig)
-    return rep, paths
+    spec, res = wing_job(steps=steps, progress=progress, checkpoint=checkpoint, checkpoint_every=checkpoint_every)
+    source = WING_SPEC if spec.scene_path is not None else "the inline wing spec"
+    return _write(spec, res, out_dir, f"{spec.name}: design from {os.path.basename(source)}")
 
 
 def run_loop(out_dir=None, *, steps=60, progress=None):
@@ -313,7 +255,7 @@ def run_sensitivity(out_dir=None, *, sweep_points=9):
     the most influential length; writes ``sensitivity.png`` and ``sensitivity.json``."""
 
 
-    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, wing_sensitivity
+    from jaxdeploy.design.wing import TRUE_DESIGN, wing_sensitivity
 
     sens, ranking = wing_sensitivity()
     top_length = next(k for k, _, _ in ranking if k.startswith("length"))
@@ -351,7 +293,7 @@ def _tip_sweep(key, grid):
     import jax.numpy as jnp
 
     from jaxdeploy.design.sweeps import sweep
-    from jaxdeploy.apps.examples.wing import TRUE_DESIGN, wing_outputs
+    from jaxdeploy.design.wing import TRUE_DESIGN, wing_outputs
 
     fn = wing_outputs()
     out = sweep(fn, {k: jnp.asarray(v) for k, v in TRUE_DESIGN.items()}, {key: grid})

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["outline_figure", "loop_figure", "shell_figure", "sensitivity_figure", "plot_history"]
+__all__ = ["outline_figure", "loop_figure", "shell_figure", "sensitivity_figure", "plot_history", "history_figure"]
 
 
 def _plt():
@@ -30,6 +30,15 @@ def plot_history(ax, history, keys=("loss",)):
     ax.set_xlabel("iteration")
     ax.legend(frameon=False, fontsize=8)
     return ax
+
+
+def history_figure(history, *, title=""):
+    """The loss history alone (a run without an outline objective)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    plot_history(ax, history)
+    ax.set_title(title)
+    return fig
 
 
 def outline_figure(target, start, result, history=None, *, title="wing outline", rms_over_span=None):

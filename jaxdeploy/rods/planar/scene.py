@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.jsonio import load_json_file, write_atomic
+from jaxdeploy.jsonio import read_json, write_atomic
 from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_from_dict, law_to_dict
 
 __all__ = [
@@ -473,7 +473,7 @@ class Scene(eqx.Module):
     @classmethod
     def load(cls, path) -> "Scene":
         """Read and validate a JSON scene; malformed files raise ``ValueError``."""
-        return _scene_from_dict(load_json_file(path, "scene file"))
+        return _scene_from_dict(read_json(path, "scene file"))
 
 
 _ITEM_FIELDS = {

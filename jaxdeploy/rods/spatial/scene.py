@@ -33,7 +33,7 @@ import equinox as eqx
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.jsonio import load_json_file, write_atomic
+from jaxdeploy.jsonio import read_json, write_atomic
 from jaxdeploy.rods.planar.scene import Contact, sections_from_dict
 from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, assemble, with_contact
 from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_to_dict
@@ -261,7 +261,7 @@ class Scene3D(eqx.Module):
     @classmethod
     def load(cls, path) -> "Scene3D":
         """Read and validate a JSON 3D scene (strict: NaN/Infinity literals refused)."""
-        return cls.from_dict(load_json_file(path, "scene file"))
+        return cls.from_dict(read_json(path, "scene file"))
 
 
 def _check(s: Scene3D) -> None:
