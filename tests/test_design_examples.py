@@ -37,6 +37,28 @@ def test_wing_cli_matches_outline_below_one_percent(wing_run):
     assert all(data["history"]["converged"])
 
 
+def test_design_wing_checkpoint_resumes_like_any_spec(wing_run, tmp_path, capsys):
+    """``jaxdeploy design wing --checkpoint`` (the wing spec run like any other spec): stopped
+    after 1 iteration and resumed to 2, it follows the uninterrupted run (``wing_run``) exactly;
+    the example's report keys are kept (the SIGKILL version: tests/test_design_kill_resume.py)."""
+    ckpt = tmp_path / "wing.npz"
+    args = ["design", "wing", "--no-progress", "--checkpoint", str(ckpt), "--checkpoint-every", "1"]
+    assert main(args + ["--steps", "1", "--out", str(tmp_path / "a")]) in (0, 1)  # 1: goal not met yet
+    capsys.readouterr()
+    with np.load(ckpt) as data:
+        assert json.loads(str(data["meta"]))["iteration"] == 1
+    code = main(args + ["--steps", "2", "--out", str(tmp_path / "b")])
+    rep = json.loads(capsys.readouterr().out)
+    assert code == (0 if rep["meets_goal"] else 1)
+    assert rep["schema"] == "jaxdeploy.design.example/1" and rep["example"] == "wing" and rep["iterations"] == 2
+    with open(tmp_path / "b" / "wing.json") as fh:
+        resumed = json.load(fh)
+    ref = wing_run[2]["history"]
+    for key in ("loss", "grad_norm", "iteration", "accepted", "evaluations", "term/outline"):
+        assert resumed["history"][key] == ref[key][:3], key
+    assert resumed["report"]["start"] == wing_run[2]["report"]["start"] and "relative_parameter_error" in resumed["report"]
+
+
 def test_embedded_wing_target_is_the_model_at_the_true_design():
     prob = W.wing_problem(start=W.TRUE_DESIGN)
     from jaxdeploy.design import optimize

@@ -104,3 +104,30 @@ def test_truncated_or_foreign_checkpoint_is_refused_and_kept(tmp_path, capsys):
         err = capsys.readouterr().err
         assert code == 2 and "checkpoint" in err and "left as it is" in err and len(err.strip().splitlines()) == 1
         assert ckpt.read_bytes() == before
+
+
+
+@pytest.mark.slow
+def test_killed_design_wing_resumes_to_the_uninterrupted_run(tmp_path):
+    """The same with SIGKILL at a random moment (``jaxdeploy design wing``, 6 iterations)."""
+    env = _env(tmp_path)
+    cmd = [sys.executable, "-c", "import sys; from jaxdeploy.apps.cli import main; sys.exit(main(sys.argv[1:]))",
+           "design", "wing", "--steps", "6", "--no-progress", "--checkpoint-every", "1"]
+    ref = subprocess.run(cmd + ["--out", str(tmp_path / "ref")], capture_output=True, text=True, env=env, timeout=900)
+    assert ref.returncode == 0, ref.stderr[-2000:]
+    ckpt = tmp_path / "run.npz"
+    proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "run"), "--checkpoint", str(ckpt)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    t0 = time.time()
+    while not ckpt.exists() and proc.poll() is None and time.time() - t0 < 900:
+        time.sleep(0.01)
+    time.sleep(random.Random(3).uniform(0.0, 1.0))
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    p = subprocess.run(cmd + ["--out", str(tmp_path / "run"), "--checkpoint", str(ckpt)], capture_output=True,
+                       text=True, env=env, timeout=900)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(p.stdout)["parameters"] == json.loads(ref.stdout)["parameters"]
+    with open(tmp_path / "run" / "wing.json") as a, open(tmp_path / "ref" / "wing.json") as b:
+        ha, hb = json.load(a)["history"], json.load(b)["history"]
+    assert ha["loss"] == hb["loss"] and ha["iteration"] == hb["iteration"]

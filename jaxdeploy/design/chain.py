@@ -26,7 +26,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from jaxdeploy.design.problem import AbstractEvaluator, _diag
+from jaxdeploy.design.problem import AbstractEvaluator, evaluator_record
 
 __all__ = ["ChainEvaluator", "shell_elements"]
 
@@ -83,6 +83,12 @@ class ChainEvaluator(AbstractEvaluator):
         if missing:
             raise ValueError(f"the chain reads {missing}, which the design space lacks")
 
+    def summary(self):
+        rod = self.rod.summary()
+        return {"evaluates": f"{rod['evaluates']}, with the bulging of {len(self.shell_keys)} shell(s) "
+                             f"({self.shell_model} shell model) setting which elements deploy",
+                "sizes": {**rod["sizes"], "shells": len(self.shell_keys)}, "effects": [*rod["effects"], "bulging"]}
+
     def __call__(self, values, carry):
         from jaxdeploy.physics.bulging import bulge
         from jaxdeploy.physics.tube import pressure_scale
@@ -103,7 +109,7 @@ class ChainEvaluator(AbstractEvaluator):
             "deploy_ratio": ratio, "deployed": (ratio >= 1.0).astype(float),
         })
         ok = diag["converged"] & jnp.all(res.converged) & jnp.all(jnp.isfinite(p_prop))
-        return outputs, new_carry, _diag(ok, diag["solver_iterations"], diag["residual"])
+        return outputs, new_carry, evaluator_record(ok, diag["solver_iterations"], diag["residual"])
 
     def describe(self):
         t = self.tube

@@ -41,6 +41,8 @@ perfect match read below zero (``-tau ln 2`` at a shared vertex): that is why th
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -49,7 +51,7 @@ import numpy as np
 __all__ = [
     "check_target", "softmin", "point_set_sq_distances", "polyline_sq_distances", "chamfer", "curve_distance",
     "rms_outline_distance", "outline_span", "resample_polyline", "arclength_weights", "arclength_distance",
-    "Term", "OutlineTerm", "PointTargets", "TargetValue", "Margin", "RangePenalty", "Smoothness", "Objective",
+    "Term", "OutlineTerm", "PointTargets", "TargetValue", "OutputValue", "Margin", "RangePenalty", "Smoothness", "Objective",
 ]
 
 
@@ -278,6 +280,21 @@ class TargetValue(Term):
 
     def __call__(self, values, outputs):
         return jnp.sum(((outputs[self.key] - self.target) / self.scale) ** 2)
+
+
+class OutputValue(Term):
+    """``sum(outputs[key]) / scale``: an output that is itself the quantity to minimise (e.g. a
+    mean squared distance, m^2, over ``scale`` in m^2)."""
+
+    key: str = eqx.field(static=True)
+    scale: float = eqx.field(static=True, default=1.0)
+
+    def __check_init__(self):
+        if not (isinstance(self.scale, (int, float)) and math.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"scale must be a finite number > 0, got {self.scale!r}")
+
+    def __call__(self, values, outputs):
+        return jnp.sum(outputs[self.key]) / self.scale
 
 
 class Margin(Term):

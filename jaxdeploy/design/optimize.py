@@ -45,7 +45,7 @@ import optax
 
 from jaxdeploy.design.params import as_numpy
 from jaxdeploy.design.problem import Problem
-from jaxdeploy.design.result import DesignResult
+from jaxdeploy.design.result import DesignResult, raise_if_unconverged
 from jaxdeploy.jsonio import loads_strict
 
 __all__ = ["optimize", "Optimizer", "load_checkpoint", "compiled_steps", "METHODS"]
@@ -308,7 +308,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
              learning_rate: float | None = None, target_loss: float | None = None, gtol: float = 0.0,
              checkpoint=None, checkpoint_every: int = 10, resume: bool = True, progress: bool | None = None,
              callback=None, max_failures: int = 3, keep_outputs: bool = False,
-             ftol: float = 1e-12) -> DesignResult:
+             ftol: float = 1e-12, throw: bool = False) -> DesignResult:
     """Minimise ``problem``'s objective over its free parameters; returns a :class:`DesignResult`.
 
     ``method``: ``"adam"``, ``"lbfgs"`` or an :class:`Optimizer`. ``steps``: total iterations
@@ -329,6 +329,11 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     part of the JSON; the start's are None for a resumed run).
 
     History entry ``k`` describes the iterate after iteration ``k`` (entry 0: the start).
+
+    The outcome is ``result.result`` (a :class:`jaxdeploy.results.RESULTS` member derived from
+    ``status``: ``successful`` for the converged stops, ``max_steps_reached``, ``not_converged``
+    for ``"failed"``); ``throw=True`` raises ``RuntimeError`` instead of returning a result that
+    is not ``successful`` (the checkpoint is written first).
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem, got {type(problem).__name__}")
@@ -411,11 +416,12 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     outputs = jax.device_get(it.outputs) if keep_outputs else None
     final = {"loss": float(rec["loss"]), "terms": {n: float(v) for n, v in rec["terms"].items()},
              "grad_norm": float(rec["grad_norm"]), "converged": bool(rec["converged"])}
-    return DesignResult(
+    res = DesignResult(
         values=as_numpy(problem.space.values(it.u)), space=problem.space, history=history, final=final,
         status=status, iterations=k, elapsed=elapsed0 + time.perf_counter() - t0, optimizer=opt.describe(),
         problem=problem.describe(), outputs=outputs, start_outputs=start_outputs,
     )
+    return raise_if_unconverged(res, throw, "optimize")
 
 
 def _record_template(problem, opt, u, carry):

@@ -30,10 +30,12 @@ import numpy as np
 from jaxdeploy.design.objectives import Objective
 from jaxdeploy.design.params import DesignSpace
 
-__all__ = ["AbstractEvaluator", "FunctionEvaluator", "BulgeEvaluator", "Problem"]
+__all__ = ["AbstractEvaluator", "FunctionEvaluator", "BulgeEvaluator", "Problem", "evaluator_record"]
 
 
-def _diag(converged=True, iterations=0, residual=0.0):
+def evaluator_record(converged=True, iterations=0, residual=0.0) -> dict:
+    """The diagnostics every evaluator returns: ``converged`` (bool), ``solver_iterations``
+    (int32) and ``residual`` (the solve's residual norm, in its own units; 0 without a solve)."""
     return {"converged": jnp.asarray(converged), "solver_iterations": jnp.asarray(iterations, jnp.int32),
             "residual": jnp.asarray(residual, float)}
 
@@ -55,6 +57,30 @@ class AbstractEvaluator(eqx.Module):
     def check(self, space: DesignSpace) -> None:
         """Raise ``ValueError`` when the space names things this evaluator lacks."""
 
+    def summary(self) -> dict:
+        """``{"evaluates": what (a sentence), "sizes": {name: int}, "effects": [declared effects]}``."""
+        return {"evaluates": "", "sizes": {}, "effects": []}
+
+    def diagnostics(self, values=None, carry=None) -> dict:
+        """What this evaluator computes and, given design ``values`` (``{key: value}``), its
+        solve there: ``kind``, ``evaluates``, ``sizes``, ``effects`` (:meth:`summary`) and
+        ``last_solve`` (None without ``values``): ``converged``, ``solver_iterations``,
+        ``residual`` and ``result`` (the :class:`jaxdeploy.results.RESULTS` member's name,
+        ``successful`` or ``not_converged``) of one evaluation from ``carry`` (default
+        :meth:`init_carry`). JSON-ready."""
+        out = {"kind": self.describe()["kind"], **self.summary(), "last_solve": None}
+        if values is not None:
+            from jaxdeploy.results import RESULTS, name, where
+
+            vals = {k: jnp.asarray(v, float) for k, v in values.items()}
+            _, _, rec = self(vals, self.init_carry(vals) if carry is None else carry)
+            rec = jax.device_get(rec)
+            ok = bool(rec["converged"])
+            out["last_solve"] = {"converged": ok, "solver_iterations": int(rec["solver_iterations"]),
+                                 "residual": float(rec["residual"]),
+                                 "result": name(where(jnp.asarray(ok), RESULTS.successful, RESULTS.not_converged))}
+        return out
+
 
 class FunctionEvaluator(AbstractEvaluator):
     """Outputs ``fn(values)`` of a stable (module-level) function; no carry, always converged."""
@@ -63,10 +89,14 @@ class FunctionEvaluator(AbstractEvaluator):
     name: str = eqx.field(static=True, default="")
 
     def __call__(self, values, carry):
-        return self.fn(values), carry, _diag()
+        return self.fn(values), carry, evaluator_record()
 
     def describe(self):
         return {"kind": "function", "name": self.name or getattr(self.fn, "__qualname__", repr(self.fn))}
+
+    def summary(self):
+        return {"evaluates": f"the function {self.describe()['name']} of the design values", "sizes": {},
+                "effects": []}
 
 
 class BulgeEvaluator(AbstractEvaluator):
@@ -93,12 +123,16 @@ class BulgeEvaluator(AbstractEvaluator):
         out = {"drop": drop, "p_peak": res.p_peak, "p_prop": res.p_prop, "shell_ratio": ratios,
                "required_fluctuation": drop / jnp.maximum(1.0 - drop, 1e-12)}
         ok = jnp.all(res.converged) & jnp.all(jnp.isfinite(res.drop))
-        return out, carry, _diag(ok, 0, 0.0)
+        return out, carry, evaluator_record(ok, 0, 0.0)
 
     def check(self, space):
         missing = [k for k in self.keys if k not in space.keys]
         if missing:
             raise ValueError(f"bulge evaluator reads {missing}, which the design space lacks")
+
+    def summary(self):
+        return {"evaluates": f"the bulging of shelled tubes ({self.shell_model} shell model)",
+                "sizes": {"shells": len(self.keys)}, "effects": ["bulging"]}
 
     def describe(self):
         t = self.tube

@@ -21,7 +21,7 @@ import numpy as np
 from jaxdeploy.design.params import DesignSpace
 from jaxdeploy.jsonio import read_json, write_atomic
 
-__all__ = ["DesignResult"]
+__all__ = ["DesignResult", "raise_if_unconverged", "CONVERGED_STATUSES"]
 
 FORMAT = "jaxdeploy.design.result/1"
 #: Stop statuses that mean the run converged.
@@ -131,3 +131,14 @@ class DesignResult:
         if name not in self.history:
             raise ValueError(f"history has no {name!r}; it has {sorted(self.history)}")
         return np.asarray([np.nan if v is None else v for v in self.history[name]], float)
+
+
+def raise_if_unconverged(res: DesignResult, throw: bool, where: str) -> DesignResult:
+    """``res`` unchanged; with ``throw``, a ``RuntimeError`` naming ``where``, the
+    :class:`~jaxdeploy.results.RESULTS` member's message and the status when ``res.result`` is
+    not ``successful`` (the ``throw`` of every design entry point)."""
+    if throw and not res.converged:
+        from jaxdeploy.results import RESULTS
+
+        raise RuntimeError(f"{where}: {RESULTS[res.result]} (status {res.status!r} after {res.iterations} iterations)")
+    return res

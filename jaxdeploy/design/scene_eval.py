@@ -34,7 +34,7 @@ import jax.numpy as jnp
 
 from jaxdeploy.design.params import apply_to_scene, check_scene_keys
 from jaxdeploy.rods.scenes.elastica import chord_amplitude
-from jaxdeploy.design.problem import AbstractEvaluator, _diag
+from jaxdeploy.design.problem import AbstractEvaluator, evaluator_record
 
 __all__ = ["SceneEvaluator", "chord_amplitude", "unrolled_newton"]
 
@@ -128,6 +128,14 @@ class SceneEvaluator(AbstractEvaluator):
     def check(self, space):
         check_scene_keys(space, self.model.scene)
 
+    def summary(self):
+        m = self.model
+        return {"evaluates": f"planar rod-network equilibria in {len(self.state_names)} load state(s)",
+                "sizes": {"elements": m.n_elements, "segments_per_element": m.n, "unknowns": m.n_y,
+                          "load_states": len(self.state_names), "points": len(self.points),
+                          "outline_elements": len(self.outline), "amplitudes": len(self.amplitudes)},
+                "effects": list(m.effects)}
+
     def _model(self, values, i):
         return self.model.with_scene(apply_to_scene(self.model.scene, values, self.state_values[i]))
 
@@ -169,7 +177,7 @@ class SceneEvaluator(AbstractEvaluator):
             conv = conv & ok
             iters = iters + jnp.asarray(n_it, jnp.int32)
             res = jnp.maximum(res, r)
-        return outputs, tuple(new_carry), _diag(conv, iters, res)
+        return outputs, tuple(new_carry), evaluator_record(conv, iters, res)
 
     def describe(self):
         sc = self.model.scene

@@ -35,9 +35,10 @@ def run_spec(spec, *, steps: int | None = None, progress=None, space=None, check
     overrides its interval (iterations). ``starts``: K Latin-hypercube starts
     (:func:`jaxdeploy.design.starts.multistart`), best kept, all reported under
     ``report["starts"]``; ``screen`` first evaluates every start in one vmapped call and skips
-    those that cannot be solved (no checkpoint with starts). ``throw``: raise when the run
-    failed (``result`` not successful and status ``"failed"``); by default the result says so
-    (``result``, ``status``)."""
+    those that cannot be solved (no checkpoint with starts). The outcome is the result's
+    ``result`` (a :class:`jaxdeploy.results.RESULTS` member derived from ``status``);
+    ``throw=True`` raises ``RuntimeError`` when it is not ``successful`` (by default the result
+    says so)."""
     if not isinstance(spec, DesignSpec):
         from jaxdeploy.design.spec import load_spec
 
@@ -59,9 +60,9 @@ def run_spec(spec, *, steps: int | None = None, progress=None, space=None, check
         raise ValueError("screen applies with starts")
     else:
         res = _run_one(spec, steps, progress, space, checkpoint, checkpoint_every)
-    if throw and res.status == "failed":
-        raise ValueError(f"design run {spec.name!r} failed after {res.iterations} iterations: {res.summary()}")
-    return res
+    from jaxdeploy.design.result import raise_if_unconverged
+
+    return raise_if_unconverged(res, throw, f"design run {spec.name!r}")
 
 
 def _run_one(spec: DesignSpec, steps, progress, space, checkpoint, checkpoint_every):

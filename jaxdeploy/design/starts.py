@@ -87,13 +87,15 @@ def screen_starts(problem, starts: list, *, sharded: bool = False) -> dict:
     return {"loss": np.asarray(out["loss"], float), "ok": np.asarray(out["ok"], bool)}
 
 
-def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None, screen=None):
+def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None, screen=None, throw: bool = False):
     """``(best_result, runs, best_index)``: ``run(space_i) -> DesignResult`` for each
     Latin-hypercube start; ``runs`` lists ``{start, initial, values, loss, status, iterations,
     converged}`` (a start that raises ``ValueError`` is reported with ``status = "failed"``
     and its ``error``; all failing raises). ``screen``: a Problem over ``space``'s keys; its
     :func:`screen_starts` losses are reported as ``screened_loss`` and starts it finds
-    unsolvable are reported as failed without running."""
+    unsolvable are reported as failed without running. The best result's ``result`` (a
+    :class:`jaxdeploy.results.RESULTS` member) says whether it converged; ``throw=True`` raises
+    ``RuntimeError`` when it did not."""
     starts = latin_hypercube(space, k, seed=seed)
     screened = screen_starts(screen, starts) if screen is not None else None
     if progress is None:
@@ -140,4 +142,6 @@ def multistart(run, space: DesignSpace, k: int, *, seed: int = 0, progress=None,
         raise ValueError(f"every one of the {len(runs)} starts failed; first error: {runs[0].get('error')}")
     ok = [i for i in ran if runs[i]["converged"]]
     best = min(ok or ran, key=lambda i: runs[i]["loss"])
-    return results[best], runs, best
+    from jaxdeploy.design.result import raise_if_unconverged
+
+    return raise_if_unconverged(results[best], throw, "multistart"), runs, best

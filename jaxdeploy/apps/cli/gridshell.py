@@ -38,7 +38,7 @@ def _gridshell(args) -> int:
              }[args.surface]()
         r = correct_lengths(shell, net, s, iterations=args.iterations)
         out["design"] = {"rms_distance_before": r.rms_distance_before, "rms_distance_after": r.rms_distance_after,
-                         "iterations": r.iterations, "converged": r.converged,
+                         "iterations": r.iterations, "converged": r.converged, "status": r.status,
                          "seconds_per_iteration": r.seconds_per_iteration,
                          "max_length_change": float(abs(r.lengths / shell.element_lengths - 1).max())}
     if not args.no_plot:
