@@ -45,3 +45,8 @@ def test_design_improves_on_the_chebyshev_lengths():
     r = correct_lengths(gridshell(net, s, 0.01), net, s, iterations=4)
     assert r.converged and r.rms_distance_after < 0.8 * r.rms_distance_before
     assert all(b < a for a, b in zip(r.history, r.history[1:]))
+    # a Problem run by the shared optimiser (L-BFGS), its outcome a RESULTS member
+    from jaxdeploy.results import RESULTS
+
+    assert r.result == RESULTS.successful and r.design.optimizer["method"] == "lbfgs"
+    assert r.design.problem["evaluator"]["kind"] == "gridshell" and list(r.design.final["terms"]) == ["distance"]
