@@ -150,6 +150,11 @@ def test_folder_where_a_spec_names_a_file_names_the_field(tmp_path):
         parse_spec(d, str(tmp_path))
     with pytest.raises(ValueError, match="is a folder"):
         load_spec(tmp_path / "x")
+    (tmp_path / "c.npz").mkdir()
+    d = _base()
+    d["checkpoint"] = "c.npz"
+    with pytest.raises(ValueError, match=r"^spec\.checkpoint\.path: 'c\.npz' is a directory, expected a \.npz file$"):
+        parse_spec(d, str(tmp_path))
 
 
 def test_repeated_key_in_checkpoint_metadata_is_refused(tmp_path):

@@ -111,7 +111,8 @@ class DesignSpec:
     * ``objectives`` (one ``*Objective`` per entry, in order), ``evaluator``
       (:class:`~jaxdeploy.design.spec_model.EvaluatorSpec`), ``optimizer``
       (:class:`~jaxdeploy.design.spec_model.OptimizerSettings`), ``checkpoint``
-      (:class:`~jaxdeploy.design.spec_model.CheckpointSettings` or None).
+      (:class:`~jaxdeploy.design.spec_model.CheckpointSettings` or None), ``optimizer_given``
+      (the file had an ``optimizer`` section).
 
     :meth:`problem` builds the :class:`~jaxdeploy.design.problem.Problem`; :meth:`to_dict` /
     :attr:`data` give the normalised JSON, :meth:`save` writes it."""
@@ -126,6 +127,8 @@ class DesignSpec:
     evaluator: EvaluatorSpec
     optimizer: OptimizerSettings
     checkpoint: CheckpointSettings | None
+    #: Whether the file had an ``optimizer`` section (kept in the normalised JSON, even empty).
+    optimizer_given: bool = False
 
     @property
     def parameter_keys(self) -> tuple:
@@ -188,9 +191,6 @@ class DesignSpec:
         if self.checkpoint is not None:
             out["checkpoint"] = {**self.checkpoint.to_dict(), "path": rel(self.checkpoint.path)}
         return out
-
-    #: Whether the file had an ``optimizer`` section (kept in the normalised JSON, even empty).
-    optimizer_given: bool = False
 
     @property
     def data(self) -> dict:
@@ -267,6 +267,8 @@ def _checkpoint(c, base_dir):
     if not p.endswith(".npz"):
         raise ValueError(f"spec.checkpoint.path must end in '.npz', got {p!r}")
     full = p if os.path.isabs(p) else os.path.normpath(os.path.join(base_dir, p))
+    if os.path.isdir(full):
+        raise ValueError(f"spec.checkpoint.path: {p!r} is a directory, expected a .npz file")
     return CheckpointSettings(full, number("spec.checkpoint.every", c.get("every", 10), lo=1, hi=10**9, integer=True),
                               boolean("spec.checkpoint.resume", c.get("resume", True)))
 

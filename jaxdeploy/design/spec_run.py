@@ -77,6 +77,8 @@ def _run_one(spec: DesignSpec, steps, progress, space, checkpoint, checkpoint_ev
         path = os.fspath(checkpoint)
         if not path.endswith(".npz"):
             raise ValueError(f"checkpoint must be a path ending in '.npz', got {path!r}")
+        if os.path.isdir(path):
+            raise ValueError(f"checkpoint: {path!r} is a directory, expected a .npz file")
         from jaxdeploy.design.spec_model import CheckpointSettings
 
         ck = CheckpointSettings(path, spec.checkpoint.every if spec.checkpoint else 10, True)
