@@ -244,14 +244,17 @@ def wing_report(rep: dict, spec_file=None) -> dict:
 def wing_job(*, steps=None, progress=None, checkpoint=True, checkpoint_every=None, throw=False):
     """The main job: :func:`wing_spec` run by :func:`~jaxdeploy.design.spec_run.run_spec`
     (``steps`` default the spec's 200; ``checkpoint``: a ``.npz`` path, resumed when it exists,
-    True: the spec's, none in the shipped one; False: none), report completed by :func:`wing_report`. Returns ``(spec, result)``; writes no
-    file but the checkpoint (figures and JSON: :func:`jaxdeploy.apps.design_files.write_spec_run`)."""
+    True: the spec's, none in the shipped one; False: none), report completed by
+    :func:`wing_report` (``spec``: the file read, None for the inline spec). Returns
+    ``(spec, result)``; writes no file but the checkpoint (figures and JSON:
+    :func:`jaxdeploy.apps.design_files.write_spec_run`)."""
     from jaxdeploy.design.spec_run import run_spec
 
-    spec = wing_spec()
+    from_file = os.path.exists(WING_SPEC)
+    spec = wing_spec(inline=not from_file)
     res = run_spec(spec, steps=steps, progress=progress, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
                    throw=throw)
-    wing_report(res.report, WING_SPEC if spec.scene_path is not None else None)
+    wing_report(res.report, WING_SPEC if from_file else None)
     return spec, res
 
 

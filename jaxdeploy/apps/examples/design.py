@@ -177,8 +177,6 @@ def shell_design(margin=SHELL_MARGIN, *, fluctuation=None, start=4.5, steps=40, 
     return res, report
 
 
-
-
 # -- runners: figure + JSON (the CLI and design_examples/ call these) ------------------------
 def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, screen=False,
                   annotate=None, checkpoint=True, checkpoint_every=None):
@@ -216,7 +214,7 @@ def run_wing(out_dir=None, *, steps=200, progress=None, checkpoint=True, checkpo
     from jaxdeploy.design.wing import wing_job
 
     spec, res = wing_job(steps=steps, progress=progress, checkpoint=checkpoint, checkpoint_every=checkpoint_every)
-    source = WING_SPEC if spec.scene_path is not None else "the inline wing spec"
+    source = res.report["spec"] or "the inline wing spec"
     return _write(spec, res, out_dir, f"{spec.name}: design from {os.path.basename(source)}")
 
 
