@@ -44,7 +44,7 @@ from jaxdeploy.design.problem import Problem
 
 __all__ = ["design_scene", "wing_problem", "wing_design", "wing_sensitivity", "TRUE_DESIGN", "WRONG_START",
            "WING_TARGET", "N_SEGMENTS", "OUTLINE", "generate_target", "WingOutputs", "wing_outputs", "WING_SPEC",
-           "EXAMPLES_DIR", "GOAL_RMS_OVER_SPAN", "wing_spec", "wing_job", "wing_report"]
+           "EXAMPLES_DIR", "GOAL_RMS_OVER_SPAN", "wing_spec", "wing_job", "wing_report", "tip_sweep"]
 
 from jaxdeploy.rods.scenes.wing import WING_ELEMENTS  # noqa: E402
 
@@ -186,6 +186,19 @@ def wing_outputs(design=None, n_segments=N_SEGMENTS):
     ev = _evaluator(design_scene(dict(TRUE_DESIGN if design is None else design)), n_segments)
     y0 = solve(ev.model, initial_guess(ev.model), stability=False).y
     return WingOutputs(ev, y0)
+
+
+def tip_sweep(key, grid):
+    """Tip position (m) over ``grid`` values of ``key`` (the other parameters at
+    :data:`TRUE_DESIGN`) by :func:`jaxdeploy.design.sweeps.sweep`, with the same stable callable
+    (:func:`wing_outputs`) as the sensitivity study."""
+    import jax.numpy as jnp
+
+    from jaxdeploy.design.sweeps import sweep
+
+    fn = wing_outputs()
+    out = sweep(fn, {k: jnp.asarray(v) for k, v in TRUE_DESIGN.items()}, {key: grid})
+    return out["tip"]
 
 
 class WingOutputs(eqx.Module):
