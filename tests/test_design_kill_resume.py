@@ -106,27 +106,34 @@ def test_truncated_or_foreign_checkpoint_is_refused_and_kept(tmp_path, capsys):
         assert ckpt.read_bytes() == before
 
 
-
 @pytest.mark.slow
 def test_killed_design_wing_resumes_to_the_uninterrupted_run(tmp_path):
-    """The same with SIGKILL at a random moment (``jaxdeploy design wing``, 6 iterations)."""
+    """The same with SIGKILL in the middle of the optimisation (``jaxdeploy design wing``, 10
+    iterations; killed as soon as the checkpoint holds iteration 2)."""
     env = _env(tmp_path)
+    steps = 10
     cmd = [sys.executable, "-c", "import sys; from jaxdeploy.apps.cli import main; sys.exit(main(sys.argv[1:]))",
-           "design", "wing", "--steps", "6", "--no-progress", "--checkpoint-every", "1"]
+           "design", "wing", "--steps", str(steps), "--no-progress", "--checkpoint-every", "1"]
     ref = subprocess.run(cmd + ["--out", str(tmp_path / "ref")], capture_output=True, text=True, env=env, timeout=900)
-    assert ref.returncode == 0, ref.stderr[-2000:]
+    assert ref.returncode in (0, 1), ref.stderr[-2000:]  # 1: the goal is not met in 10 iterations
+    assert ref.returncode == (0 if json.loads(ref.stdout)["meets_goal"] else 1)
     ckpt = tmp_path / "run.npz"
     proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "run"), "--checkpoint", str(ckpt)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     t0 = time.time()
-    while not ckpt.exists() and proc.poll() is None and time.time() - t0 < 900:
-        time.sleep(0.01)
-    time.sleep(random.Random(3).uniform(0.0, 1.0))
+    while proc.poll() is None and time.time() - t0 < 900:
+        if ckpt.exists():  # replaced atomically: always a whole file
+            with np.load(ckpt) as data:
+                if json.loads(str(data["meta"]))["iteration"] >= 2:
+                    break
+        time.sleep(0.002)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    with np.load(ckpt) as data:  # killed mid-run: a whole checkpoint of an earlier iteration
+        assert proc.returncode == -signal.SIGKILL and 2 <= json.loads(str(data["meta"]))["iteration"] < steps
     p = subprocess.run(cmd + ["--out", str(tmp_path / "run"), "--checkpoint", str(ckpt)], capture_output=True,
                        text=True, env=env, timeout=900)
-    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.returncode == ref.returncode, p.stderr[-2000:]
     assert json.loads(p.stdout)["parameters"] == json.loads(ref.stdout)["parameters"]
     with open(tmp_path / "run" / "wing.json") as a, open(tmp_path / "ref" / "wing.json") as b:
         ha, hb = json.load(a)["history"], json.load(b)["history"]
