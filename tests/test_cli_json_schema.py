@@ -30,7 +30,7 @@ CASES = {
 QUICK = {"rod-scene"}
 #: subcommands whose JSON is checked in a slower or own test (a design run, the gridshell, the path) or that
 #: write JSON files only (reproduce's report.json), or no JSON at all (figures).
-SLOW = {"design", "gridshell", "deploy-path"}  # deploy-path: tests/test_cli_path.py
+SLOW = {"design", "gridshell", "deploy-path", "tolerance"}  # deploy-path: tests/test_cli_path.py; tolerance: tests/test_tolerance_cli.py
 FILES_ONLY = {"reproduce"}
 NO_JSON = {"master-curve", "pv"}
 

@@ -19,6 +19,7 @@ not marked optional is required; lengths in m, pressures in Pa, ratios dimension
       "optimizer": {"method": "lbfgs" | "adam", "steps": 200, "learning_rate": .., "memory_size": 10,
                     "target_loss": .., "gtol": 0, "ftol": 1e-12, "max_failures": 3},   optional
       "checkpoint": "run.ckpt.npz" | {"path": .., "every": 10, "resume": true}         optional
+      "tolerances": [...], "outputs": [...]     optional, read by jaxdeploy.design.tolerance_spec only
     }
 
 Parameters: ``key`` is ``length/<element>``, ``pressure/<supply>`` or ``shell_ratio/<element>``,
@@ -69,7 +70,7 @@ SPEC_FORMAT = "jaxdeploy.design.spec/1"
 FAMILIES = ("length", "pressure", "shell_ratio")
 OBJECTIVE_KINDS = ("outline", "point", "amplitude", "range", "smoothness", "deploy", "synchrony")
 _TOP = ("format", "name", "scene", "n_segments", "tube", "shell_model", "parameters", "objectives", "optimizer",
-        "checkpoint")
+        "checkpoint", "tolerances", "outputs")
 _PARAM_FIELDS = ("key", "initial", "lower", "upper", "frozen")
 _OBJ_FIELDS = {
     "outline": ("elements", "target", "mode", "smoothing"),
@@ -338,6 +339,9 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
         out["checkpoint"] = {"path": full,
                              "every": _number("spec.checkpoint.every", c.get("every", 10), lo=1, hi=10**9, integer=True),
                              "resume": _bool("spec.checkpoint.resume", c.get("resume", True))}
+    for k in ("tolerances", "outputs"):  # kept as given; the tolerance analysis validates them
+        if k in d:
+            out[k] = copy.deepcopy(d[k])
     return DesignSpec(out, os.path.abspath(base_dir), scene, space, targets)
 
 

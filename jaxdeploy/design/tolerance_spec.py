@@ -1,0 +1,268 @@
+"""The ``tolerances`` and ``outputs`` sections of a design spec, validated into objects.
+
+A design spec (:mod:`jaxdeploy.design.spec`) may carry two more top-level sections, read only
+by the tolerance analysis (:mod:`jaxdeploy.design.tolerance`; the design run ignores them):
+
+.. code-block:: text
+
+    "tolerances": [
+      {"key": "length/*", "sigma": "1 mm"},                      normal (default), absolute std
+      {"key": "pressure/*", "sigma": "2 kPa", "correlation": 1.0},  one regulator for all supplies
+      {"key": "stiffness/*", "relative": 0.1, "distribution": "lognormal"}
+    ],
+    "outputs": [
+      {"kind": "point", "element": "s3", "fraction": 1.0, "name": "tip"},   -> tip.x, tip.y (m)
+      {"kind": "outline_rms"},                  RMS distance (m) to the spec's outline target
+      {"kind": "amplitude", "element": "v3"},   largest distance from the chord (m)
+      {"kind": "apex"},                         largest node height y (m)
+      {"kind": "deploy"},                       min over shells of P / P_p (needs shell_ratio/*)
+      {"kind": "synchrony"}                     max over shells of drop / (1 - drop)
+    ]
+
+Tolerance keys (``fnmatch`` globs, as for parameters):
+
+* ``length/<element>`` (m) and ``pressure/<supply>`` (Pa): nominal from the spec's parameter
+  ``initial`` when the key is a parameter, else from the scene;
+* ``shell_ratio/<element>`` (dimensionless): only keys that are parameters of the spec;
+* ``stiffness/<element>``: a dimensionless factor ``s`` (nominal 1) on the element's bending
+  stiffness law, ``B_eq(P) -> s B_eq(P)``: the scatter of the shell's modulus (``B`` is
+  proportional to the wall's modulus in the linear law's fit). A latex batch shared by
+  every element is ``{"key": "stiffness/*", "relative": 0.1, "correlation": 1}``. There is
+  no ``material/mu`` key: the rod layer reads the modulus only through its fitted law.
+
+Each entry gives exactly one of ``sigma`` (the standard deviation of the parameter, in the
+family's units; a number or ``"<number> <unit>"``) or ``relative`` (std as a fraction of the
+nominal value). ``distribution``: ``"normal"`` (default), ``"uniform"`` (half-width
+``sqrt(3) sigma``) or ``"lognormal"`` (mean the nominal value, std ``sigma``; nominal > 0).
+Every distribution has mean the nominal value and standard deviation ``sigma``.
+``correlation`` ``rho`` in ``[0, 1]`` (default 0): the keys of one entry are equicorrelated
+through a common normal draw (a Gaussian copula): ``z_k = sqrt(rho) w_0 + sqrt(1 - rho) w_k``.
+A later entry overrides an earlier one for the keys it matches (it takes them out of the
+earlier entry's group).
+
+Output names default to the kind (``point``: ``<element>@<fraction>``) and must be unique;
+a ``point`` gives two scalar outputs ``<name>.x`` and ``<name>.y``. Errors are ``ValueError``
+naming the field, its value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fnmatch
+import math
+import re
+
+__all__ = ["Tolerance", "ToleranceGroup", "OutputSpec", "parse_tolerances", "parse_outputs",
+           "TOLERANCE_FAMILIES", "DISTRIBUTIONS", "OUTPUT_KINDS"]
+
+TOLERANCE_FAMILIES = ("length", "pressure", "shell_ratio", "stiffness")
+DISTRIBUTIONS = ("normal", "uniform", "lognormal")
+OUTPUT_KINDS = ("point", "outline_rms", "amplitude", "apex", "deploy", "synchrony")
+_TOL_FIELDS = ("key", "sigma", "relative", "distribution", "correlation")
+_OUT_FIELDS = {"point": ("element", "fraction"), "outline_rms": (), "amplitude": ("element",), "apex": (),
+               "deploy": (), "synchrony": ()}
+_UNITS = {"length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3}, "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5},
+          "shell_ratio": {}, "stiffness": {}}
+
+
+@dataclasses.dataclass(frozen=True)
+class Tolerance:
+    """One toleranced scalar: ``key``, ``nominal`` value, ``sigma`` (its standard deviation, SI),
+    ``distribution``, ``group`` (index into the groups), ``entry`` (the spec entry's key)."""
+
+    key: str
+    nominal: float
+    sigma: float
+    distribution: str
+    group: int
+    entry: str
+
+
+@dataclasses.dataclass(frozen=True)
+class ToleranceGroup:
+    """The keys of one spec entry: ``entry`` (its key pattern), ``correlation`` ``rho``,
+    ``members`` (indices into the tolerances)."""
+
+    entry: str
+    correlation: float
+    members: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class OutputSpec:
+    """One quantity of interest: ``kind``, ``name``, ``element``, ``fraction``; ``names`` are its
+    scalar output names."""
+
+    kind: str
+    name: str
+    element: str | None = None
+    fraction: float = 1.0
+
+    @property
+    def names(self) -> tuple:
+        return (f"{self.name}.x", f"{self.name}.y") if self.kind == "point" else (self.name,)
+
+
+def _fields(where, d, allowed, required=()):
+    if not isinstance(d, dict):
+        raise ValueError(f"{where} must be an object, got {d!r}")
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        raise ValueError(f"{where} has unknown fields {unknown}; allowed {list(allowed)}")
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise ValueError(f"{where} is missing fields {missing}")
+
+
+def _num(where, x, family=None):
+    if isinstance(x, str) and family is not None:
+        units = _UNITS[family]
+        m = re.fullmatch(r"\s*([-+0-9.eE]+|nan|inf|-inf)\s*([A-Za-z]*)\s*", x)
+        if m is None or m.group(2) not in units:
+            raise ValueError(f"{where} must be a number (SI) or '<number> <unit>' with unit in {list(units)}, "
+                             f"got {x!r}")
+        try:
+            x = float(m.group(1)) * units[m.group(2)]
+        except ValueError:
+            raise ValueError(f"{where} must be a number, got {x!r}") from None
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise ValueError(f"{where} must be a number, got {x!r}")
+    try:
+        x = float(x)
+    except OverflowError:
+        raise ValueError(f"{where} must be finite, got an integer of {len(str(x))} digits") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{where} must be finite, got {x!r}")
+    return x
+
+
+def _names(scene, parameter_keys):
+    return {"length": list(scene.element_names), "pressure": [s.name for s in scene.supplies],
+            "stiffness": list(scene.element_names),
+            "shell_ratio": [k.split("/", 1)[1] for k in parameter_keys if k.startswith("shell_ratio/")]}
+
+
+def _nominal(key, values, scene):
+    if key in values:
+        return float(values[key])
+    fam, name = key.split("/", 1)
+    if fam == "length":
+        return float(scene.element(name).length)
+    if fam == "pressure":
+        return float({s.name: s.pressure for s in scene.supplies}[name])
+    return 1.0  # stiffness factor
+
+
+def parse_tolerances(raw, values, scene) -> tuple:
+    """``(tolerances, groups)`` from the spec's ``tolerances`` list (module docstring).
+
+    ``values``: the design's nominal values ``{key: value}`` (every spec parameter; other
+    length and pressure keys read the scene); ``scene``: the planar scene (element and supply
+    names, nominal values, stiffness laws). Keys are ordered as matched (entry by entry, each
+    in scene order)."""
+    from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
+
+    if not isinstance(raw, list) or not raw:
+        raise ValueError(f"spec.tolerances must be a non-empty list, got {raw!r}")
+    names = _names(scene, tuple(values))
+    owner: dict = {}  # key -> (entry index, fields)
+    entries = []
+    for i, it in enumerate(raw):
+        where = f"spec.tolerances[{i}]"
+        _fields(where, it, _TOL_FIELDS, ("key",))
+        key = it["key"]
+        if not isinstance(key, str) or not key:
+            raise ValueError(f"{where}.key must be a non-empty string, got {key!r}")
+        fam, sep, pat = key.partition("/")
+        if not sep or fam not in TOLERANCE_FAMILIES or not pat:
+            raise ValueError(f"{where}.key must read '<family>/<name or glob>' with family in "
+                             f"{list(TOLERANCE_FAMILIES)}, got {key!r}")
+        matched = [n for n in names[fam] if fnmatch.fnmatchcase(n, pat)]
+        if not matched:
+            what = {"length": "elements", "stiffness": "elements", "pressure": "supplies",
+                    "shell_ratio": "shell_ratio parameters of the spec"}[fam]
+            raise ValueError(f"{where}.key {key!r} matches nothing; {what} are {names[fam]}")
+        if ("sigma" in it) == ("relative" in it):
+            raise ValueError(f"{where} must give exactly one of 'sigma' (absolute std) or 'relative' "
+                             f"(std / nominal), got {sorted(k for k in it if k in ('sigma', 'relative'))}")
+        if "sigma" in it:
+            sigma = _num(f"{where}.sigma", it["sigma"], fam)
+            if sigma < 0:
+                raise ValueError(f"{where}.sigma must be >= 0, got {sigma!r}")
+            rel = None
+        else:
+            rel = _num(f"{where}.relative", it["relative"])
+            if rel < 0:
+                raise ValueError(f"{where}.relative must be >= 0, got {rel!r}")
+            sigma = None
+        dist = it.get("distribution", "normal")
+        if dist not in DISTRIBUTIONS:
+            raise ValueError(f"{where}.distribution must be one of {list(DISTRIBUTIONS)}, got {dist!r}")
+        rho = _num(f"{where}.correlation", it.get("correlation", 0.0))
+        if not 0.0 <= rho <= 1.0:
+            raise ValueError(f"{where}.correlation must lie in [0, 1], got {rho!r}")
+        entries.append((key, sigma, rel, dist, rho))
+        for n in matched:
+            k = f"{fam}/{n}"
+            owner.pop(k, None)  # a later entry takes the key (and re-orders it)
+            owner[k] = i
+    tols, groups = [], []
+    for i, (key, sigma, rel, dist, rho) in enumerate(entries):
+        members = [k for k, j in owner.items() if j == i]
+        if not members:
+            continue
+        idx = []
+        for k in members:
+            where = f"spec.tolerances[{i}] ({k})"
+            x0 = _nominal(k, values, scene)
+            s = sigma if sigma is not None else rel * abs(x0)
+            if dist == "lognormal" and not x0 > 0:
+                raise ValueError(f"{where}: a lognormal tolerance needs a nominal value > 0, got {x0!r}")
+            if k.startswith("stiffness/"):
+                law = scene.element(k.split("/", 1)[1]).law
+                if not isinstance(law, (LinearStiffness, ConstantStiffness)):
+                    raise ValueError(f"{where}: a stiffness tolerance scales a linear or constant law, got "
+                                     f"{type(law).__name__}")
+            idx.append(len(tols))
+            tols.append(Tolerance(k, x0, float(s), dist, len(groups), key))
+        groups.append(ToleranceGroup(key, rho, tuple(idx)))
+    return tuple(tols), tuple(groups)
+
+
+def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> tuple:
+    """:class:`OutputSpec` s from the spec's ``outputs`` list (module docstring); ``has_shells``:
+    the spec has ``shell_ratio/*`` parameters (deploy, synchrony); ``has_outline_target``: it
+    has an outline objective (outline_rms)."""
+    if not isinstance(raw, list) or not raw:
+        raise ValueError(f"spec.outputs must be a non-empty list, got {raw!r}")
+    elements = list(scene.element_names)
+    out, used = [], set()
+    for i, it in enumerate(raw):
+        where = f"spec.outputs[{i}]"
+        if not isinstance(it, dict) or it.get("kind") not in OUTPUT_KINDS:
+            raise ValueError(f"{where} must be an object with a 'kind' in {list(OUTPUT_KINDS)}, got {it!r}")
+        kind = it["kind"]
+        required = ("element",) if kind in ("point", "amplitude") else ()
+        _fields(where, it, ("kind", "name") + _OUT_FIELDS[kind], required)
+        el, frac = None, 1.0
+        if "element" in it:
+            el = it["element"]
+            if el not in elements:
+                raise ValueError(f"{where}.element names element {el!r}, which does not exist; elements are {elements}")
+        if "fraction" in it:
+            frac = _num(f"{where}.fraction", it["fraction"])
+            if not 0.0 <= frac <= 1.0:
+                raise ValueError(f"{where}.fraction must lie in [0, 1], got {frac!r}")
+        if kind in ("deploy", "synchrony") and not has_shells:
+            raise ValueError(f"{where}.kind {kind!r} needs shell_ratio/<element> parameters, and the spec has none")
+        if kind == "outline_rms" and not has_outline_target:
+            raise ValueError(f"{where}.kind 'outline_rms' needs an outline objective (its target), and the spec has none")
+        default = f"{el}@{frac:g}" if kind == "point" else f"amplitude/{el}" if kind == "amplitude" else kind
+        name = it.get("name", default)
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_@./-]+", name):
+            raise ValueError(f"{where}.name must be a non-empty string of letters, digits and '_@./-', got {name!r}")
+        if name in used:
+            raise ValueError(f"{where}.name {name!r} is already used; output names must be unique")
+        used.add(name)
+        out.append(OutputSpec(kind, name, el, frac))
+    return tuple(out)
