@@ -48,9 +48,11 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "statistics", "parameter_covariance", "summary"]
+           "sample_batch", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
+#: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
+NOMINAL_STEPS = 60
 
 
 class ToleranceModel(eqx.Module):
@@ -184,8 +186,8 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
 
     ``values``: the nominal design ``{key: value}`` (default: the spec's initial values; e.g.
     an optimised design's parameters); ``rtol``, ``atol``, ``max_steps``: the equilibrium's
-    Newton options (module docstring). Solves the nominal equilibrium once (from the scene
-    layout); raises ``ValueError`` when a section is missing or invalid, or when the nominal
+    Newton options of every sample (module docstring). Solves the nominal equilibrium once,
+    from the scene layout, with ``max(max_steps, NOMINAL_STEPS)`` Newton steps at most; raises ``ValueError`` when a section is missing or invalid, or when the nominal
     equilibrium does not converge (the analysis linearises about it)."""
     from jaxdeploy.design.chain import ChainEvaluator
     from jaxdeploy.design.scene_eval import SceneEvaluator
@@ -215,15 +217,20 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
     points = tuple((o.name, o.element, o.fraction) for o in outs if o.kind == "point")
     amps = tuple(dict.fromkeys(o.element for o in outs if o.kind == "amplitude"))
     outline = tuple(d["objectives"][i_out]["elements"]) if i_out is not None else ()
-    new_rod = SceneEvaluator(rod.model, points=points, outline=outline, amplitudes=amps, rtol=rtol, atol=atol,
-                             max_steps=max_steps)
-    ev = ChainEvaluator(new_rod, ev.tube, ev.shell_keys, ev.shell_model) if ev is not rod else new_rod
+
+    def evaluator(steps):
+        r = SceneEvaluator(rod.model, points=points, outline=outline, amplitudes=amps, rtol=rtol, atol=atol,
+                           max_steps=steps)
+        return ChainEvaluator(r, ev.tube, ev.shell_keys, ev.shell_model) if ev is not rod else r
+
     target = jnp.asarray(spec.targets[i_out], float) if i_out is not None else None
     vals = {k: jnp.asarray(v, float) for k, v in nominal.items()}
-    _, carry, diag = _nominal_solve(ev, vals, ev.init_carry(vals))
+    first = evaluator(max(max_steps, NOMINAL_STEPS))
+    _, carry, diag = _nominal_solve(first, vals, first.init_carry(vals))
+    ev = evaluator(max_steps)
     if not bool(diag["converged"]):
         raise ValueError(f"the nominal design's equilibrium did not converge (residual {float(diag['residual']):.3g} "
-                         f"after {int(diag['solver_iterations'])} Newton steps, max_steps={max_steps}); the tolerance "
+                         f"after {int(diag['solver_iterations'])} Newton steps); the tolerance "
                          "analysis linearises about it")
     return ToleranceModel(
         evaluator=ev, values=vals, carry=jax.lax.stop_gradient(carry),

@@ -158,8 +158,15 @@ def _run(args) -> int:
     _check(args)
     if args.processes > 1:
         return _launch(args)
+    stream = sys.stdout
     if args.coordinator is not None:
         from jaxdeploy.design.distributed import initialize
+
+        # the collectives' C++ layer prints to file descriptor 1: send it to standard error and
+        # keep the real standard output for the report alone
+        sys.stdout.flush()
+        stream = os.fdopen(os.dup(1), "w")
+        os.dup2(2, 1)
 
         initialize(args.coordinator, args.num_processes, args.process_id, timeout=args.timeout)
     import jax
@@ -200,7 +207,7 @@ def _run(args) -> int:
     doc = with_schema(_SCHEMA, rep)
     write_atomic(files["json"], dump_json(doc))
     if args.json:
-        print(dump_json(doc))
+        print(dump_json(doc), file=stream)
     else:
         top = []
         for o in rep["outputs"]:
@@ -209,7 +216,8 @@ def _run(args) -> int:
             top.append(f"{o['name']}: std {o['std_linear']:.3g} (first order) / "
                        f"{np.nan if o['std_mc'] is None else o['std_mc']:.3g} (MC), top {best}")
         print(f"{spec.name}: {rep['samples']} samples ({rep['failed']} failed) in {rep['seconds']:.1f} s; "
-              + "; ".join(top) + f"; files {files}")
+              + "; ".join(top) + f"; files {files}", file=stream)
+    stream.flush()
     return 0 if rep["used"] >= 2 else 1
 
 
