@@ -86,6 +86,7 @@ nav:
       - The deployment path: theory/path.md
       - Contact: theory/contact.md
       - Inverse design: theory/design.md
+      - Tolerance analysis: theory/tolerance.md
       - Gridshells and 3D rods: theory/gridshells.md
   - Reliability: reliability.md
   - API reference:

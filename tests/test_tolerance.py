@@ -3,6 +3,7 @@ form, Monte Carlo against first order, reproducibility, failure accounting, no r
 
 import dataclasses
 import math
+import os
 
 import jax
 import jax.numpy as jnp
@@ -194,3 +195,34 @@ def test_a_spec_without_the_sections_is_refused_and_the_design_ignores_them():
     assert parse_spec(bare).problem().fingerprint() == spec.problem().fingerprint()
     with pytest.raises(ValueError, match="spec.tolerances is required"):
         build_model(parse_spec(bare))
+
+
+WING = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "design_examples", "wing.json")
+
+
+def test_the_wing_design_ignores_its_tolerance_section():
+    from jaxdeploy.design.spec import load_spec
+
+    spec = load_spec(WING)
+    assert spec.data["tolerances"] and spec.data["outputs"]
+    d = {k: v for k, v in spec.to_dict().items() if k not in ("tolerances", "outputs")}
+    assert parse_spec(d).problem().fingerprint() == spec.problem().fingerprint()
+
+
+@pytest.mark.slow
+def test_wing_first_order_and_monte_carlo_agree_at_small_scatter():
+    from jaxdeploy.design.spec import load_spec
+
+    spec = load_spec(WING)
+    spec.data["tolerances"] = [{"key": "length/*", "sigma": "0.2 mm"}, {"key": "pressure/*", "sigma": "0.5 kPa"},
+                               {"key": "stiffness/*", "relative": 0.01, "distribution": "lognormal"}]
+    m = build_model(spec)
+    fo = first_order(m)
+    mc = monte_carlo(m, range(96), seed=0, batch_size=32)
+    st = statistics(mc.y, mc.ok)
+    assert mc.ok.all()
+    for i, name in enumerate(m.output_names):
+        if name == "outline_rms":  # near the design optimum the RMS is quadratic: first order is blind to it
+            continue
+        assert abs(st["mean"][i] - fo.nominal[i]) < 3 * st["stderr"][i], name
+        assert abs(st["std"][i] - fo.std[i]) < 3 * st["stderr_std"][i], name

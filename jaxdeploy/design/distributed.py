@@ -112,7 +112,9 @@ def distributed_monte_carlo(model, samples: int, *, seed: int = 0, batch_size: i
     """:func:`jaxdeploy.design.tolerance.monte_carlo` of samples ``0..K-1`` spread over the
     processes of the run (one process: all of them) and gathered in index order: returns
     ``{"x", "y", "ok"}`` (K rows each), ``nodes`` (the first ``keep_shapes`` samples', from
-    process 0's block), ``seconds`` (this process's wall time) and ``local`` (its sample count)."""
+    process 0's block), ``seconds`` (this process's wall time), ``warm_rate`` (its samples
+    per second after the first batch step, which may hold the compilation; None with one
+    step) and ``local`` (its sample count)."""
     import jax
 
     from jaxdeploy.design.tolerance import monte_carlo
@@ -131,5 +133,8 @@ def distributed_monte_carlo(model, samples: int, *, seed: int = 0, batch_size: i
     seconds = time.perf_counter() - t0
     if not np.array_equal(got["indices"], np.arange(samples)):  # pragma: no cover - a broken gather
         raise RuntimeError("gathered samples are not in index order")
+    step = batch_size * len(jax.local_devices())
+    rest = mc.seconds - mc.first_batch_seconds
+    warm = (len(block) - step) / rest if len(block) > step and rest > 0 else None
     return {"x": got["x"], "y": got["y"], "ok": got["ok"].astype(bool), "nodes": mc.nodes, "seconds": seconds,
-            "local": len(block)}
+            "warm_rate": warm, "local": len(block)}

@@ -3,7 +3,7 @@
 The toleranced parameters ``x`` (lengths, pressures, shell ratios, stiffness factors; see
 :mod:`jaxdeploy.design.tolerance_spec`) scatter about their nominal values ``x0`` with
 covariance ``Sigma``; the outputs ``y = f(x)`` (tip positions, outline RMS, ...) are read from
-the deployed equilibrium. Theory: ``docs/design/tolerance.md``.
+the deployed equilibrium. Theory: ``docs/theory/tolerance.md``.
 
 * **First order** (:func:`first_order`): ``Cov[y] ~= J Sigma J^T`` with ``J = df/dx`` at ``x0``
   from one ``jax.jacrev`` through the equilibrium's implicit adjoint (no sampling). The
@@ -48,7 +48,7 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
+           "sample_batch", "nominal_jacobian", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -283,7 +283,9 @@ class FirstOrder:
 
 
 @eqx.filter_jit
-def _jacobian(model):
+def nominal_jacobian(model):
+    """``(y0, J, nodes)`` at the nominal values: outputs, ``dy/dx`` (m, n) by ``jax.jacrev``
+    through the equilibrium's implicit adjoint, and the deployed nodes (one compiled call)."""
     y, _, nodes = model.evaluate(model.x0)
     return y, jax.jacrev(model.outputs_of)(model.x0), nodes
 
@@ -291,7 +293,7 @@ def _jacobian(model):
 def first_order(model: ToleranceModel) -> FirstOrder:
     """First-order propagation ``J Sigma J^T`` and the variance shares (module docstring)."""
     t0 = time.perf_counter()
-    y0, J, nodes = jax.device_get(_jacobian(model))
+    y0, J, nodes = jax.device_get(nominal_jacobian(model))
     seconds = time.perf_counter() - t0
     y0, J = np.asarray(y0, float), np.asarray(J, float)
     Sigma = parameter_covariance(model)
@@ -325,7 +327,8 @@ def sample_batch(model: ToleranceModel, key, indices):
 class MonteCarlo:
     """Per-sample results in index order: ``indices`` (K,), ``x`` (K, n), ``y`` (K, m), ``ok``
     (K,), ``nodes`` (the first ``keep_shapes`` samples' nodes), ``seconds`` (wall time),
-    ``batches`` (compiled calls made)."""
+    ``batches`` (batch steps made), ``first_batch_seconds`` (the first step's wall time: it
+    includes the compilation when the batch size is new)."""
 
     indices: np.ndarray
     x: np.ndarray
@@ -334,6 +337,7 @@ class MonteCarlo:
     nodes: np.ndarray
     seconds: float
     batches: int
+    first_batch_seconds: float
 
 
 def monte_carlo(model: ToleranceModel, indices, *, seed: int = 0, batch_size: int = 64, devices=None,
@@ -370,13 +374,16 @@ def monte_carlo(model: ToleranceModel, indices, *, seed: int = 0, batch_size: in
             outs = [sample_batch(m, k, jax.device_put(block[j].astype(np.int32), d))
                     for j, (m, k, d) in enumerate(placed)]
             parts.extend(jax.device_get(outs))
+            if s == 0:
+                first = time.perf_counter() - t0
             bar.update(1)
     finally:
         bar.close()
     seconds = time.perf_counter() - t0
     cat = {k: np.concatenate([p[k] for p in parts], axis=0)[:indices.size] for k in parts[0]}
     keep = min(int(keep_shapes), indices.size)
-    return MonteCarlo(indices, cat["x"], cat["y"], cat["ok"].astype(bool), cat["nodes"][:keep], seconds, n_steps)
+    return MonteCarlo(indices, cat["x"], cat["y"], cat["ok"].astype(bool), cat["nodes"][:keep], seconds, n_steps,
+                      first)
 
 
 def statistics(y, ok) -> dict:

@@ -8,7 +8,9 @@ to first order (``J Sigma J^T``, variance shares) and by a Monte Carlo of ``K`` 
 against the first-order normal) and ``DIR/<name>.shapes.png`` (nominal shape and sampled
 shapes). ``--json`` prints the report: ``outputs[{name, nominal, mean, std_linear, std_mc,
 stderr_mc, q05, q95, ...}]``, ``contributions{output: {tolerance: share}}``, ``samples``,
-``failed`` (and ``failed_indices``), ``seconds``.
+``failed`` (and ``failed_indices``), ``seconds`` (Monte Carlo wall time, compilation
+included), ``samples_per_second`` and ``samples_per_second_warm`` (after the first batch, the
+processes together).
 
 Spread over processes with ``jax.distributed``: ``--processes P`` launches ``P`` local
 processes joined on the loopback (127.0.0.1, a free port); ``--coordinator HOST:PORT
@@ -184,7 +186,8 @@ def _run(args) -> int:
     rep = summary(model, fo, mc["y"], mc["ok"], seconds=mc["seconds"])
     rep = {"name": spec.name, **rep, "processes": jax.process_count(), "devices": jax.device_count(),
            "seed": args.seed, "batch_size": args.batch_size,
-           "samples_per_second": args.samples / mc["seconds"] if mc["seconds"] > 0 else None}
+           "samples_per_second": args.samples / mc["seconds"] if mc["seconds"] > 0 else None,
+           "samples_per_second_warm": (None if mc["warm_rate"] is None else mc["warm_rate"] * jax.process_count())}
     if jax.process_index() != 0:
         return 0 if rep["used"] >= 2 else 1
     from jaxdeploy.jsonio import write_atomic

@@ -1,0 +1,110 @@
+"""Tolerance benchmark: Monte Carlo samples per second of the wing, batched against a Python
+loop of single solves, 1 against 2 processes, and the first-order Jacobian against one sample.
+
+Run from the repository root:
+
+    python benchmarks/bench_tolerance.py             # writes benchmarks/RESULTS_tolerance.md
+    python benchmarks/bench_tolerance.py --quick     # fewer samples, no process comparison
+
+Every in-process time is warm (the compiled function is called once first); the process
+comparison runs the ``jaxdeploy tolerance`` command (its ``seconds`` include each process's
+first-batch compilation, so they are an upper bound of the warm rate). The gridshell (N = 6)
+case is not covered: the tolerance analysis reads planar specs only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import numpy as np  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from jaxdeploy.design.spec import load_spec  # noqa: E402
+from jaxdeploy.design.tolerance import nominal_jacobian, build_model, monte_carlo  # noqa: E402
+
+import equinox as eqx  # noqa: E402
+
+
+@eqx.filter_jit
+def _one(model, key, i):
+    return model.sample(key, i)
+
+
+def _best(fn, repeat=3):
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn())
+        out.append(time.perf_counter() - t0)
+    return min(out)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--samples", type=int, default=512)
+    ap.add_argument("--batch-size", type=int, default=64)
+    args = ap.parse_args()
+    K = 128 if args.quick else args.samples
+    spec_path = ROOT / "design_examples" / "wing.json"
+    model = build_model(load_spec(spec_path))
+    key = jax.random.key(0)
+    rows = []
+    # first order: one Jacobian (warm) against one sample solve (warm)
+    jax.block_until_ready(nominal_jacobian(model))
+    t_fo = _best(lambda: nominal_jacobian(model))
+    jax.block_until_ready(_one(model, key, 0))
+    t_one = _best(lambda: _one(model, key, 1))
+    # batched
+    monte_carlo(model, range(args.batch_size), batch_size=args.batch_size)
+    t_b = min(monte_carlo(model, range(K), batch_size=args.batch_size).seconds for _ in range(2))
+    # Python loop of single solves (fewer of them)
+    n_loop = min(K, 64)
+    t0 = time.perf_counter()
+    for i in range(n_loop):
+        jax.block_until_ready(_one(model, key, i))
+    t_loop = time.perf_counter() - t0
+    rows.append(("first-order Jacobian (24 tolerances, 6 outputs)", f"{t_fo * 1e3:.1f} ms", ""))
+    rows.append(("one sample (single solve, jitted)", f"{t_one * 1e3:.2f} ms", f"{1 / t_one:.0f} samples/s"))
+    rows.append((f"batched vmap, {K} samples, batch {args.batch_size}", f"{t_b:.3f} s", f"{K / t_b:.0f} samples/s"))
+    rows.append((f"Python loop of single solves, {n_loop} samples", f"{t_loop:.3f} s",
+                 f"{n_loop / t_loop:.0f} samples/s"))
+    if not args.quick:
+        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        for P in (1, 2):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-m", "jaxdeploy.apps.cli", "tolerance", str(spec_path), "--samples",
+                                str(K), "--batch-size", str(args.batch_size), "--processes", str(P), "--json",
+                                "--no-figures", "--no-progress", "--out", "/tmp/bench_tolerance"],
+                               capture_output=True, text=True, timeout=600, env=env)
+            wall = time.perf_counter() - t0
+            if r.returncode != 0:
+                raise SystemExit(r.stderr[-2000:])
+            doc = json.loads(r.stdout)
+            rows.append((f"CLI, {P} process(es), {K} samples", f"{doc['seconds']:.2f} s MC ({wall:.0f} s wall)",
+                         f"{K / doc['seconds']:.0f} samples/s"))
+    lines = [f"# Tolerance benchmark ({jax.devices()[0].platform}, {os.cpu_count()} cores, jax {jax.__version__})", "",
+             "`python benchmarks/bench_tolerance.py" + (" --quick" if args.quick else "") + "`", "",
+             "| case | time | rate |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.1f}x", ""]
+    text = "\n".join(lines)
+    print(text)
+    if not args.quick:
+        (ROOT / "benchmarks" / "RESULTS_tolerance.md").write_text(text)
+
+
+if __name__ == "__main__":
+    main()
