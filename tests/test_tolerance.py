@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from jaxdeploy.design.spec import parse_spec
-from jaxdeploy.design.tolerance import (build_model, first_order, monte_carlo, parameter_covariance, statistics,
-                                        summary)
+from jaxdeploy.design.tolerance import (FirstOrder, build_model, first_order, monte_carlo, parameter_covariance,
+                                        statistics, summary, variance_shares)
 from jaxdeploy.design.tolerance_spec import parse_outputs, parse_tolerances
 from jaxdeploy.rods.core.stiffness import LinearStiffness
 from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
@@ -99,7 +99,7 @@ def test_distributions_have_the_stated_mean_and_std(model):
     np.testing.assert_allclose(parameter_covariance(m), np.diag(np.asarray(m.sigma) ** 2), rtol=1e-12)
 
 
-def test_a_correlated_entry_has_its_covariance_and_one_share(model):
+def test_a_correlated_entry_has_its_covariance_and_one_share(model, fo):
     # length and pressure in one entry (copula correlation 0.6): the parameter correlation is
     # rho for normal draws and 6/pi asin(rho/2) for uniform ones; the entry gets one share
     base = dict(group_of=(0, 0, 1), correlations=(0.6, 0.0), entries=("g", "stiffness/rod"))
@@ -113,13 +113,13 @@ def test_a_correlated_entry_has_its_covariance_and_one_share(model):
         x = _draws(m, 20000, seed=1)
         assert np.corrcoef(x[:, :2].T)[0, 1] == pytest.approx(rho_x, abs=0.02)
     m = dataclasses.replace(model, distributions=("normal",) * 3, **base)
-    fo = first_order(m)
-    assert fo.units == ("g", "stiffness/rod")
+    units, shares = variance_shares(m, fo.jacobian)  # the Jacobian does not depend on the grouping
+    assert units == ("g", "stiffness/rod")
     J = fo.jacobian[1]
     S = parameter_covariance(m)
     v_g = J[:2] @ S[:2, :2] @ J[:2]
-    assert fo.shares[1, 0] == pytest.approx(v_g / (J @ S @ J), rel=1e-10)
-    np.testing.assert_allclose(fo.shares.sum(axis=1), 1.0, atol=1e-12)
+    assert shares[1, 0] == pytest.approx(v_g / (J @ S @ J), rel=1e-10)
+    np.testing.assert_allclose(shares.sum(axis=1), 1.0, atol=1e-12)
 
 
 def test_failed_samples_are_counted_listed_and_excluded():
@@ -132,7 +132,8 @@ def test_failed_samples_are_counted_listed_and_excluded():
     invalid = mc.x[:, 0] <= 0
     assert invalid.any() and not mc.ok[invalid].any()
     assert (~mc.ok & ~invalid).any()  # unconverged though valid
-    fo = first_order(m)
+    zero = np.zeros(2)  # the report's first-order part is not what this test checks
+    fo = FirstOrder(zero, np.zeros((2, 1)), np.zeros((2, 2)), zero, ("length/rod",), np.zeros((2, 1)), 0.0, None)
     rep = summary(m, fo, mc.y, mc.ok, seconds=mc.seconds)
     assert rep["failed"] == int((~mc.ok).sum()) and rep["used"] + rep["failed"] == rep["samples"] == 64
     assert rep["failed_indices"] == np.flatnonzero(~mc.ok).tolist()

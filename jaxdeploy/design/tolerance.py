@@ -48,7 +48,7 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "nominal_jacobian", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
+           "sample_batch", "nominal_jacobian", "variance_shares", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -290,14 +290,13 @@ def nominal_jacobian(model):
     return y, jax.jacrev(model.outputs_of)(model.x0), nodes
 
 
-def first_order(model: ToleranceModel) -> FirstOrder:
-    """First-order propagation ``J Sigma J^T`` and the variance shares (module docstring)."""
-    t0 = time.perf_counter()
-    y0, J, nodes = jax.device_get(nominal_jacobian(model))
-    seconds = time.perf_counter() - t0
-    y0, J = np.asarray(y0, float), np.asarray(J, float)
+def variance_shares(model: ToleranceModel, J) -> tuple:
+    """``(units, shares)``: the independent units (a key of an uncorrelated entry, or a
+    correlated entry's pattern) and each one's share of each output's first-order variance,
+    ``V_iu / sum_u V_iu`` with ``V_iu = (J_u Sigma_u J_u^T)_ii`` (rows sum to one; zero where the
+    variance is zero). ``J``: (m, n) Jacobian over ``model.keys``."""
+    J = np.asarray(J, float)
     Sigma = parameter_covariance(model)
-    C = J @ Sigma @ J.T
     units, cols = [], []
     for g, entry in enumerate(model.entries):
         members = [i for i, gi in enumerate(model.group_of) if gi == g]
@@ -310,9 +309,19 @@ def first_order(model: ToleranceModel) -> FirstOrder:
     V = np.stack([np.einsum("ij,jk,ik->i", J[:, c], Sigma[np.ix_(c, c)], J[:, c]) for c in cols], axis=1)
     V = np.maximum(V, 0.0)
     tot = V.sum(axis=1, keepdims=True)
-    shares = np.divide(V, tot, out=np.zeros_like(V), where=tot > 0)
+    return tuple(units), np.divide(V, tot, out=np.zeros_like(V), where=tot > 0)
+
+
+def first_order(model: ToleranceModel) -> FirstOrder:
+    """First-order propagation ``J Sigma J^T`` and the variance shares (module docstring)."""
+    t0 = time.perf_counter()
+    y0, J, nodes = jax.device_get(nominal_jacobian(model))
+    seconds = time.perf_counter() - t0
+    y0, J = np.asarray(y0, float), np.asarray(J, float)
+    C = J @ parameter_covariance(model) @ J.T
+    units, shares = variance_shares(model, J)
     std = np.sqrt(np.maximum(np.diag(C), 0.0))
-    return FirstOrder(y0, J, C, std, tuple(units), shares, seconds, np.asarray(nodes))
+    return FirstOrder(y0, J, C, std, units, shares, seconds, np.asarray(nodes))
 
 
 # -- Monte Carlo -------------------------------------------------------------------------------

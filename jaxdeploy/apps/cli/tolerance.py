@@ -9,8 +9,8 @@ against the first-order normal) and ``DIR/<name>.shapes.png`` (nominal shape and
 shapes). ``--json`` prints the report: ``outputs[{name, nominal, mean, std_linear, std_mc,
 stderr_mc, q05, q95, ...}]``, ``contributions{output: {tolerance: share}}``, ``samples``,
 ``failed`` (and ``failed_indices``), ``seconds`` (Monte Carlo wall time, compilation
-included), ``samples_per_second`` and ``samples_per_second_warm`` (after the first batch, the
-processes together).
+included), ``samples_per_second`` and ``samples_per_second_warm`` (process 0's rate after its first
+batch, which holds the compilation, times the number of processes).
 
 Spread over processes with ``jax.distributed``: ``--processes P`` launches ``P`` local
 processes joined on the loopback (127.0.0.1, a free port); ``--coordinator HOST:PORT
