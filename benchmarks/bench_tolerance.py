@@ -4,7 +4,7 @@ loop of single solves, 1 against 2 processes, and the first-order Jacobian again
 Run from the repository root:
 
     python benchmarks/bench_tolerance.py             # writes benchmarks/RESULTS_tolerance.md
-    python benchmarks/bench_tolerance.py --quick     # fewer samples, no process comparison
+    python benchmarks/bench_tolerance.py --quick     # 128 samples, no process comparison (also writes it)
 
 Every in-process time is warm (the compiled function is called once first); the process
 comparison runs the ``jaxdeploy tolerance`` command (its ``seconds`` include each process's
@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from jaxdeploy.apps.cli import cache_dir  # noqa: E402
 from jaxdeploy.design.spec import load_spec  # noqa: E402
 from jaxdeploy.design.tolerance import nominal_jacobian, build_model, monte_carlo  # noqa: E402
 
@@ -58,6 +59,9 @@ def main():
     ap.add_argument("--batch-size", type=int, default=64)
     args = ap.parse_args()
     K = 128 if args.quick else args.samples
+    if cache_dir() is not None:  # the command line's persistent cache: compilations it already made are reused
+        jax.config.update("jax_compilation_cache_dir", cache_dir())
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     spec_path = ROOT / "design_examples" / "wing.json"
     model = build_model(load_spec(spec_path))
     key = jax.random.key(0)
@@ -65,17 +69,21 @@ def main():
     # first order: one Jacobian (warm) against one sample solve (warm)
     jax.block_until_ready(nominal_jacobian(model))
     t_fo = _best(lambda: nominal_jacobian(model))
+    print(f"first order {t_fo:.4f} s", flush=True)
     jax.block_until_ready(_one(model, key, 0))
     t_one = _best(lambda: _one(model, key, 1))
+    print(f"one sample {t_one:.5f} s", flush=True)
     # batched
     monte_carlo(model, range(args.batch_size), batch_size=args.batch_size)
     t_b = min(monte_carlo(model, range(K), batch_size=args.batch_size).seconds for _ in range(2))
+    print(f"batched {K / t_b:.0f} samples/s", flush=True)
     # Python loop of single solves (fewer of them)
     n_loop = min(K, 64)
     t0 = time.perf_counter()
     for i in range(n_loop):
         jax.block_until_ready(_one(model, key, i))
     t_loop = time.perf_counter() - t0
+    print("timed", flush=True)
     rows.append(("first-order Jacobian (24 tolerances, 6 outputs)", f"{t_fo * 1e3:.1f} ms", ""))
     rows.append(("one sample (single solve, jitted)", f"{t_one * 1e3:.2f} ms", f"{1 / t_one:.0f} samples/s"))
     rows.append((f"batched vmap, {K} samples, batch {args.batch_size}", f"{t_b:.3f} s", f"{K / t_b:.0f} samples/s"))
@@ -102,8 +110,7 @@ def main():
     lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.1f}x", ""]
     text = "\n".join(lines)
     print(text)
-    if not args.quick:
-        (ROOT / "benchmarks" / "RESULTS_tolerance.md").write_text(text)
+    (ROOT / "benchmarks" / "RESULTS_tolerance.md").write_text(text)
 
 
 if __name__ == "__main__":
