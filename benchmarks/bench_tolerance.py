@@ -70,8 +70,9 @@ def main():
     jax.block_until_ready(nominal_jacobian(model))
     t_fo = _best(lambda: nominal_jacobian(model))
     print(f"first order {t_fo:.4f} s", flush=True)
-    jax.block_until_ready(_one(model, key, 0))
-    t_one = _best(lambda: _one(model, key, 1))
+    idx = [np.int32(i) for i in range(max(K, 64))]  # arrays, not Python ints (those would be static: a compile each)
+    jax.block_until_ready(_one(model, key, idx[0]))
+    t_one = _best(lambda: _one(model, key, idx[1]))
     print(f"one sample {t_one:.5f} s", flush=True)
     # batched
     monte_carlo(model, range(args.batch_size), batch_size=args.batch_size)
@@ -81,7 +82,7 @@ def main():
     n_loop = min(K, 64)
     t0 = time.perf_counter()
     for i in range(n_loop):
-        jax.block_until_ready(_one(model, key, i))
+        jax.block_until_ready(_one(model, key, idx[i]))
     t_loop = time.perf_counter() - t0
     print("timed", flush=True)
     rows.append(("first-order Jacobian (24 tolerances, 6 outputs)", f"{t_fo * 1e3:.1f} ms", ""))
