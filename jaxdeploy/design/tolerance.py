@@ -124,8 +124,9 @@ class ToleranceModel(eqx.Module):
         ev = _scale_stiffness(self.evaluator, factors)
         out, _, diag = ev(values, self.carry)
         parts = []
+        shells = tuple(k.split("/", 1)[1] for k in getattr(self.evaluator, "shell_keys", ()))
         for o in self.outputs:
-            parts.append(_read(o, out, self.target))
+            parts.append(_read(o, out, self.target, shells))
         y = jnp.concatenate([jnp.reshape(p, (-1,)) for p in parts])
         ok = valid & diag["converged"] & jnp.all(jnp.isfinite(y))
         return y, ok, out["nodes"]
@@ -160,7 +161,7 @@ def _scale_stiffness(ev, factors):
     return new_rod if rod is ev else eqx.tree_at(lambda e: e.rod, ev, new_rod)
 
 
-def _read(o: OutputSpec, out, target):
+def _read(o: OutputSpec, out, target, shells):
     if o.kind == "point":
         return out["points"][o.name]
     if o.kind == "outline_rms":
@@ -171,9 +172,10 @@ def _read(o: OutputSpec, out, target):
         return out[f"amplitude/{o.element}"]
     if o.kind == "apex":
         return jnp.max(out["nodes"][..., 1])
-    if o.kind == "deploy":
-        return jnp.min(out["deploy_ratio"])
-    return jnp.max(out["required_fluctuation"])  # synchrony
+    key = "deploy_ratio" if o.kind == "deploy" else "required_fluctuation"
+    if o.element is not None:
+        return out[key][shells.index(o.element)]
+    return jnp.min(out[key]) if o.kind == "deploy" else jnp.max(out[key])
 
 
 @eqx.filter_jit
@@ -211,6 +213,11 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
     i_out = spec.outline_term_index()
     has_shells = bool(spec.space.family("shell_ratio"))
     outs = parse_outputs(d["outputs"], spec.scene, has_shells=has_shells, has_outline_target=i_out is not None)
+    shelled = [k.split("/", 1)[1] for k in spec.space.family("shell_ratio")]
+    for i, o in enumerate(outs):
+        if o.kind in ("deploy", "synchrony") and o.element is not None and o.element not in shelled:
+            raise ValueError(f"spec.outputs[{i}].element {o.element!r} has no shell_ratio parameter; shelled elements "
+                             f"are {shelled}")
     prob = spec.problem()
     ev = prob.evaluator
     rod = _rod(ev)

@@ -17,6 +17,7 @@ by the tolerance analysis (:mod:`jaxdeploy.design.tolerance`; the design run ign
       {"kind": "apex"},                         largest node height y (m)
       {"kind": "deploy"},                       min over shells of P / P_p (needs shell_ratio/*)
       {"kind": "synchrony"}                     max over shells of drop / (1 - drop)
+      {"kind": "deploy", "element": "s1"}       the same for one shelled element
     ]
 
 Tolerance keys (``fnmatch`` globs, as for parameters):
@@ -41,7 +42,10 @@ A later entry overrides an earlier one for the keys it matches (it takes them ou
 earlier entry's group).
 
 Output names default to the kind (``point``: ``<element>@<fraction>``) and must be unique;
-a ``point`` gives two scalar outputs ``<name>.x`` and ``<name>.y``. Errors are ``ValueError``
+a ``point`` gives two scalar outputs ``<name>.x`` and ``<name>.y``. The min and max over shells
+are not smooth where shells are alike (the critical shell switches): first order then follows
+the nominal critical shell only, and the Monte Carlo sees the order statistic; ask for one
+element to compare the two. Errors are ``ValueError``
 naming the field, its value and what is allowed.
 """
 
@@ -60,7 +64,7 @@ DISTRIBUTIONS = ("normal", "uniform", "lognormal")
 OUTPUT_KINDS = ("point", "outline_rms", "amplitude", "apex", "deploy", "synchrony")
 _TOL_FIELDS = ("key", "sigma", "relative", "distribution", "correlation")
 _OUT_FIELDS = {"point": ("element", "fraction"), "outline_rms": (), "amplitude": ("element",), "apex": (),
-               "deploy": (), "synchrony": ()}
+               "deploy": ("element",), "synchrony": ("element",)}
 _UNITS = {"length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3}, "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5},
           "shell_ratio": {}, "stiffness": {}}
 
@@ -257,7 +261,7 @@ def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> 
             raise ValueError(f"{where}.kind {kind!r} needs shell_ratio/<element> parameters, and the spec has none")
         if kind == "outline_rms" and not has_outline_target:
             raise ValueError(f"{where}.kind 'outline_rms' needs an outline objective (its target), and the spec has none")
-        default = f"{el}@{frac:g}" if kind == "point" else f"amplitude/{el}" if kind == "amplitude" else kind
+        default = (f"{el}@{frac:g}" if kind == "point" else f"{kind}/{el}" if el is not None else kind)
         name = it.get("name", default)
         if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_@./-]+", name):
             raise ValueError(f"{where}.name must be a non-empty string of letters, digits and '_@./-', got {name!r}")
