@@ -227,3 +227,25 @@ def test_wing_first_order_and_monte_carlo_agree_at_small_scatter():
             continue
         assert abs(st["mean"][i] - fo.nominal[i]) < 3 * st["stderr"][i], name
         assert abs(st["std"][i] - fo.std[i]) < 3 * st["stderr_std"][i], name
+
+
+@pytest.mark.slow
+def test_chain_deploy_and_synchrony_margins_first_order_against_monte_carlo():
+    # one shell's deploy ratio P / P_p and synchrony drop / (1 - drop) are smooth: the two agree;
+    # the min over eight alike shells is an order statistic, biased low, which first order cannot see
+    from jaxdeploy.design.spec import load_spec
+
+    spec = load_spec(WING.replace("wing.json", "wing_chain.json"))
+    spec.data["tolerances"] = [{"key": "pressure/*", "sigma": "2 kPa"}, {"key": "shell_ratio/*", "sigma": 0.02}]
+    spec.data["outputs"] = [{"kind": "deploy"}, {"kind": "deploy", "element": "s1"},
+                            {"kind": "synchrony", "element": "t2"}]
+    m = build_model(spec)
+    fo = first_order(m)
+    mc = monte_carlo(m, range(64), seed=0, batch_size=32)
+    st = statistics(mc.y, mc.ok)
+    assert mc.ok.all() and m.output_names == ("deploy", "deploy/s1", "synchrony/t2")
+    for i in (1, 2):
+        assert abs(st["mean"][i] - fo.nominal[i]) < 3 * st["stderr"][i]
+        assert abs(st["std"][i] - fo.std[i]) < 3 * st["stderr_std"][i]
+    assert st["mean"][0] < fo.nominal[0] - 3 * st["stderr"][0]
+    assert fo.units[int(np.argmax(fo.shares[1]))] == "pressure/P_s1"
