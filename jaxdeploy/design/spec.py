@@ -19,6 +19,7 @@ not marked optional is required; lengths in m, pressures in Pa, ratios dimension
       "optimizer": {"method": "lbfgs" | "adam", "steps": 200, "learning_rate": .., "memory_size": 10,
                     "target_loss": .., "gtol": 0, "ftol": 1e-12, "max_failures": 3},   optional
       "checkpoint": "run.ckpt.npz" | {"path": .., "every": 10, "resume": true}         optional
+      "tolerances": [...], "outputs": [...]     optional, read by jaxdeploy.design.tolerance_spec only
     }
 
 Parameters: ``key`` is ``length/<element>``, ``pressure/<supply>`` or ``shell_ratio/<element>``,
@@ -74,7 +75,7 @@ OBJECTIVE_KINDS = ("outline", "point", "amplitude", "range", "smoothness", "depl
 #: Every top-level key a spec may hold (one place: a new section adds its key here and its
 #: parser to :func:`parse_spec`).
 SPEC_KEYS = ("format", "name", "scene", "n_segments", "tube", "shell_model", "parameters", "objectives",
-             "optimizer", "checkpoint")
+             "optimizer", "checkpoint", "tolerances", "outputs")
 #: The top-level keys a spec must hold.
 REQUIRED_SPEC_KEYS = ("scene", "parameters", "objectives")
 
@@ -129,6 +130,11 @@ class DesignSpec:
     checkpoint: CheckpointSettings | None
     #: Whether the file had an ``optimizer`` section (kept in the normalised JSON, even empty).
     optimizer_given: bool = False
+    #: The ``tolerances`` and ``outputs`` sections as given (JSON lists, or None): they are read by
+    #: the tolerance analysis (:mod:`jaxdeploy.design.tolerance_spec`), which needs the nominal
+    #: design they scatter around; a design run ignores them.
+    tolerances: list | None = None
+    outputs: list | None = None
 
     @property
     def parameter_keys(self) -> tuple:
@@ -190,6 +196,9 @@ class DesignSpec:
             out["optimizer"] = opt
         if self.checkpoint is not None:
             out["checkpoint"] = {**self.checkpoint.to_dict(), "path": rel(self.checkpoint.path)}
+        for k in ("tolerances", "outputs"):
+            if getattr(self, k) is not None:
+                out[k] = copy.deepcopy(getattr(self, k))
         return out
 
     @property
@@ -245,7 +254,8 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
                       scene=scene, scene_path=scene_path, space=space, objectives=tuple(objectives),
                       evaluator=EvaluatorSpec.from_objectives(objectives, n_segments=n_segments, tube=tube,
                                                               shell_model=shell_model),
-                      optimizer=optimizer, checkpoint=checkpoint, optimizer_given="optimizer" in d)
+                      optimizer=optimizer, checkpoint=checkpoint, optimizer_given="optimizer" in d,
+                      tolerances=copy.deepcopy(d.get("tolerances")), outputs=copy.deepcopy(d.get("outputs")))
 
 
 # -- the sections --------------------------------------------------------------------------

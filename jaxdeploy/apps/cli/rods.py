@@ -95,9 +95,9 @@ def is_spatial_scene(d) -> bool:
 
 
 def _scene(args) -> int:
-    from jaxdeploy.jsonio import load_json_file
+    from jaxdeploy.jsonio import read_json
 
-    data = load_json_file(args.file, "scene file")
+    data = read_json(args.file, "scene file")
     if is_spatial_scene(data):
         return _scene3d(args, data)
     import numpy as np
