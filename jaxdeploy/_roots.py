@@ -19,7 +19,6 @@ from collections.abc import Callable
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
 
 def default_tolerances(dtype, rtol=None, atol=None):
@@ -60,6 +59,8 @@ def bracketed_root(fn, args, lower, upper, *, rtol, atol, max_steps=80):
     ``fn`` must be a stable callable (a module-level function or an ``eqx.Module``) so that
     compiled callers are reused across calls.
     """
+    import optimistix as optx  # imported on use: validating a tube never needs it
+
     dtype = jnp.result_type(lower, upper)
     lower = jnp.asarray(lower, dtype)
     upper = jnp.asarray(upper, dtype)

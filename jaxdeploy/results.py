@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
-import optimistix as optx
 
 __all__ = ["RESULTS", "SUCCESSFUL", "REGIME_MEMBERS", "is_successful", "where", "from_regime", "from_optimistix",
            "raise_if_failed", "name"]
@@ -81,6 +80,8 @@ def from_regime(regime, converged) -> RESULTS:
 
 def from_optimistix(result) -> RESULTS:
     """Map an ``optimistix.RESULTS`` item onto :class:`RESULTS` (traceable, any batch shape)."""
+    import optimistix as optx  # imported on use: a cached command line kernel never needs it
+
     out = where(result == optx.RESULTS.successful, RESULTS.successful, RESULTS.not_converged)
     out = where(result == optx.RESULTS.max_steps_reached, RESULTS.max_steps_reached, out)
     out = where(result == optx.RESULTS.singular, RESULTS.singular, out)

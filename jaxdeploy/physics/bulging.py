@@ -51,6 +51,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxdeploy import _validate
 from jaxdeploy.results import RESULTS, from_regime, is_successful, raise_if_failed
@@ -95,8 +96,6 @@ class BulgeResult(eqx.Module):
 
     def regime_name(self):
         """Regime names (a str, or a list for batched results)."""
-        import numpy as np
-
         codes = np.asarray(self.regime)
         if codes.ndim == 0:
             return REGIMES[int(codes)]
@@ -329,7 +328,12 @@ def check_inputs(tube, shell_ratios, shell_model=DEFAULT_SHELL_MODEL, n_grid=256
         return None
     _validate.finite("shell_ratio", shell_ratios)
     _validate.greater_than("shell_ratio", shell_ratios, 1.0, "1 (R_s must exceed R)")
-    shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
+    if isinstance(shell_ratios, jax.core.Tracer):
+        shell_ratios = jnp.atleast_1d(_as_arrays(jnp.asarray(shell_ratios)))
+    else:  # converted on the host: no conversion program to compile before a cached kernel runs
+        host = np.asarray(shell_ratios)
+        dtype = host.dtype if np.issubdtype(host.dtype, np.floating) else jnp.result_type(float)
+        shell_ratios = jax.device_put(np.atleast_1d(host).astype(dtype))
     if shell_ratios.ndim != 1:
         raise ValueError(f"shell_ratio must be a scalar or 1-D array, got shape {shell_ratios.shape}")
     return shell_ratios

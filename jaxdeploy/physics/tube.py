@@ -29,7 +29,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx  # Newton for the general (non-I1) end condition
 
 from jaxdeploy import _validate
 from jaxdeploy.results import RESULTS, from_optimistix, is_successful, raise_if_failed, where
@@ -128,6 +127,8 @@ def axial_stretch(tube: Tube, l1, *, rtol=None, atol=None, throw: bool = False, 
         guess = l1**-0.5
     if tube.material.i1_only:  # closed form for both end conditions
         return (guess, exact) if with_result else guess
+    import optimistix as optx  # Newton for the general (non-I1) end condition, imported on use
+
     rtol, atol = default_tolerances(l1.dtype, rtol, atol)
     sol = optx.root_find(
         _axial_residual, optx.Newton(rtol=rtol, atol=atol), guess, (tube, l1), max_steps=64, throw=False
