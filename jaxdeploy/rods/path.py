@@ -42,6 +42,7 @@ import math
 import time
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -215,13 +216,28 @@ class PathModel:
             idx = [i for i, e in enumerate(scene.elements) if e.supply == sname]
             self.supply_of.append(idx[0] if idx else None)
         self.laws = [e.law for e in scene.elements]
+        # Where the driven parameters sit among the model's flattened leaves, found once: a frame's
+        # model is then one device transfer and one unflatten (equinox tree_at on the whole model
+        # and a conversion per leaf cost ~0.3 s a frame at 16 elements; profile in
+        # benchmarks/RESULTS_path.md)
+        base = self.base.with_scene(self.base.scene)  # no stale packed arrays
+        marks = [object() for _ in range(len(scene.elements) + len(scene.supplies) + 1)]
+        E, S = len(scene.elements), len(scene.supplies)
+        marked = eqx.tree_at(lambda m: [e.length for e in m.scene.elements], base, marks[:E])
+        marked = eqx.tree_at(lambda m: [p.pressure for p in m.scene.supplies], marked, marks[E:E + S])
+        marked = eqx.tree_at(lambda m: m.profile, marked, marks[-1])
+        leaves, self._treedef = jax.tree_util.tree_flatten(marked)
+        where = {id(x): i for i, x in enumerate(leaves)}
+        self._slots = [where[id(x)] for x in marks]
+        self._leaves = jax.tree_util.tree_leaves(base)
+        assert len(self._leaves) == len(leaves)
 
     def parameters(self, v):
         """``(lengths m, scene-supply pressures Pa, profile, B_eq N m^2)`` at volume ``v``."""
         P, L, phi, _ = self.states.at(v)
         p_sup = np.array([P[i] if i is not None else float(np.asarray(s.pressure))
                           for i, s in zip(self.supply_of, self.scene.supplies)])
-        B = np.array([float(np.asarray(law(P[i]))) for i, law in enumerate(self.laws)])
+        B = np.asarray(_stiffnesses(self.laws, np.asarray(P, float)))
         if not np.all(B > 0):
             i = int(np.argmin(B))
             raise ValueError(f"element {self.scene.elements[i].name!r} bending stiffness B_eq(P={P[i]!r} Pa) must be "
@@ -231,12 +247,18 @@ class PathModel:
 
     def at(self, v) -> R.Model:
         L, p_sup, prof, _ = self.parameters(v)
-        f = lambda x: jnp.asarray(np.asarray(x, float))  # noqa: E731
-        sc = self.base.scene
-        sc = eqx.tree_at(lambda s: [e.length for e in s.elements], sc, [f(x) for x in L])
-        sc = eqx.tree_at(lambda s: [p.pressure for p in s.supplies], sc, [f(x) for x in p_sup])
-        m = self.base.with_scene(sc)
-        return eqx.tree_at(lambda m: m.profile, m, f(prof))
+        new = jax.device_put([np.asarray(x, float) for x in L] + [np.asarray(x, float) for x in p_sup]
+                             + [np.asarray(prof, float)])
+        leaves = list(self._leaves)
+        for i, x in zip(self._slots, new):
+            leaves[i] = x
+        return jax.tree_util.tree_unflatten(self._treedef, leaves)
+
+
+@eqx.filter_jit
+def _stiffnesses(laws, P):
+    """``B_e = law_e(P_e)`` (N m^2) of every element in one compiled call (not one eager call per law)."""
+    return jnp.stack([jnp.asarray(law(P[i]), P.dtype) for i, law in enumerate(laws)])
 
 
 @dataclasses.dataclass
@@ -294,14 +316,16 @@ class DeploymentPath:
 
 def _lref(m) -> float:
     """``L_ref`` of ``m`` (m): the mean element length, as :func:`jaxdeploy.rods.planar.discrete.scales`."""
-    return float(np.mean([float(np.asarray(e.length)) for e in m.scene.elements]))
+    return float(np.mean(jax.device_get([e.length for e in m.scene.elements])))
 
 
 def _rescale(y, m_old, m_new):
     """Warm start across a change of ``L_ref``: keep the element origins' physical positions."""
     E = m_new.n_elements
     i0 = E * m_new.n
-    return y.at[i0: i0 + 2 * E].multiply(_lref(m_old) / _lref(m_new))
+    y = np.array(y)  # a host copy: no device program per step
+    y[i0: i0 + 2 * E] *= _lref(m_old) / _lref(m_new)
+    return y
 
 
 def _first_guess(pm: PathModel, m):
