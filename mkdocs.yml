@@ -12,6 +12,8 @@ validation:
 
 theme:
   name: material
+  # No web fonts: the pages use the system fonts and request nothing from outside (they open offline).
+  font: false
   features:
     - navigation.sections
     - navigation.top
@@ -47,13 +49,17 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
+  javascripts/vendor/mathjax/README.md
 
+# MathJax vendored from the npm registry (docs/javascripts/vendor/mathjax/README.md): no CDN request.
 extra_javascript:
   - javascripts/mathjax.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/vendor/mathjax/tex-svg-full.js
 
 plugins:
   - search
+  # offline: search works from file:// (site/index.html opened from disk, no server).
+  - offline
   - mkdocstrings:
       default_handler: python
       handlers:

@@ -116,7 +116,7 @@ class FittedHeightSurface(AbstractSurface):
     def radius(self, uv):
         """``rho(u, v)`` (m), the bicubic B-spline."""
         s = (uv - self.origin) / self.spacing
-        n = jnp.asarray(self.coef.shape) - 3
+        n = jnp.asarray(self.coef.shape, s.dtype) - 3
         cell = jnp.clip(jnp.floor(s), 0, n - 1)
         t = s - cell
         i, j = cell.astype(jnp.int32)
