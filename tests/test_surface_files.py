@@ -87,6 +87,7 @@ def test_hemisphere_mesh_gives_the_built_in_net(hemi, nets):
     assert abs(net.min_crossing_angle - ref.min_crossing_angle) < 1e-6
 
 
+@pytest.mark.slow
 def test_chosen_generators_rotate_the_net(hemi, nets):
     """On a sphere, generators turned by 45 degrees give the same net turned by 45 degrees."""
     s, _ = hemi
@@ -119,11 +120,12 @@ def test_csv_height_grid_matches_its_function(tmp_path):
     xs, ys = np.linspace(-0.3, 0.3, 31), np.linspace(-0.2, 0.2, 21)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     path = tmp_path / "grid.csv"
-    rows = "\n".join(f"{x!r},{y!r},{f(x, y)!r}" for x, y in zip(X.ravel(), Y.ravel()))
+    rows = "\n".join(f"{float(x)!r},{float(y)!r},{float(f(x, y))!r}" for x, y in zip(X.ravel(), Y.ravel()))
     path.write_text("x,y,z\n" + rows + "\n")
     # units: the same grid in mm gives the same surface in m
     path_mm = tmp_path / "grid_mm.csv"
-    path_mm.write_text("\n".join(f"{1e3 * x!r},{1e3 * y!r},{1e3 * f(x, y)!r}" for x, y in zip(X.ravel(), Y.ravel())))
+    path_mm.write_text("\n".join(f"{float(1e3 * x)!r},{float(1e3 * y)!r},{float(1e3 * f(x, y))!r}"
+                                 for x, y in zip(X.ravel(), Y.ravel())))
     s = load_surface(str(path))
     s_mm = load_surface(str(path_mm), units="mm")
     assert s.fit_max < 2e-5

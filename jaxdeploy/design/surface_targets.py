@@ -104,6 +104,7 @@ def mesh_surface(vertices, faces, name="mesh", *, knots=32, smoothing=1e-6, apex
     if ext == 0 or np.any(area3 <= 1e-14 * ext * ext):
         k = int(np.argmin(area3))
         raise ValueError(f"{name} is degenerate: triangle {k} has zero area ({area3[k]:.3g} m^2)")
+    loop = _boundary_loop(F, name)
     signed = 0.5 * ((T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1])
                     - (T[:, 2, 0] - T[:, 0, 0]) * (T[:, 1, 1] - T[:, 0, 1]))
     total = float(signed.sum())
@@ -118,7 +119,6 @@ def mesh_surface(vertices, faces, name="mesh", *, knots=32, smoothing=1e-6, apex
         c = T[k].mean(axis=0)
         raise ValueError(f"{name} folds over itself (not a height field z(x, y)): {int(folded.sum())} triangle(s), "
                          f"e.g. {k} at {np.round(c, 6).tolist()} m, face downwards over the footprint")
-    loop = _boundary_loop(F, name)
     poly = V[loop, :2]
     a = 0.5 * float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]))
     if a < 0:
