@@ -51,6 +51,12 @@ exclude_docs: |
   hooks.py
   javascripts/vendor/mathjax/README.md
 
+# The search worker's file:// polyfill, vendored (docs/javascripts/vendor/mathjax/README.md): the offline
+# plugin adds a CDN copy only when no iframe-worker polyfill is named here.
+extra:
+  polyfills:
+    - javascripts/vendor/iframe-worker/shim.js
+
 # MathJax vendored from the npm registry (docs/javascripts/vendor/mathjax/README.md): no CDN request.
 extra_javascript:
   - javascripts/mathjax.js

@@ -88,12 +88,14 @@ def test_theory_pages_render_their_equations_offline(site, page):
         p.page.wait_for_function("() => window.MathJax && MathJax.startup && MathJax.startup.promise", timeout=60000)
         p.page.evaluate("() => MathJax.startup.promise")
         p.page.wait_for_timeout(500)
-        n_math, n_done, raw = p.page.evaluate("""() => {
+        n_math, n_done, raw, tex_left = p.page.evaluate("""() => {
             const m = [...document.querySelectorAll('.arithmatex')];
             return [m.length, m.filter(e => e.querySelector('mjx-container svg')).length,
-                    m.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.slice(0, 60))];
+                    m.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.slice(0, 60)),
+                    document.querySelector('article').innerText.includes('\\\\(')];
         }""")
-        assert n_math > 0 and n_done == n_math, raw[:5]
+        assert n_done == n_math and not tex_left, raw[:5]  # every equation typeset, no raw TeX left
+        assert n_math > 0 or page == "gridshells"  # the gridshell page writes its formulas as code
         assert p.errors == [] and p.failed == []
         # nothing requested from outside the site (fonts, scripts, styles): every resource is a file
         urls = p.page.evaluate("() => performance.getEntriesByType('resource').map(e => e.name)")

@@ -128,7 +128,7 @@ def test_csv_height_grid_matches_its_function(tmp_path):
                                  for x, y in zip(X.ravel(), Y.ravel())))
     s = load_surface(str(path))
     s_mm = load_surface(str(path_mm), units="mm")
-    assert s.fit_max < 2e-5
+    assert s.fit_max < 2e-5, (s.fit_rms, s.fit_max)
     import jax.numpy as jnp
 
     ref_surface = HeightSurface(lambda x, y: 0.12 + 0.04 * jnp.cos(jnp.pi * x / 0.8) * jnp.cos(jnp.pi * y / 0.6),

@@ -13,7 +13,8 @@ window.MathJax = {
 };
 
 document$.subscribe(() => {
-  MathJax.startup.output.clearCache();
+  // the SVG output (the vendored tex-svg-full.js) has no font cache to clear
+  if (MathJax.startup.output.clearCache) MathJax.startup.output.clearCache();
   MathJax.typesetClear();
   MathJax.texReset();
   MathJax.typesetPromise();

@@ -10,7 +10,9 @@ unit direction with stereographic parameters ``(u, v) = (d_x, d_y) / (1 + d_z)``
 direction but straight down). For a sphere about the centre ``rho`` is constant, so a hemisphere
 mesh is fitted to rounding; a vertical rim is an ordinary point; and beyond the rim the surface
 continues smoothly. The parameter lines through ``(0, 0)`` are the sections by vertical planes
-through the centre (those of the built-in caps).
+through the centre (those of the built-in caps). The centre sits below the rim's area centroid at
+the centre of the sphere through the rim and the top (:func:`_viewpoint`): a spherical cap is then
+fitted to rounding too, and a shallow surface is seen along nearly vertical rays.
 
 ``rho`` is a uniform bicubic B-spline (C2, so the compass Newton solves, the Gauss curvature and
 the closest-point projections have the derivatives they need; evaluation touches 16
@@ -284,7 +286,7 @@ def fit_height_surface(samples, rim, *, knots: int = 32, smoothing: float = 1e-6
     if not (isinstance(pad, (int, float)) and 0.05 <= pad <= 1.0):
         raise ValueError(f"pad must be a number in [0.05, 1], got {pad!r}")
     rim = np.asarray(rim, float)
-    centre = np.array([*_centroid(rim[:, :2]), rim[:, 2].min()])
+    centre = _viewpoint(rim, X)
     w = X - centre
     rho = np.linalg.norm(w, axis=1)
     if np.any(rho <= 1e-9 * np.ptp(X, axis=0).max()):
@@ -321,6 +323,21 @@ def fit_height_surface(samples, rim, *, knots: int = 32, smoothing: float = 1e-6
         surf = dataclasses.replace(surf, apex_uv=_highest_point(surf, UV, X, inside))
         return surf.reframed(None, principal_axes(rim[:, :2]) if generators is None else generators)
     return surf.reframed(apex, principal_axes(rim[:, :2]) if generators is None else generators)
+
+
+def _viewpoint(rim, X):
+    """The centre the surface is seen from: below the rim's area centroid, at the centre of the
+    sphere through the rim's mean circle (radius ``a``: RMS distance of the rim from the centroid)
+    and the highest sample (height ``H`` above the rim's lowest point), depth
+    ``(a^2 - H^2) / (2 H)`` below the rim (zero for a hemisphere), clipped to ``[-H / 2, 10 a]``."""
+    cx, cy = _centroid(rim[:, :2])
+    a = float(np.sqrt(np.mean((rim[:, 0] - cx) ** 2 + (rim[:, 1] - cy) ** 2)))
+    base = float(rim[:, 2].min())
+    H = float(X[:, 2].max()) - base
+    if not H > 0:
+        raise ValueError("samples are degenerate: no sample lies above the rim's lowest point")
+    depth = min(max((a * a - H * H) / (2 * H), -0.5 * H), 10 * a)
+    return np.array([cx, cy, base - depth])
 
 
 def _centroid(P):
