@@ -29,6 +29,7 @@ import os
 
 import numpy as np
 
+from jaxdeploy.design.targets import number_rows
 from jaxdeploy.rods.gridshell.nets import fit_height_surface
 
 __all__ = ["SURFACE_FORMATS", "UNITS", "load_mesh", "load_height_grid", "load_surface", "mesh_surface"]
@@ -160,23 +161,7 @@ def load_height_grid(path, *, units="m", scale=None, offset=(0.0, 0.0, 0.0), **f
     name = f"surface file {str(path)!r}"
     if not os.path.exists(path):
         raise ValueError(f"{name} does not exist")
-    rows, header = [], False
-    with open(path) as fh:
-        for n, line in enumerate(fh, start=1):
-            text = line.split("#", 1)[0].strip()
-            if not text:
-                continue
-            cells = [c.strip() for c in text.replace(";", ",").split(",")]
-            try:
-                vals = [float(c) for c in cells]
-            except ValueError:
-                vals = None
-            if vals is None and not rows and not header:
-                header = True
-                continue
-            if vals is None or len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-                raise ValueError(f"{name} line {n}: expected 'x,y,z' (three finite numbers), got {text!r}")
-            rows.append(vals)
+    rows = number_rows(path, 3, name, "'x,y,z' (three numbers)")
     if not rows:
         raise ValueError(f"{name} is empty: it must hold x,y,z rows of a height grid")
     P = _transform(np.asarray(rows), name, units, scale, offset, "z")

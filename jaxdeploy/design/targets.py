@@ -32,7 +32,7 @@ import numpy as np
 
 from jaxdeploy.design.objectives import check_target
 
-__all__ = ["load_csv", "load_svg", "load_target", "PX_IN_M", "TARGET_FORMATS"]
+__all__ = ["load_csv", "load_svg", "load_target", "number_rows", "PX_IN_M", "TARGET_FORMATS"]
 
 #: One svgelements pixel in m: 1e-3 m over svgelements' own px per mm (3.7795296, module docstring).
 PX_IN_M = 1e-3 / 3.7795296
@@ -52,10 +52,10 @@ def _finish(pts, name, scale, offset, closed):
     return check_target(arr, name)
 
 
-def load_csv(path, *, scale: float = 1.0, offset=(0.0, 0.0), closed: bool = False) -> np.ndarray:
-    """Points (K, 2) in m from a CSV file of ``x,y`` rows (module docstring)."""
-    if not os.path.exists(path):
-        raise ValueError(f"target file {str(path)!r} does not exist")
+def number_rows(path, columns: int, name: str, expected: str) -> list:
+    """Rows of ``columns`` finite numbers from a CSV file: one header line allowed (a first line
+    that does not parse as numbers), blank lines and ``#`` comments skipped, ``;`` read as ``,``.
+    A bad line raises ``ValueError`` naming ``name``, the line and ``expected``."""
     rows = []
     header_seen = False
     with open(path) as fh:
@@ -68,14 +68,22 @@ def load_csv(path, *, scale: float = 1.0, offset=(0.0, 0.0), closed: bool = Fals
                 vals = [float(c) for c in cells]
             except ValueError:
                 vals = None
-            if vals is None or len(cells) != 2:
+            if vals is None or len(cells) != columns:
                 if not rows and not header_seen and vals is None:
                     header_seen = True  # one header line allowed
                     continue
-                raise ValueError(f"target file {str(path)!r} line {n}: expected 'x,y' (two numbers in m), got {text!r}")
+                raise ValueError(f"{name} line {n}: expected {expected}, got {text!r}")
             if not all(math.isfinite(v) for v in vals):
-                raise ValueError(f"target file {str(path)!r} line {n}: coordinates must be finite, got {text!r}")
+                raise ValueError(f"{name} line {n}: coordinates must be finite, got {text!r}")
             rows.append(vals)
+    return rows
+
+
+def load_csv(path, *, scale: float = 1.0, offset=(0.0, 0.0), closed: bool = False) -> np.ndarray:
+    """Points (K, 2) in m from a CSV file of ``x,y`` rows (module docstring)."""
+    if not os.path.exists(path):
+        raise ValueError(f"target file {str(path)!r} does not exist")
+    rows = number_rows(path, 2, f"target file {str(path)!r}", "'x,y' (two numbers in m)")
     if len(rows) < 2:
         raise ValueError(f"target file {str(path)!r} must hold at least 2 points, got {len(rows)}")
     return _finish(rows, f"target file {str(path)!r}", float(scale), offset, closed)

@@ -25,7 +25,7 @@ def _gridshell(args) -> int:
         raise ValueError(f"--out {args.out!r} is a file; it must be a folder (the figures and gridshell.json go there)")
     is_file = is_surface_file(args.surface)
     if not is_file and args.surface not in BUILT_IN_SURFACES:
-        raise ValueError(f"surface must be one of {BUILT_IN_SURFACES} or a surface file (.obj, .stl, .csv), got "
+        raise ValueError(f"--surface must be one of {BUILT_IN_SURFACES} or a surface file (.obj, .stl, .csv), got "
                          f"{args.surface!r}")
     if not is_file:
         for opt in ("units", "scale", "knots", "smoothing"):
