@@ -138,7 +138,9 @@ def test_csv_height_grid_matches_its_function(tmp_path):
     net, _ = target_net(s, step=a)
     net_mm, _ = target_net(s_mm, step=a)
     k = _match(ref, net)
-    assert np.max(np.linalg.norm(net.points - ref.points[k], axis=1)) < 20 * s.fit_max
+    # at the samples the fit is exact to 2e-9 m; between them the spline interpolates a 20 mm grid,
+    # an error of order h^4 max|f''''| / 384 ~ 1e-6 m for this surface: the nets agree to that
+    assert np.max(np.linalg.norm(net.points - ref.points[k], axis=1)) < 5e-6
     np.testing.assert_allclose(net_mm.points, net.points, atol=1e-9)
     # the 3:2 rectangle's principal axes are x and y
     np.testing.assert_allclose(s.plane_generators(), [[1, 0], [0, 1]], atol=1e-9)
