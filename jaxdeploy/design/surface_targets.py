@@ -130,8 +130,12 @@ def mesh_surface(vertices, faces, name="mesh", *, knots=32, smoothing=1e-6, apex
     e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     spacing = float(np.median(np.linalg.norm(V[e[:, 0], :2] - V[e[:, 1], :2], axis=1)))
     used = np.unique(F)
-    return fit_height_surface(V[used], V[loop], knots=knots, smoothing=smoothing, apex=apex, generators=generators,
-                              sample_spacing=spacing)
+    if len(used) != len(V):  # keep only the vertices of triangles, renumbered
+        new = -np.ones(len(V), int)
+        new[used] = np.arange(len(used))
+        V, F, loop = V[used], new[F], new[loop]
+    return fit_height_surface(V, V[loop], knots=knots, smoothing=smoothing, apex=apex, generators=generators,
+                              sample_spacing=spacing, faces=F)
 
 
 def load_mesh(path, *, units="m", scale=None, offset=(0.0, 0.0, 0.0), up="z", **fit):

@@ -265,13 +265,16 @@ def _second_differences(n):
 
 
 def fit_height_surface(samples, rim, *, knots: int = 32, smoothing: float = 1e-6, pad: float = 0.15,
-                       apex=None, generators=None, sample_spacing: float | None = None) -> FittedHeightSurface:
+                       apex=None, generators=None, sample_spacing: float | None = None,
+                       faces=None) -> FittedHeightSurface:
     """Fit :class:`FittedHeightSurface` to ``samples`` (m, 3) (m) with the boundary ``rim`` (n, 3)
     (m, in order around the footprint; module docstring for the fit and its knobs).
 
     ``apex``: the compass net's apex as a plane point (x, y) in m (default: the highest point of
     the fitted surface, from the highest sample by Newton); ``generators``: two plane directions
-    (default: the footprint's principal axes, :func:`principal_axes`)."""
+    (default: the footprint's principal axes, :func:`principal_axes`); ``faces`` (t, 3): the
+    samples' triangles, if any: then each must keep its orientation seen from the centre (else a
+    ray from the centre meets the surface twice and ``rho`` is not single valued)."""
     from scipy.sparse.linalg import spsolve
 
     X = np.asarray(samples, float)
@@ -295,6 +298,14 @@ def fit_height_surface(samples, rim, *, knots: int = 32, smoothing: float = 1e-6
     if np.any(d[:, 2] <= -1 + 1e-6):
         raise ValueError("samples are not seen from the rim's base centre: a sample lies straight below it")
     UV = stereographic(d)
+    if faces is not None:
+        T = UV[np.asarray(faces, int)]
+        sa = (T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1]) - (T[:, 2, 0] - T[:, 0, 0]) * (T[:, 1, 1] - T[:, 0, 1])
+        sa = sa * np.sign(sa.sum())
+        if np.any(sa < -1e-9 * np.abs(sa).sum()):
+            raise ValueError(f"samples are not seen once from the centre {np.round(centre, 6).tolist()} m below the "
+                             "rim: the surface folds as seen from there (an overhang towards its base); it cannot be "
+                             "fitted as a radial surface")
     wr = rim - centre
     poly = stereographic(wr / np.linalg.norm(wr, axis=1, keepdims=True))
     lo, hi = poly.min(axis=0), poly.max(axis=0)
