@@ -113,6 +113,7 @@ def test_degeneracy_report_and_floor(hemi, nets):
         target_net(hemi[0], step=ref.step, min_angle=math.radians(rep["min_corner_angle_deg"] + 1))
 
 
+@pytest.mark.slow  # two fits and three nets, each its own compilation (~1 CPU min)
 def test_csv_height_grid_matches_its_function(tmp_path):
     def f(x, y):
         return 0.12 + 0.04 * np.cos(np.pi * x / 0.8) * np.cos(np.pi * y / 0.6)
@@ -181,3 +182,19 @@ def test_bad_files_are_refused(tmp_path, hemi):
         target_net(s, step=0.1, apex=(1.0, 1.0))
     with pytest.raises(ValueError, match="generators"):
         target_net(s, step=0.1, generators=[[1, 0], [1, 0.01]])
+
+
+def test_bad_csv_grids_are_refused(tmp_path):
+    """Refused while reading, before any fit."""
+    cases = {
+        "x,y,z\n0,0,1\n0,1\n": "line 3: expected 'x,y,z'",
+        "0,0,1\n1,0,1\n0,1,1\n1,1,1\n0,0,2\n": "appears twice",
+        "0,0,1\n1,0,1\n2,0,1\n": "at least 2 distinct",
+        "0,0,1\n1,0,nan\n": "finite",
+        "# nothing\n": "empty",
+    }
+    for k, (text, word) in enumerate(cases.items()):
+        path = tmp_path / f"bad{k}.csv"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=word):
+            load_surface(str(path))
