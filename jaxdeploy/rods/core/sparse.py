@@ -249,11 +249,15 @@ class SparseKLU(lx.AbstractLinearSolver):
     Works on a square operator with one flat float64 vector in and out (e.g.
     ``lx.JacobianLinearOperator`` of a residual). ``shift``: optional per-row values (array, n)
     added to the diagonal (regularisation for Newton steps; ``None`` for exact solves).
+    ``values``: optional ``values(x, args) -> (nnz,)``, the Jacobian's entries in the pattern's
+    order assembled directly (e.g. from local derivatives) instead of by coloured products; a
+    module-level function, so that compiled code is shared.
     """
 
     pattern: Pattern = eqx.field(static=True)
     shift: Any = None  # None or an array (n,) added to the diagonal
     backend: str = eqx.field(static=True, default="klu")  # "klu" (in jit) or "superlu" (host)
+    values: Any = eqx.field(static=True, default=None)  # None (coloured products) or values(x, args)
 
     def init(self, operator, options):
         del options
@@ -264,8 +268,11 @@ class SparseKLU(lx.AbstractLinearSolver):
         if jnp.dtype(dtype) != jnp.float64:
             raise ValueError(f"SparseKLU needs float64 (KLU is double precision), got {dtype}; "
                              "enable jax_enable_x64 or use the dense solver")
-        mv, rmv = linearised_products(operator)
-        vals = sparse_jacobian_values(mv, rmv, self.pattern, dtype)
+        if self.values is not None:
+            vals = self.values(operator.x, operator.args)
+        else:
+            mv, rmv = linearised_products(operator)
+            vals = sparse_jacobian_values(mv, rmv, self.pattern, dtype)
         if self.shift is not None:
             vals = vals.at[self.pattern.diag_index].add(jnp.asarray(self.shift, dtype))
         return vals, eqxi.Static(False)

@@ -43,6 +43,8 @@ from jaxdeploy.rods.core.sparse import SparseKLU, inertia_min_eig, sparse_jacobi
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial import _sparse as S
 from jaxdeploy.rods.spatial._assemble import initial_guess
+from jaxdeploy.rods.spatial._local import kkt_values as local_kkt_values
+from jaxdeploy.rods.spatial._local import supports as local_supports
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, edge_strain, energy, energy_of,
                                            frames, nodes)
 
@@ -234,12 +236,19 @@ def _finish(model, sol, rtol, atol, stability, y=None, lm_ok=None, lm_steps=0, n
 _SPARSE_SHIFT = 1e-12
 
 
-def _sparse_solvers(model):
+def _sparse_solvers(model, jacobian="coloured"):
+    """Pattern, Newton and adjoint solvers. ``jacobian="coloured"`` (default): the Newton matrix
+    from coloured products of the whole residual; ``"local"``: from local derivatives
+    (:mod:`jaxdeploy.rods.spatial._local`) where the model allows (exact too; measured 30 %
+    cheaper per Jacobian but 3 s more compilation at N = 8, ``benchmarks/PROFILE_gridshell.md``).
+    The adjoint always uses coloured products (its operator's ``args`` are not the model)."""
     pattern = S.spatial_kkt_pattern(model)
     backend = "klu" if pattern.n < KLU_MAX_UNKNOWNS else "superlu"
     npr = S.n_ext_primal(model)
     shift = np.concatenate([np.full(npr, _SPARSE_SHIFT), np.full(pattern.n - npr, -_SPARSE_SHIFT)])
-    return pattern, SparseKLU(pattern, jnp.asarray(shift), backend), SparseKLU(pattern, None, backend)
+    values = local_kkt_values if (jacobian == "local" and local_supports(model)) else None
+    return (pattern, SparseKLU(pattern, jnp.asarray(shift), backend, values=values),
+            SparseKLU(pattern, None, backend))
 
 
 def sparse_stability3(model: SpatialModel, y, tol=1e-8):
@@ -266,12 +275,12 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
 
 
 @eqx.filter_jit
-def _solve_sparse(model, y0, rtol, atol, max_steps, stability):
-    pattern, newton_ls, adjoint_ls = _sparse_solvers(model)
+def _solve_sparse(model, y0, rtol, atol, max_steps, stability, jacobian="coloured"):
+    pattern, newton_ls, adjoint_ls = _sparse_solvers(model, jacobian)
     sol = optx.root_find(S.ext_residual, DampedNewton(rtol, atol, linear_solver=newton_ls), y0, args=model,
                          max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=adjoint_ls))
     y = sol.value
-    r = jax.lax.stop_gradient(S.ext_residual(y, model))
+    r = jax.lax.stop_gradient(sol.state.f)  # the residual at y, kept by DampedNewton (no second copy traced)
     res = jnp.max(jnp.abs(r))
     result = where(res <= 1e3 * atol, from_optimistix(sol.result), RESULTS.residual_too_large)
     result = where(sol.result == optx.RESULTS.successful, result, from_optimistix(sol.result))
