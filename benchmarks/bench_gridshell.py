@@ -11,6 +11,12 @@ write: the same discrete energy and constraints minimised by
 started from the same net.
 
     PYTHONPATH=$PWD python benchmarks/bench_gridshell.py [N ...]     (default 2 3 4 6 8 12 16)
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py --speed [N ...]
+
+``--speed``: per N only the compile and step costs: first call minus warm solve (compilation,
+wall and process CPU), warm solve (best of 3), Newton steps, and per Newton step the Jacobian
+values (coloured products and local derivatives, jitted, best of 5) and one SciPy SuperLU
+(COLAMD) factorisation of the KKT matrix at the equilibrium (best of 3, process CPU).
 
 Timings are wall clock on a shared machine: noisy.
 """
@@ -109,5 +115,60 @@ def main(Ns):
                   f"energy {e:.6g} vs {float(eq.energy):.6g} J)", flush=True)
 
 
+def _cpu(f, k):
+    best = float("inf")
+    for _ in range(k):
+        t0 = time.process_time()
+        jax.block_until_ready(f())
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def speed(Ns):
+    """Compile and per-step costs (module docstring, ``--speed``)."""
+    import lineax as lx
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    from jaxdeploy.rods.core.sparse import linearised_products, sparse_jacobian_values
+    from jaxdeploy.rods.spatial import _local as LOC
+    from jaxdeploy.rods.spatial import _sparse as S
+
+    @jax.jit
+    def coloured(y, m):
+        op = lx.JacobianLinearOperator(lambda z, a: S.ext_residual(z, a), y, m)
+        mv, rmv = linearised_products(op)
+        return sparse_jacobian_values(mv, rmv, S.spatial_kkt_pattern(m), y.dtype)
+
+    local = jax.jit(LOC.kkt_values)
+    s = hemisphere(R)
+    print("N  sparse_n  nnz  compile_wall_s  compile_cpu_s  warm_s  warm_cpu_s  steps  jac_coloured_ms  jac_local_ms"
+          "  superlu_ms  fill")
+    for N in Ns:
+        net = chebyshev_net(s, step_for_cells(s, N))
+        sh = gridshell(net, s, 0.01, segments=2)
+        m = sh.model
+        c0, w0 = time.process_time(), time.perf_counter()
+        eq = jax.block_until_ready(deploy(sh, stability=False))
+        first_cpu, first = time.process_time() - c0, time.perf_counter() - w0
+        warm = min(_t(lambda: deploy(sh, stability=False))[1] for _ in range(3))
+        warm_cpu = _cpu(lambda: deploy(sh, stability=False), 3)
+        y = S.to_extended(m, eq.x, eq.multipliers, eq.nodes)  # closure multipliers 0: the same pattern
+        p = S.spatial_kkt_pattern(m)
+        coloured(y, m), local(y, m)
+        jc = _cpu(lambda: coloured(y, m), 5)
+        jl = _cpu(lambda: local(y, m), 5)
+        A = sp.csc_matrix((np.asarray(coloured(y, m)), (p.rows, p.cols)), shape=(p.n, p.n))
+        lu = spl.splu(A, permc_spec="COLAMD")
+        fac = _cpu(lambda: spl.splu(A, permc_spec="COLAMD"), 3)
+        print(f"{N:<3}{p.n:>9}{p.nnz:>8}{first - warm:>15.2f}{first_cpu - warm_cpu:>15.2f}{warm:>8.3f}{warm_cpu:>12.3f}"
+              f"{int(eq.steps):>7}{1e3 * jc:>17.1f}{1e3 * jl:>14.1f}{1e3 * fac:>12.1f}{lu.L.nnz + lu.U.nnz:>10}",
+              flush=True)
+
+
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [2, 3, 4, 6, 8, 12, 16])
+    args = sys.argv[1:]
+    if args and args[0] == "--speed":
+        speed([int(a) for a in args[1:]] or [4, 8, 16])
+    else:
+        main([int(a) for a in args] or [2, 3, 4, 6, 8, 12, 16])

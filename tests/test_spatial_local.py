@@ -14,7 +14,7 @@ from jaxdeploy.rods.core.sparse import linearised_products, sparse_jacobian_valu
 from jaxdeploy.rods.spatial import _local as L
 from jaxdeploy.rods.spatial import _solve as SV
 from jaxdeploy.rods.spatial import _sparse as S
-from jaxdeploy.rods.spatial import nodes
+from jaxdeploy.rods.spatial import initial_guess, nodes
 
 from test_spatial_sparse import _random_state, scene
 
@@ -50,7 +50,7 @@ def test_local_values_on_a_gridshell():
     sh = _small_gridshell(weight=0.2)
     m = sh.model
     assert L.supports(m)
-    x0 = SV.initial_guess(m)
+    x0 = initial_guess(m)
     y0 = S.to_extended(m, x0, jnp.zeros(m.n_constraints), nodes(m, x0))
     y = y0 + 1e-2 * jax.random.normal(jax.random.PRNGKey(0), y0.shape)
     a, b = np.asarray(_coloured(y, m)), np.asarray(jax.jit(L.kkt_values)(y, m))
@@ -60,7 +60,7 @@ def test_local_values_on_a_gridshell():
 @pytest.mark.slow
 def test_the_local_newton_matrix_reaches_the_same_equilibrium():
     m = scene(0)  # the scene whose sparse and dense equilibria agree to 1e-10 (test_spatial_sparse)
-    x0 = SV.initial_guess(m)
+    x0 = initial_guess(m)
     y0 = S.to_extended(m, x0, jnp.zeros(m.n_constraints), nodes(m, x0))
     eq_l = SV._solve_sparse(m, y0, 1e-10, 1e-10, 100, False, "local")
     eq_c = SV._solve_sparse(m, y0, 1e-10, 1e-10, 100, False, "coloured")
