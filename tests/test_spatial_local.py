@@ -91,29 +91,26 @@ def test_a_declared_contact_or_an_unknown_effect_keeps_the_coloured_products(mon
     assert SV._sparse_solvers(m, "local")[1].values is None
 
 
-def test_a_new_length_or_stiffness_does_not_recompile_the_solve():
+def test_a_new_length_or_stiffness_does_not_recompile_the_solve(count_compiles):
     from jaxdeploy.rods.gridshell import deploy, with_lengths
 
     sh = _small_gridshell()
-    deploy(sh, stability=False).nodes.block_until_ready()  # compiled (or cached) here
-    compiles = []
-
-    def listen(event, duration, **kw):
-        if event == "/jax/core/compile/backend_compile_duration":
-            compiles.append(event)
-
-    jax.monitoring.register_event_duration_secs_listener(listen)
-    try:
-        longer = with_lengths(sh, jnp.asarray(sh.element_lengths) * 1.01)
+    eq0 = deploy(sh, stability=False)  # compiled (or cached) here
+    L0 = jnp.asarray(sh.element_lengths)
+    eqx_tree_scale(with_lengths(sh, L0 * 1.02), 3.0)  # the eager edits compile their own small ops once
+    with count_compiles() as c:
+        longer = with_lengths(sh, L0 * 1.01)
         eq = deploy(longer, stability=False)
         stiffer = eqx_tree_scale(longer, 2.0)  # the stiffness of another pressure: leaves only
         eq2 = deploy(stiffer, stability=False)
         jax.block_until_ready((eq.nodes, eq2.nodes))
-    finally:
-        jax.monitoring.unregister_event_duration_listener(listen)
+    assert c["n"] == 0
     assert bool(eq.converged) and bool(eq2.converged)
-    assert not np.allclose(np.asarray(eq.nodes), np.asarray(deploy(sh, stability=False).nodes))
-    assert compiles == []
+    assert not np.allclose(np.asarray(eq.nodes), np.asarray(eq0.nodes))  # a new equilibrium, not a stale one
+    # pure geometric constraints: the shape is independent of B, the multipliers scale with it
+    np.testing.assert_allclose(np.asarray(eq2.nodes), np.asarray(eq.nodes), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(eq2.multipliers), 2.0 * np.asarray(eq.multipliers), rtol=1e-7,
+                               atol=1e-9 * float(np.max(np.abs(eq.multipliers))))
 
 
 def eqx_tree_scale(shell, k):

@@ -18,10 +18,11 @@ Each group's Hessians come from one ``vmap(jax.hessian(term))`` over stacked loc
 (gathered by NumPy index arrays computed once per topology on the host) and are summed into the
 fixed pattern's value array (:func:`jaxdeploy.rods.spatial._sparse.spatial_kkt_pattern`) by one
 scatter-add with precomputed positions. The traced graph is one small function per group,
-whatever the number of elements, and a Newton step's Jacobian costs a few element-wise
-kernels instead of coloured products of the whole residual (measured:
-``benchmarks/RESULTS_gridshell.md``). Exact (the same numbers as the coloured products to
-round-off; ``tests/test_spatial_local.py``).
+whatever the number of elements. Exact (the same numbers as the coloured products to round-off;
+``tests/test_spatial_local.py``). Measured (``benchmarks/PROFILE_gridshell.md``, hemisphere
+gridshell, N = 8): 8.7 ms per Jacobian against 15 ms for the coloured products, but 9.2 s of
+compilation against 7.6 s, so the sparse solve uses it only when asked
+(``jacobian="local"`` of the sparse path), not by default.
 
 Covered: the models whose :attr:`~jaxdeploy.rods.spatial.SpatialModel.effects` are among
 :data:`LOCAL_EFFECTS` and whose extended system is the one above (:func:`supports`); any
@@ -45,7 +46,6 @@ __all__ = ["LOCAL_EFFECTS", "supports", "kkt_values"]
 LOCAL_EFFECTS = frozenset({"bending", "twist", "natural_curvature", "gravity", "point_loads", "end_torques"})
 
 _CACHE: dict = {}
-_HESSIAN = jax.hessian
 
 
 def supports(model: SpatialModel) -> bool:
@@ -190,7 +190,7 @@ def kkt_values(y, model: SpatialModel):
     ypad = jnp.concatenate([y, jnp.zeros((1,), y.dtype)])
     vals = jnp.zeros((lay["nnz"] + 1,), y.dtype)
     for g, ix in lay["groups"].items():
-        Hs = jax.vmap(_HESSIAN(_TERMS[g]))(ypad[ix], P[g])
+        Hs = jax.vmap(jax.hessian(_TERMS[g]))(ypad[ix], P[g])
         vals = vals.at[lay["scatter"][g]].add(Hs.reshape(-1))
     d = model.fix_dir.astype(y.dtype)
     vals = vals.at[lay["fix_pos"][0].ravel()].add(d.ravel()).at[lay["fix_pos"][1].ravel()].add(d.ravel())
