@@ -77,7 +77,11 @@ def test_a_declared_contact_or_an_unknown_effect_keeps_the_coloured_products(mon
 
     m = scene(0)
     assert L.supports(m) and SV._sparse_solvers(m, "local")[1].values is L.kkt_values
-    assert SV._sparse_solvers(m)[1].values is None  # the default: coloured products
+    assert SV._sparse_solvers(m)[1].values is None  # the default at this size: coloured products
+    assert SV._sparse_solvers(m, "coloured")[1].values is None
+    monkeypatch.setattr(SV, "LOCAL_JACOBIAN_MIN_UNKNOWNS", S.n_ext(m))  # "auto" picks local from there on
+    assert SV._sparse_solvers(m)[1].values is L.kkt_values
+    monkeypatch.undo()
 
     class _Contact:  # a stand-in: any declared contact (its rows are no gradient)
         n = 1

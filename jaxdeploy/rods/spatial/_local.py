@@ -20,9 +20,10 @@ fixed pattern's value array (:func:`jaxdeploy.rods.spatial._sparse.spatial_kkt_p
 scatter-add with precomputed positions. The traced graph is one small function per group,
 whatever the number of elements. Exact (the same numbers as the coloured products to round-off;
 ``tests/test_spatial_local.py``). Measured (``benchmarks/PROFILE_gridshell.md``, hemisphere
-gridshell, N = 8): 8.7 ms per Jacobian against 15 ms for the coloured products, but 9.2 s of
-compilation against 7.6 s, so the sparse solve uses it only when asked
-(``jacobian="local"`` of the sparse path), not by default.
+gridshell): per Jacobian 8.7 ms against 15 ms for the coloured products at N = 8 (7,575
+unknowns), 36 ms against 134 ms at N = 16 (29,923), but 9.2 s of compilation against 7.6 s, so
+the sparse solve uses it from ``LOCAL_JACOBIAN_MIN_UNKNOWNS`` unknowns on
+(:mod:`jaxdeploy.rods.spatial._solve`) or when asked.
 
 Covered: the models whose :attr:`~jaxdeploy.rods.spatial.SpatialModel.effects` are among
 :data:`LOCAL_EFFECTS` and whose extended system is the one above (:func:`supports`); any

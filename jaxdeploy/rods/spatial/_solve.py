@@ -236,17 +236,25 @@ def _finish(model, sol, rtol, atol, stability, y=None, lm_ok=None, lm_steps=0, n
 _SPARSE_SHIFT = 1e-12
 
 
-def _sparse_solvers(model, jacobian="coloured"):
-    """Pattern, Newton and adjoint solvers. ``jacobian="coloured"`` (default): the Newton matrix
-    from coloured products of the whole residual; ``"local"``: from local derivatives
-    (:mod:`jaxdeploy.rods.spatial._local`) where the model allows (exact too; measured 30 %
-    cheaper per Jacobian but 3 s more compilation at N = 8, ``benchmarks/PROFILE_gridshell.md``).
-    The adjoint always uses coloured products (its operator's ``args`` are not the model)."""
+#: ``jacobian="auto"`` of the sparse path assembles the Newton matrix from local derivatives from
+#: this many maximal-coordinate unknowns on (where the model allows), below it by coloured products.
+#: Measured (benchmarks/RESULTS_gridshell.md, hemisphere gridshell): per Jacobian 15.0 against 8.7 ms
+#: at 7,575 unknowns, 134 against 36 ms at 29,923; the local assembly compiles 1.5-3 s longer.
+LOCAL_JACOBIAN_MIN_UNKNOWNS = 20000
+
+
+def _sparse_solvers(model, jacobian="auto"):
+    """Pattern, Newton and adjoint solvers. ``jacobian``: ``"coloured"``, the Newton matrix from
+    coloured products of the whole residual; ``"local"``, from local derivatives
+    (:mod:`jaxdeploy.rods.spatial._local`, exact too) where the model allows; ``"auto"``
+    (default), local from :data:`LOCAL_JACOBIAN_MIN_UNKNOWNS` unknowns on. The adjoint always
+    uses coloured products (its operator's ``args`` are not the model)."""
     pattern = S.spatial_kkt_pattern(model)
     backend = "klu" if pattern.n < KLU_MAX_UNKNOWNS else "superlu"
     npr = S.n_ext_primal(model)
     shift = np.concatenate([np.full(npr, _SPARSE_SHIFT), np.full(pattern.n - npr, -_SPARSE_SHIFT)])
-    values = local_kkt_values if (jacobian == "local" and local_supports(model)) else None
+    local = jacobian == "local" or (jacobian == "auto" and pattern.n >= LOCAL_JACOBIAN_MIN_UNKNOWNS)
+    values = local_kkt_values if (local and local_supports(model)) else None
     return (pattern, SparseKLU(pattern, jnp.asarray(shift), backend, values=values),
             SparseKLU(pattern, None, backend))
 
@@ -275,7 +283,7 @@ def sparse_stability3(model: SpatialModel, y, tol=1e-8):
 
 
 @eqx.filter_jit
-def _solve_sparse(model, y0, rtol, atol, max_steps, stability, jacobian="coloured"):
+def _solve_sparse(model, y0, rtol, atol, max_steps, stability, jacobian="auto"):
     pattern, newton_ls, adjoint_ls = _sparse_solvers(model, jacobian)
     sol = optx.root_find(S.ext_residual, DampedNewton(rtol, atol, linear_solver=newton_ls), y0, args=model,
                          max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint(linear_solver=adjoint_ls))
