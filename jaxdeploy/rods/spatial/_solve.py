@@ -54,7 +54,7 @@ from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constrain
                                            frames, nodes)
 
 
-__all__ = ["Equilibrium", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
+__all__ = ["Equilibrium", "LOCAL_JACOBIAN_MIN_UNKNOWNS", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
            "AUTO_SPARSE_MIN_UNKNOWNS", "DENSE_STABILITY_MAX"]
 
 #: ``linear_solver="auto"`` picks the sparse path from this many reduced unknowns plus
