@@ -293,6 +293,7 @@ def assemble(rods, supports=(), joints=(), loads=(), *, torques=(), segments: in
 
 
 def initial_guess(model: SpatialModel):
-    """The layout: starts at the first layout points, frames at the layout frames."""
-    return jnp.concatenate([model.x0_ref.ravel(), jnp.zeros(3 * model.n_edges, model.h.dtype)])
+    """The layout: starts at the first layout points, frames at the layout frames (and zero
+    axial strains with declared stretching)."""
+    return jnp.concatenate([model.x0_ref.ravel(), jnp.zeros(model.n_x - 3 * model.n_rods, model.h.dtype)])
 

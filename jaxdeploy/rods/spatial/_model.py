@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, qmul
+from jaxdeploy.rods.spatial._stretch import stretch_energy
 
 def ix(t):
     """Index array from a static (hashable) tuple of ints."""
@@ -40,7 +41,7 @@ def ix(t):
 
 
 __all__ = ["SpatialModel", "pair_energy", "gravity_energy", "load_energy", "torque_energy", "unpack", "frames",
-           "nodes", "energy", "energy_of", "constraints", "constraints_of", "axial_strain", "edge_strain"]
+           "nodes", "stretches", "edge_lengths", "energy", "energy_of", "constraints", "constraints_of", "axial_strain", "edge_strain"]
 
 
 class SpatialModel(eqx.Module):
@@ -86,10 +87,12 @@ class SpatialModel(eqx.Module):
     rigid_k: jnp.ndarray | None = None
     # declared contact (a ContactSet3, jaxdeploy.rods.spatial._contact; None: not compiled)
     contact: object | None = None
+    # declared stretching (jaxdeploy.rods.spatial._stretch; None: inextensible, not compiled)
+    axial_EA: jnp.ndarray | None = None  # (E,) N
 
     @property
     def n_x(self) -> int:
-        return 3 * self.n_rods + 3 * self.n_edges
+        return 3 * self.n_rods + 3 * self.n_edges + (0 if self.axial_EA is None else self.n_edges)
 
     @property
     def n_constraints(self) -> int:
@@ -109,6 +112,8 @@ class SpatialModel(eqx.Module):
             out.append("end_torques")
         if self.contact is not None:
             out.append("contact")
+        if self.axial_EA is not None:
+            out.append("stretching")
         return tuple(out)
 
     @property
@@ -129,7 +134,17 @@ class SpatialModel(eqx.Module):
 def unpack(model: SpatialModel, x):
     """``(x0 (R, 3), phi (E, 3))`` from the unknown vector ``x`` (n_x,)."""
     R = model.n_rods
-    return x[: 3 * R].reshape(R, 3), x[3 * R :].reshape(model.n_edges, 3)
+    return x[: 3 * R].reshape(R, 3), x[3 * R : 3 * R + 3 * model.n_edges].reshape(model.n_edges, 3)
+
+
+def stretches(model: SpatialModel, x):
+    """Axial strains ``eps`` (E,) of the unknowns (None: stretching not declared)."""
+    return None if model.axial_EA is None else x[3 * model.n_rods + 3 * model.n_edges:]
+
+
+def edge_lengths(model: SpatialModel, eps=None):
+    """Current edge lengths ``h (1 + eps)`` (m); ``h`` without declared stretching."""
+    return model.h if eps is None else model.h * (1.0 + eps)
 
 
 def frames(model: SpatialModel, x):
@@ -144,7 +159,8 @@ def nodes(model: SpatialModel, x, q=None):
     if q is None:
         q = frames(model, x)
     t = directors(q)[2]
-    C = jnp.concatenate([jnp.zeros((1, 3), t.dtype), jnp.cumsum(model.h[:, None] * t, axis=0)])
+    h = edge_lengths(model, stretches(model, x))
+    C = jnp.concatenate([jnp.zeros((1, 3), t.dtype), jnp.cumsum(h[:, None] * t, axis=0)])
     return x0[ix(model.node_rod)] + C[ix(model.node_hi)] - C[ix(model.node_lo)]
 
 
@@ -180,10 +196,10 @@ def torque_energy(phi, edge, torque):
     return -jnp.sum(torque * phi[edge])
 
 
-def energy_of(model: SpatialModel, X, phi, q):
+def energy_of(model: SpatialModel, X, phi, q, eps=None):
     """Total potential energy (J) from node positions ``X`` (n_nodes, 3) m (``None`` when the
-    model has no term in them), Cayley vectors ``phi`` (E, 3) and frames ``q`` (E, 4): only the
-    declared terms are traced."""
+    model has no term in them), Cayley vectors ``phi`` (E, 3), frames ``q`` (E, 4) and, with
+    declared stretching, axial strains ``eps`` (E,): only the declared terms are traced."""
     allq = jnp.concatenate([q, model.fixed_q])
     U = pair_energy(allq[ix(model.pair_a)], allq[ix(model.pair_b)], model.pair_len, model.pair_B, model.pair_C,
                     model.pair_k0)
@@ -193,6 +209,8 @@ def energy_of(model: SpatialModel, X, phi, q):
         U = U + load_energy(X, ix(model.load_node), model.load_force)
     if len(model.torque_edge):
         U = U + torque_energy(phi, ix(model.torque_edge), model.torque)
+    if model.axial_EA is not None:
+        U = U + stretch_energy(model.h, model.axial_EA, eps)
     return U
 
 
@@ -200,7 +218,7 @@ def energy(x, model: SpatialModel):
     """Total potential energy (J) of the unknowns ``x``: only the declared terms are traced."""
     q = frames(model, x)
     X = nodes(model, x, q) if model.needs_nodes else None
-    return energy_of(model, X, unpack(model, x)[1], q)
+    return energy_of(model, X, unpack(model, x)[1], q, stretches(model, x))
 
 
 def _node_frame(d1, d3, before, after):

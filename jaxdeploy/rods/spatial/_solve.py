@@ -290,7 +290,8 @@ def _solve_sparse(model, y0, rtol, atol, max_steps, stability):
             stable, lo = sparse_stability3(model, y)
         stable = stable & is_successful(result)
     forces = None if model.contact is None else mu_c * C.contact_scales(model)[1]
-    return Equilibrium3(x=x, multipliers=lam, nodes=X, frames=q, energy=energy_of(model, X, phi, q), result=result,
+    return Equilibrium3(x=x, multipliers=lam, nodes=X, frames=q, energy=energy_of(model, X, phi, q, S.ext_strains(model, y)),
+                        result=result,
                         residual=res, steps=sol.stats["num_steps"], max_axial_strain=edge_strain(model, X),
                         stable=stable, min_eigenvalue=lo, contact_forces=forces)
 

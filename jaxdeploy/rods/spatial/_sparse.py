@@ -52,17 +52,22 @@ import numpy as np
 from jaxdeploy.rods.core.sparse import Pattern, make_pattern
 from jaxdeploy.rods.spatial import _contact as C
 from jaxdeploy.rods.spatial._frames import cayley, directors, qmul
-from jaxdeploy.rods.spatial._model import SpatialModel, constraints_of, energy_of, ix
+from jaxdeploy.rods.spatial._model import SpatialModel, constraints_of, edge_lengths, energy_of, ix
 
-__all__ = ["n_ext", "n_ext_primal", "energy_scale", "to_extended", "from_extended", "contact_multipliers",
+__all__ = ["n_ext", "n_ext_primal", "energy_scale", "to_extended", "from_extended", "contact_multipliers", "ext_strains",
            "ext_residual", "spatial_kkt_pattern"]
 
 _CACHE: dict = {}
 
 
 def n_ext_primal(model: SpatialModel) -> int:
-    """Primal unknowns of the maximal coordinates: ``3 n_nodes + 3 E``."""
-    return 3 * model.n_nodes + 3 * model.n_edges
+    """Primal unknowns of the maximal coordinates: ``3 n_nodes + 3 E`` (``+ E`` axial strains
+    with declared stretching)."""
+    return 3 * model.n_nodes + 3 * model.n_edges + _n_eps(model)
+
+
+def _n_eps(model):
+    return 0 if model.axial_EA is None else model.n_edges
 
 
 def n_ext(model: SpatialModel) -> int:
@@ -78,34 +83,48 @@ def energy_scale(model: SpatialModel):
 
 def _split(model, y):
     Nn, E = model.n_nodes, model.n_edges
-    o1, o2, o3 = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
+    o1, o2 = 3 * Nn, 3 * Nn + 3 * E
+    o3 = o2 + _n_eps(model) + 3 * E
     o4 = o3 + model.n_constraints
-    return y[:o1].reshape(Nn, 3), y[o1:o2].reshape(E, 3), y[o2:o3].reshape(E, 3), y[o3:o4], y[o4:]
+    o2 = o2 + _n_eps(model)  # mu starts after the axial strains (ext_strains)
+    return (y[:o1].reshape(Nn, 3), y[o1:o1 + 3 * E].reshape(E, 3), y[o2:o3].reshape(E, 3), y[o3:o4],
+            y[o4:])
 
 
-def closure(model: SpatialModel, X, q):
-    """``X[hi] - X[lo] - h d3(q)`` (E, 3) m: zero on every reduced configuration."""
+def ext_strains(model: SpatialModel, y):
+    """Axial strains (E,) of a maximal-coordinate vector (None: stretching not declared)."""
+    if model.axial_EA is None:
+        return None
+    o = 3 * model.n_nodes + 3 * model.n_edges
+    return y[o:o + model.n_edges]
+
+
+def closure(model: SpatialModel, X, q, eps=None):
+    """``X[hi] - X[lo] - h (1 + eps) d3(q)`` (E, 3) m: zero on every reduced configuration
+    (``eps`` the declared axial strains; None: inextensible)."""
     d3 = directors(q)[2]
-    return X[ix(model.edge_hi)] - X[ix(model.edge_lo)] - model.h[:, None] * d3
+    return X[ix(model.edge_hi)] - X[ix(model.edge_lo)] - edge_lengths(model, eps)[:, None] * d3
 
 
 def ext_residual(y, model: SpatialModel):
     """KKT residual of the scaled Lagrangian ``U / s + mu . closure + lambda . c`` in the
     maximal coordinates ``y = (X, phi, mu, lambda)`` (module docstring)."""
     X, phi, mu, lam, mu_c = _split(model, y)
+    eps = ext_strains(model, y)
     s = energy_scale(model)
 
-    def lagrangian(X, phi):
+    def lagrangian(X, phi, eps):
         q = qmul(cayley(phi), model.q_ref)
-        out = (energy_of(model, X, phi, q) / s + jnp.sum(mu * closure(model, X, q))
+        out = (energy_of(model, X, phi, q, eps) / s + jnp.sum(mu * closure(model, X, q, eps))
                + jnp.dot(lam, constraints_of(model, X, q)))
         if model.contact is not None:
             out = out + C.contact_lagrangian(model, X, mu_c) / s
         return out
 
-    gX, gphi = jax.grad(lagrangian, argnums=(0, 1))(X, phi)
+    gX, gphi, geps = jax.grad(lagrangian, argnums=(0, 1, 2))(X, phi, eps)
     q = qmul(cayley(phi), model.q_ref)
-    parts = [gX.ravel(), gphi.ravel(), closure(model, X, q).ravel(), constraints_of(model, X, q)]
+    parts = [gX.ravel(), gphi.ravel(), *([] if eps is None else [geps]), closure(model, X, q, eps).ravel(),
+             constraints_of(model, X, q)]
     if model.contact is not None:
         parts.append(C.contact_fb_rows(model, X, mu_c))
     return jnp.concatenate(parts)
@@ -115,7 +134,7 @@ def to_extended(model: SpatialModel, x, lam, X, mu_c=None):
     """Maximal-coordinate vector from reduced unknowns ``x``, physical multipliers ``lam``, the
     nodes ``X`` they give and the contact multipliers ``mu_c`` (dimensionless; zero when None)
     (closure multipliers start at zero: the residual is linear in them)."""
-    phi = x[3 * model.n_rods:]
+    phi = x[3 * model.n_rods:]  # Cayley vectors, then any axial strains (the same order here)
     mu_c = jnp.zeros(model.n_contacts, x.dtype) if mu_c is None else mu_c
     return jnp.concatenate([X.ravel(), phi, jnp.zeros(3 * model.n_edges, x.dtype), lam / energy_scale(model), mu_c])
 
@@ -126,7 +145,8 @@ def from_extended(model: SpatialModel, y):
     (the contact multipliers: :func:`contact_multipliers`)."""
     X, phi, _, lam, _ = _split(model, y)
     starts = np.asarray([k for k in range(model.n_nodes) if k == 0 or model.node_rod[k] != model.node_rod[k - 1]])
-    x = jnp.concatenate([X[starts].ravel(), phi.ravel()])
+    eps = ext_strains(model, y)
+    x = jnp.concatenate([X[starts].ravel(), phi.ravel(), *([] if eps is None else [eps])])
     return x, lam * energy_scale(model), X, phi
 
 
@@ -143,7 +163,8 @@ def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
     if key in _CACHE:
         return _CACHE[key]
     Nn, E = model.n_nodes, model.n_edges
-    o_phi, o_mu, o_lam = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 6 * E
+    ne = _n_eps(model)
+    o_phi, o_eps, o_mu, o_lam = 3 * Nn, 3 * Nn + 3 * E, 3 * Nn + 3 * E + ne, 3 * Nn + 6 * E + ne
     o_c = o_lam + model.n_constraints
     n = o_c + model.n_contacts
     R, C = [], []
@@ -176,10 +197,18 @@ def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
     mu = (o_mu + 3 * e[:, None] + np.arange(3)).ravel()  # (3E,)
     xcols = np.stack([Xi(lo), Xi(hi)], axis=-1).reshape(-1, 2)  # (3E, 2): same component
     cols = np.concatenate([xcols, np.repeat(Pi(e), 3, axis=0)], axis=1)  # (3E, 5)
-    R.append(np.repeat(mu, 5))
+    if ne:  # declared stretching: the strain's own (diagonal) Hessian entry and the closure rows
+        ecol = np.repeat(o_eps + e, 3)[:, None]
+        cols = np.concatenate([cols, ecol], axis=1)  # (3E, 6)
+        R.append(o_eps + e)
+        C.append(o_eps + e)
+        ep = np.repeat(o_eps + e, 3)  # mu . closure couples eps_e with phi_e
+        R.extend([ep, Pi(e).ravel()])
+        C.extend([Pi(e).ravel(), ep])
+    R.append(np.repeat(mu, cols.shape[1]))
     C.append(cols.ravel())
     R.append(cols.ravel())
-    C.append(np.repeat(mu, 5))
+    C.append(np.repeat(mu, cols.shape[1]))
     # model constraints, in constraints_of's order
     row = o_lam
     for k in model.fix_node:

@@ -9,7 +9,10 @@ Conventions (SI units; see :mod:`jaxdeploy.rods.planar.scene` for the planar cou
   ``docs/theory/gridshells.md#spatial-rods``). ``normal``: layout hint for the material ``d1``; ``curvature``:
   natural Darboux vector (3,) in material components (1/m; None: not compiled); ``weight``
   (N/m, along -z; None: no gravity compiled); ``radius`` (m): contact radius (the shell radius
-  ``R_s``), used only by a declared contact.
+  ``R_s``), used only by a declared contact. ``axial_stiffness`` (N, the bare tube's ``EA``;
+  None: inextensible, nothing compiled) declares stretching (``docs/theory/stretching.md``);
+  ``core_length`` (m, default ``L_s / 1.75`` with ``L_s`` the element's total length) is the
+  core length it grows from (:func:`jaxdeploy.rods.spatial._stretch.element_axial_stiffness`).
 * Contact (only if listed: ``contact``): :class:`jaxdeploy.rods.planar.scene.Contact` items, the planar
   scene's declaration with 3-vector ``point`` / ``normal`` for planes
   (``docs/theory/contact.md#spatial``).
@@ -37,9 +40,11 @@ from jaxdeploy.jsonio import load_json_file, write_atomic
 from jaxdeploy.rods.planar.scene import Contact, sections_from_dict
 from jaxdeploy.rods.spatial import ContactItem3, Joint3, Load3, Rod3, SpatialModel, Support3, assemble, with_contact
 from jaxdeploy.rods.core.stiffness import AbstractStiffnessLaw, law_to_dict
+from jaxdeploy.rods.spatial._stretch import (CORE_RATIO, DEPLOYED_RATIO, check_axial_stiffness, check_core_length,
+                                             element_axial_stiffness, with_stretch)
 
 __all__ = ["Element3", "Supply3", "JointSpec3", "SupportSpec3", "LoadSpec3", "Scene3D", "assemble_scene3d",
-           "contact_items"]
+           "contact_items", "edge_axial_stiffness"]
 
 JOINT_KINDS = ("ball", "scissor", "rigid")
 SUPPORT_KINDS = ("clamped", "pinned", "roller")
@@ -85,9 +90,11 @@ class Element3(eqx.Module):
     curvature: np.ndarray | None
     weight: float | None
     radius: float | None
+    axial_stiffness: float | None = None
+    core_length: float | None = None
 
     def __init__(self, name, points, supply, law, lengths=None, normal=(0.0, 0.0, 1.0), curvature=None, weight=None,
-                 radius=None):
+                 radius=None, axial_stiffness=None, core_length=None):
         self.name = _name("Element3.name", name)
         V.finite(f"element {name!r} points", points)
         P = np.asarray(points, float)
@@ -118,6 +125,27 @@ class Element3(eqx.Module):
             V.positive(f"element {name!r} radius", radius)
             radius = float(radius)
         self.radius = radius
+        if axial_stiffness is not None:
+            check_axial_stiffness(f"element {name!r} axial_stiffness", axial_stiffness)
+            if np.ndim(axial_stiffness) != 0:
+                raise ValueError(f"element {name!r} axial_stiffness must be a number (N), got {axial_stiffness!r}")
+            axial_stiffness = float(axial_stiffness)
+        self.axial_stiffness = axial_stiffness
+        if core_length is not None:
+            core_length = check_core_length(f"element {name!r} core_length", core_length, self.shell_length)
+        self.core_length = core_length
+
+    @property
+    def shell_length(self) -> float:
+        """``L_s`` (m): the element's deployed length (its lengths, or layout distances, summed)."""
+        if self.lengths is not None:
+            return float(np.sum(self.lengths))
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    @property
+    def core(self) -> float:
+        """The core length (m): ``core_length``, default ``L_s / CORE_RATIO``."""
+        return self.core_length if self.core_length is not None else self.shell_length / CORE_RATIO
 
 
 class Supply3(eqx.Module):
@@ -191,7 +219,8 @@ class LoadSpec3(eqx.Module):
 
 
 _FIELDS = {
-    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight", "radius")),
+    "elements": (Element3, ("name", "points", "supply", "law"), ("lengths", "normal", "curvature", "weight", "radius",
+                                                                     "axial_stiffness", "core_length")),
     "supplies": (Supply3, ("name", "pressure"), ()),
     "joints": (JointSpec3, ("name", "kind", "members"), ()),
     "supports": (SupportSpec3, ("name", "kind", "element", "node", "position"), ("tangent", "normal", "axis")),
@@ -222,7 +251,7 @@ class Scene3D(eqx.Module):
         for e in self.elements:
             d = {"name": e.name, "points": fl(e.points), "supply": e.supply, "law": law_to_dict(e.law),
                  "normal": fl(e.normal)}
-            for k in ("lengths", "curvature", "weight", "radius"):
+            for k in ("lengths", "curvature", "weight", "radius", "axial_stiffness", "core_length"):
                 if getattr(e, k) is not None:
                     d[k] = fl(getattr(e, k))
             els.append(d)
@@ -343,6 +372,27 @@ def contact_items(scene: Scene3D) -> tuple:
     return tuple(out)
 
 
+def edge_axial_stiffness(scene: Scene3D, segments: int, lengths=None):
+    """Per-edge ``EA_eff`` (N) of a scene with declared stretching (None without): element ``e`` at
+    current rest length ``lengths[e]`` (m; default its shell length ``L_s``: fully deployed)
+    between its core length and ``L_s`` (:func:`~jaxdeploy.rods.spatial._stretch.element_axial_stiffness`);
+    elements without ``axial_stiffness`` in such a scene are deployed-stiff
+    (``DEPLOYED_RATIO`` times the largest declared ``EA``)."""
+    declared = [e.axial_stiffness for e in scene.elements if e.axial_stiffness is not None]
+    if not declared:
+        return None
+    out = []
+    for k, e in enumerate(scene.elements):
+        Ls = e.shell_length
+        l = Ls if lengths is None else float(lengths[k])
+        if e.axial_stiffness is None:
+            ea = DEPLOYED_RATIO * max(declared)
+        else:
+            ea = float(element_axial_stiffness(e.axial_stiffness, l, e.core, Ls))
+        out.append(np.full((e.points.shape[0] - 1) * segments, ea))
+    return np.concatenate(out)
+
+
 def assemble_scene3d(scene: Scene3D, segments: int = 4, *, contact_shapes=None, contact_margin=None) -> SpatialModel:
     """The :class:`SpatialModel` of ``scene`` with ``segments`` edges per sub-element. A
     declared ``contact`` is compiled with candidates from ``contact_shapes`` (node arrays
@@ -364,6 +414,9 @@ def assemble_scene3d(scene: Scene3D, segments: int = 4, *, contact_shapes=None, 
     jts = [Joint3(j.kind, tuple((idx[el], node) for el, node in j.members)) for j in scene.joints]
     lds = [Load3(idx[ld.element], ld.node, ld.force) for ld in scene.loads]
     model = assemble(rods, sup, jts, lds, segments=segments)
+    EA = edge_axial_stiffness(scene, segments)
+    if EA is not None:  # declared stretching only
+        model = with_stretch(model, EA)
     if scene.contact:
         return with_contact(model, contact_items(scene), [e.name for e in scene.elements], contact_shapes,
                             contact_margin)
