@@ -87,6 +87,7 @@ nav:
       - Contact: theory/contact.md
       - Inverse design: theory/design.md
       - Gridshells and 3D rods: theory/gridshells.md
+      - Stretching of undeployed tubes: theory/stretching.md
   - Reliability: reliability.md
   - API reference:
       - Overview: api/index.md

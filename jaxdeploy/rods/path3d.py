@@ -217,6 +217,8 @@ def spatial_path(model_at, ts, *, length_scale: float, guess=None, snap_tol: flo
         if prev is None:
             return fa["eq"]
         tp, ep = prev
+        if not ta > tp:
+            return fa["eq"]
         w = (tb - ta) / (ta - tp)
         ea = fa["eq"]
         return (ea.x + w * (ea.x - ep.x), ea.multipliers + w * (ea.multipliers - ep.multipliers))

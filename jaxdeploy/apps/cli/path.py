@@ -31,6 +31,11 @@ def _scene(name, weight):
 def _run(args) -> int:
     import time
 
+    if args.scene == "gridshell":  # a gridshell inflated from flat (3D path)
+        from jaxdeploy.apps.cli._path_gridshell import run_gridshell_path
+
+        return run_gridshell_path(args)
+
     from jaxdeploy.rods.path import deployment_path, network_for_scene
 
     if not (isinstance(args.frames, int) and args.frames >= 2):
@@ -42,7 +47,7 @@ def _run(args) -> int:
     t0 = time.perf_counter()
     scene = _scene(args.scene, args.weight)
     network = network_for_scene(scene, fluctuation=args.fluctuation, seed=args.seed)
-    pr = deployment_path(scene, network, frames=args.frames, n_segments=args.n_segments,
+    pr = deployment_path(scene, network, frames=args.frames, n_segments=16 if args.n_segments is None else args.n_segments,
                          nucleation=args.nucleation, inflation_steps=args.inflation_steps)
     out = pr.to_dict()
     out.update(scene=args.scene, fluctuation=args.fluctuation, seed=args.seed)
@@ -82,12 +87,18 @@ def _run(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("deploy-path", help="the rod network's shape along its inflation sequence (Fig. 1b)")
-    p.add_argument("scene", help="'wing' or a scene JSON file")
+    p.add_argument("scene", help="'wing', 'gridshell' (inflated from flat, 3D) or a scene JSON file")
     p.add_argument("--frames", type=int, default=24, help="frames from 0 to full deployment (default 24)")
     p.add_argument("--out", default=None, help="folder for path_frames.json, path_frames.png and path.gif")
     p.add_argument("--json", action="store_true", help="print the frames JSON (without nodes unless --nodes)")
     p.add_argument("--nodes", action="store_true", help="with --json: include the node positions")
-    p.add_argument("--n-segments", type=int, default=16, help="segments per element (default 16)")
+    p.add_argument("--n-segments", type=int, default=None, help="segments per element (default 16; gridshell 2)")
+    p.add_argument("--surface", default="hemisphere", choices=("hemisphere", "cap", "paraboloid"),
+                   help="gridshell only: target surface (default hemisphere)")
+    p.add_argument("--radius", type=float, default=0.25, help="gridshell only: footprint radius, m (default 0.25)")
+    p.add_argument("--cells", type=int, default=8, help="gridshell only: net cells across (default 8)")
+    p.add_argument("--supplies", default="single", help="gridshell only: 'single' or 'rows' (one per grid family)")
+    p.add_argument("--schedule", default=None, help="gridshell only: JSON injection schedule of the supplies")
     p.add_argument("--nucleation", default="start", choices=("start", "end", "centre"),
                    help="where each bulge nucleates along its element (default start)")
     p.add_argument("--fluctuation", type=float, default=0.15,

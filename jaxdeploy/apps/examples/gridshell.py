@@ -8,6 +8,23 @@ import math
 import time
 
 
+def target_surface(surface="hemisphere", radius=0.25, height=None):
+    """The CLI's target surface by name: ``hemisphere`` (of ``radius``), ``cap`` (default height the
+    radius) or ``paraboloid`` (default height half the radius); SI units."""
+    from jaxdeploy.rods.gridshell.nets import hemisphere, paraboloid, spherical_cap
+
+    if surface == "hemisphere":
+        if height is not None:
+            raise ValueError(f"height is set by the radius for a hemisphere (give it only for 'cap' or 'paraboloid'), "
+                             f"got {height!r}")
+        return hemisphere(radius)
+    if surface == "cap":
+        return spherical_cap(radius, radius if height is None else height)
+    if surface == "paraboloid":
+        return paraboloid(radius, 0.5 * radius if height is None else height)
+    raise ValueError(f"surface must be one of ('hemisphere', 'cap', 'paraboloid'), got {surface!r}")
+
+
 def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, pressure=5e4, segments=2, stability=True,
                   weight=None):
     """``(net, shell, eq, summary dict)`` for the CLI's options (SI units; ``weight`` N/m or None:
@@ -16,20 +33,10 @@ def run_gridshell(surface="hemisphere", radius=0.25, cells=8, height=None, press
 
     from jaxdeploy import _validate as V
     from jaxdeploy.rods.gridshell import compare_with_target, deploy, gridshell
-    from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, paraboloid, spherical_cap, step_for_cells
+    from jaxdeploy.rods.gridshell.nets import chebyshev_net, step_for_cells
     from jaxdeploy.rods.scenes.three_point import DEFAULT_LAW
 
-    if surface == "hemisphere":
-        if height is not None:
-            raise ValueError(f"height is set by the radius for a hemisphere (give it only for 'cap' or 'paraboloid'), "
-                             f"got {height!r}")
-        s = hemisphere(radius)
-    elif surface == "cap":
-        s = spherical_cap(radius, radius if height is None else height)
-    elif surface == "paraboloid":
-        s = paraboloid(radius, 0.5 * radius if height is None else height)
-    else:
-        raise ValueError(f"surface must be one of ('hemisphere', 'cap', 'paraboloid'), got {surface!r}")
+    s = target_surface(surface, radius, height)
     V.finite("pressure", pressure)
     V.positive("stiffness", DEFAULT_LAW(pressure))  # before the net is built (gridshell() checks it only then)
     a = step_for_cells(s, cells)

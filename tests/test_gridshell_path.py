@@ -1,0 +1,96 @@
+"""A gridshell inflated from flat (jaxdeploy.rods.gridshell.path, docs/theory/path.md#gridshell-from-flat):
+the flat first frame in tension, the mode summary (bumps, symmetries), the schedules and their
+validation, the CLI's refusals; the whole path (slow) ends on the released dome."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells
+from jaxdeploy.rods.gridshell.path import (BUMP_THRESHOLD, flat_gridshell, gridshell_path, joint_symmetries,
+                                           mode_summary)
+from jaxdeploy.rods.gridshell.schedule import Schedule, schedule_from_dict, sequential, simultaneous
+
+R = 0.25
+
+
+@pytest.fixture(scope="module")
+def net4():
+    s = hemisphere(R)
+    return s, chebyshev_net(s, step_for_cells(s, 4))
+
+
+def test_symmetries_of_heights(net4):
+    _, net = net4
+    i, j = np.asarray(net.index).T.astype(float)
+    assert set(joint_symmetries(net, 1.0 - i**2 - j**2)) == {"rot90", "rot180", "rot270", "mirror_u", "mirror_v",
+                                                             "mirror_diag", "mirror_antidiag"}
+    assert set(joint_symmetries(net, i)) == {"mirror_v"}  # odd in i, even in j
+    assert "rot180" in joint_symmetries(net, i * j) and "rot90" not in joint_symmetries(net, i * j)
+
+
+def test_bumps_count_local_extrema_above_the_threshold(net4):
+    s, net = net4
+    shell = flat_gridshell(net, s)
+    X = np.zeros((shell.model.n_nodes, 3))
+    i, j = np.asarray(net.index).T.astype(float)
+    for k, (a, _) in enumerate(shell.joint_nodes):
+        X[a, 2] = np.cos(np.pi * i[k] / 4) * np.cos(np.pi * j[k] / 4)  # one bump at the centre
+    ms = mode_summary(shell, net, X, R)
+    assert ms["bumps"] == 1 and ms["maxima"] == 1 and ms["apex_height"] == pytest.approx(1.0)
+    for k, (a, _) in enumerate(shell.joint_nodes):  # two bumps of opposite sign along i
+        X[a, 2] = np.sin(np.pi * i[k] / 3.5) * np.cos(np.pi * j[k] / 4)
+    ms = mode_summary(shell, net, X, R)
+    assert ms["maxima"] == 1 and ms["minima"] == 1 and "rot90" not in ms["symmetry"]
+    X[:, 2] *= BUMP_THRESHOLD / 2  # the threshold is relative: the count does not change with the scale
+    assert mode_summary(shell, net, X, R)["bumps"] == 2
+
+
+def test_schedules_and_their_validation():
+    sc = sequential(["u", "v"])
+    np.testing.assert_allclose(sc.volumes([0.0, 0.25, 0.5, 0.75, 1.0], ["u", "v"]),
+                               [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]])
+    assert schedule_from_dict(sc.to_dict()).knots == sc.knots
+    np.testing.assert_allclose(simultaneous(["main"]).volumes([0.3], ["main"]), [[0.3]])
+    with pytest.raises(ValueError, match="schedule.supplies"):
+        sequential(["u"]).check(["u", "v"])
+    with pytest.raises(ValueError, match="schedule.supplies"):
+        Schedule({"u": [[0, 0], [1, 1.5]]})
+    with pytest.raises(ValueError, match="schedule.supplies"):
+        Schedule({"u": [[0, 0.5], [1, 0.2]]})
+    with pytest.raises(ValueError, match="schedule.supplies"):
+        Schedule({"u": [[0, 0], [0.5, 1]]})
+    with pytest.raises(ValueError, match="schedule"):
+        schedule_from_dict({"supply": {}})
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "jaxdeploy.apps.cli", "deploy-path", "gridshell", *args],
+                          capture_output=True, text=True)
+
+
+def test_cli_refuses_bad_input(tmp_path):
+    r = _cli("--frames", "1", "--cells", "4")
+    assert r.returncode == 2 and "--frames" in r.stderr and "Traceback" not in r.stderr
+    bad = tmp_path / "s.json"
+    bad.write_text(json.dumps({"supplies": {"u": [[0, 0], [1, 1]]}}))
+    r = _cli("--frames", "3", "--cells", "4", "--supplies", "rows", "--schedule", str(bad))
+    assert r.returncode == 2 and "schedule.supplies" in r.stderr
+
+
+@pytest.mark.slow
+def test_flat_start_is_flat_in_tension_and_ends_on_the_released_dome(net4):
+    s, net = net4
+    res = gridshell_path(net, s, frames=4)
+    p = res["path"]
+    assert p.converged.all()
+    assert np.max(np.abs(p.nodes[0][:, 2])) < 1e-9 * R  # flat
+    from jaxdeploy.rods.spatial import stretches
+
+    eps = np.asarray(stretches(res["model_at"](p.t[0]), p.equilibria[0].x))
+    assert np.mean(eps) > 0  # in tension
+    assert res["final"]["all_deployed"] and res["final"]["max_node_distance"] < 1e-3 * R
+    assert res["frames"][-1]["bumps"] >= 1 and res["frames"][-1]["apex_height"] > 0.5 * R
