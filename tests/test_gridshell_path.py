@@ -38,11 +38,11 @@ def test_bumps_count_local_extrema_above_the_threshold(net4):
     X = np.zeros((shell.model.n_nodes, 3))
     i, j = np.asarray(net.index).T.astype(float)
     for k, (a, _) in enumerate(shell.joint_nodes):
-        X[a, 2] = np.cos(np.pi * i[k] / 4) * np.cos(np.pi * j[k] / 4)  # one bump at the centre
+        X[a, 2] = np.cos(np.pi * i[k] / 8) * np.cos(np.pi * j[k] / 8)  # one bump at the centre
     ms = mode_summary(shell, net, X, R)
     assert ms["bumps"] == 1 and ms["maxima"] == 1 and ms["apex_height"] == pytest.approx(1.0)
     for k, (a, _) in enumerate(shell.joint_nodes):  # two bumps of opposite sign along i
-        X[a, 2] = np.sin(np.pi * i[k] / 3.5) * np.cos(np.pi * j[k] / 4)
+        X[a, 2] = np.sin(np.pi * i[k] / 3.5) * np.cos(np.pi * j[k] / 8)
     ms = mode_summary(shell, net, X, R)
     assert ms["maxima"] == 1 and ms["minima"] == 1 and "rot90" not in ms["symmetry"]
     X[:, 2] *= BUMP_THRESHOLD / 2  # the threshold is relative: the count does not change with the scale

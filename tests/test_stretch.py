@@ -118,7 +118,7 @@ def _buckling(kind, g, n, bisect_tol=2e-4):
 def test_pinned_rod_buckles_at_the_euler_load(g):
     found, euler, ratio = _buckling("pinned", g, 8)
     assert abs(found - euler) < 1e-3
-    # discrete Euler load of 8 edges (-1.3 %) and bending on rest lengths (B D / l): a few percent
+    # the discrete Euler load of 8 edges (-1.3 %)
     assert abs(ratio - 1.0) < 0.04
 
 

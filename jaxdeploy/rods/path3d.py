@@ -62,15 +62,19 @@ def _dense_mode(model, x, lam):
 
 
 def _closure_multipliers(model, y):
-    """``y`` with closure multipliers that best satisfy the primal stationarity rows (least squares;
-    they are linear in them)."""
+    """``y`` with the closure multipliers that satisfy the node-position stationarity rows in the
+    least-squares sense. Those rows are linear in them through the edge incidence (``+mu_e`` at an
+    edge's end node, ``-mu_e`` at its start), so one small least-squares solve per component gives them
+    (consistent at an equilibrium)."""
     npr = S.n_ext_primal(model)
-    E = model.n_edges
+    E, Nn = model.n_edges, model.n_nodes
     o = npr
-    r0 = S.ext_residual(y.at[o:o + 3 * E].set(0.0), model)[:npr]
-    A = jax.jacfwd(lambda mu: S.ext_residual(y.at[o:o + 3 * E].set(mu), model)[:npr])(jnp.zeros(3 * E, y.dtype))
-    mu = jnp.linalg.lstsq(A, -r0)[0]
-    return y.at[o:o + 3 * E].set(mu)
+    gX = S.ext_residual(y.at[o:o + 3 * E].set(0.0), model)[: 3 * Nn].reshape(Nn, 3)
+    A = np.zeros((Nn, E))
+    A[np.asarray(model.edge_hi), np.arange(E)] += 1.0
+    A[np.asarray(model.edge_lo), np.arange(E)] -= 1.0
+    mu = jnp.linalg.lstsq(jnp.asarray(A, y.dtype), -gX)[0]  # (E, 3)
+    return y.at[o:o + 3 * E].set(mu.ravel())
 
 
 @eqx.filter_jit

@@ -209,6 +209,8 @@ def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: st
     ``v_end_factor``; ``schedule`` (a :class:`jaxdeploy.rods.gridshell.schedule.Schedule`, or None:
     every supply injected alike) maps the path parameter to each supply's injected volume.
     ``law``: the deployed stiffness ``B_eq(P)`` (default the paper scenes' linear law).
+    ``path_options`` go to :func:`~jaxdeploy.rods.path3d.spatial_path` (here ``bisect_tol = 1e-3`` of
+    the path parameter and ``max_refine = 3`` by default: each bisection or halving is one more solve).
     Returns a dict: ``path`` (:class:`~jaxdeploy.rods.path3d.SpatialPath`), ``states``, ``shell``,
     ``model_at``, ``volumes`` (F, supplies) m^3, ``supply_names``, ``final`` (comparison with the
     released dome), ``frames`` (JSON-ready per-frame records), ``bifurcations``."""
@@ -243,8 +245,9 @@ def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: st
     R = float(radius) if radius is not None else float(np.max(np.linalg.norm(np.asarray(net.attach_point), axis=1)))
     ts = s[np.arange(frames) * per]
     m0 = model_at(ts[0])
+    opts = {"bisect_tol": 1e-3, "max_refine": 3, **path_options}
     p = spatial_path(model_at, ts, length_scale=float(np.mean(shell.element_lengths)) / segments,
-                     guess=initial_guess(m0), selector=mean_height, progress=progress, **path_options)
+                     guess=initial_guess(m0), selector=mean_height, progress=progress, **opts)
     # the released dome of the same net, at the last frame's deployed stiffness
     P_last = model_at.parameters(ts[-1])[1]
     dome_shell = gridshell(net, surface, law, pressure=float(np.mean(P_last)), segments=segments)

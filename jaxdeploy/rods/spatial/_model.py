@@ -41,7 +41,7 @@ def ix(t):
 
 
 __all__ = ["SpatialModel", "pair_energy", "gravity_energy", "load_energy", "torque_energy", "unpack", "frames",
-           "nodes", "stretches", "edge_lengths", "energy", "energy_of", "constraints", "constraints_of", "axial_strain", "edge_strain"]
+           "nodes", "stretches", "edge_lengths", "pair_lengths", "energy", "energy_of", "constraints", "constraints_of", "axial_strain", "edge_strain"]
 
 
 class SpatialModel(eqx.Module):
@@ -196,12 +196,25 @@ def torque_energy(phi, edge, torque):
     return -jnp.sum(torque * phi[edge])
 
 
+def pair_lengths(model: SpatialModel, eps):
+    """Current dual lengths (m) of the bending pairs with declared stretching: each pair's rest
+    length times ``1 + eps`` of its edges (length-weighted mean of the two; a clamp pair's own
+    edge), so that curvature is measured per current arclength (``docs/theory/stretching.md``)."""
+    E = model.n_edges
+    a, b = np.asarray(model.pair_a), np.asarray(model.pair_b)
+    ea, eb = eps[np.minimum(a, E - 1)], eps[np.minimum(b, E - 1)]
+    ha, hb = model.h[np.minimum(a, E - 1)], model.h[np.minimum(b, E - 1)]
+    mean = jnp.where(a >= E, eb, jnp.where(b >= E, ea, (ha * ea + hb * eb) / (ha + hb)))
+    return model.pair_len * (1.0 + mean)
+
+
 def energy_of(model: SpatialModel, X, phi, q, eps=None):
     """Total potential energy (J) from node positions ``X`` (n_nodes, 3) m (``None`` when the
     model has no term in them), Cayley vectors ``phi`` (E, 3), frames ``q`` (E, 4) and, with
     declared stretching, axial strains ``eps`` (E,): only the declared terms are traced."""
     allq = jnp.concatenate([q, model.fixed_q])
-    U = pair_energy(allq[ix(model.pair_a)], allq[ix(model.pair_b)], model.pair_len, model.pair_B, model.pair_C,
+    plen = model.pair_len if model.axial_EA is None else pair_lengths(model, eps)
+    U = pair_energy(allq[ix(model.pair_a)], allq[ix(model.pair_b)], plen, model.pair_B, model.pair_C,
                     model.pair_k0)
     if model.weight is not None:
         U = U + gravity_energy(X, model.h, model.weight, ix(model.edge_lo), ix(model.edge_hi))

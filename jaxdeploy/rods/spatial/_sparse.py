@@ -205,6 +205,11 @@ def spatial_kkt_pattern(model: SpatialModel) -> Pattern:
         ep = np.repeat(o_eps + e, 3)  # mu . closure couples eps_e with phi_e
         R.extend([ep, Pi(e).ravel()])
         C.extend([Pi(e).ravel(), ep])
+        # bending on the current dual lengths couples a pair's strains and frames
+        pa_, pb_ = np.asarray(model.pair_a, np.int64), np.asarray(model.pair_b, np.int64)
+        for a_, b_ in zip(pa_[(pa_ < E) & (pb_ < E)], pb_[(pa_ < E) & (pb_ < E)]):
+            s_ = np.concatenate([Pi(a_), Pi(b_), [o_eps + a_, o_eps + b_]])
+            block(s_, s_)
     R.append(np.repeat(mu, cols.shape[1]))
     C.append(cols.ravel())
     R.append(cols.ravel())
