@@ -94,3 +94,17 @@ def test_flat_start_is_flat_in_tension_and_ends_on_the_released_dome(net4):
     assert np.mean(eps) > 0  # in tension
     assert res["final"]["all_deployed"] and res["final"]["max_node_distance"] < 1e-3 * R
     assert res["frames"][-1]["bumps"] >= 1 and res["frames"][-1]["apex_height"] > 0.5 * R
+
+
+@pytest.mark.slow
+def test_cli_writes_the_frames_json_and_figures(tmp_path):
+    r = _cli("--cells", "4", "--frames", "3", "--out", str(tmp_path), "--json")
+    assert r.returncode in (0, 1), r.stderr
+    out = json.loads(r.stdout)
+    fr = out["frames"]
+    assert len(fr) == 3 and {"volume", "pressures", "lengths", "converged", "stable", "min_eigenvalue",
+                             "apex_height", "bumps", "symmetry"} <= set(fr[0])
+    assert set(out["final"]) >= {"matches_released_dome", "max_node_distance"}
+    assert isinstance(out["bifurcations"], list) and isinstance(out["snaps"], list)
+    for name in ("gridshell_path.json", "gridshell_path.gif", "gridshell_path_strip.png", "gridshell_path_pressure.png"):
+        assert (tmp_path / name).stat().st_size > 0
