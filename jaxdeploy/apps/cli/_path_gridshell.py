@@ -58,6 +58,7 @@ def run_gridshell_path(args) -> int:
         from jaxdeploy.apps.plot.path3d import frame_strip, path3d_animation, pressure_fraction_figure
 
         os.makedirs(args.out, exist_ok=True)
+        write_atomic(os.path.join(args.out, "gridshell_path.json"), dump_json(out))  # the numbers first
         files = {"strip": str(frame_strip(res, os.path.join(args.out, "gridshell_path_strip.png"))),
                  "pressure": str(pressure_fraction_figure(res, os.path.join(args.out, "gridshell_path_pressure.png"))),
                  "animation": [str(p) for p in path3d_animation(res, os.path.join(args.out, "gridshell_path.gif"))],

@@ -187,14 +187,8 @@ def mode_summary(shell: Gridshell, net: ChebyshevNet, X, radius: float) -> dict:
     :data:`BUMP_THRESHOLD` of the largest height and ``1e-9 radius``), ``maxima``/``minima``,
     ``symmetry`` (:func:`joint_symmetries`), ``apex_height`` (m, joint (0, 0)), ``max_height`` (m)."""
     z = _joint_heights(shell, X)
-    nb = [set() for _ in range(net.n_joints)]
-    for a, b in np.asarray(net.edges):
-        nb[int(a)].add(int(b))
-        nb[int(b)].add(int(a))
     top = float(np.max(np.abs(z)))
-    thr = max(BUMP_THRESHOLD * top, 1e-9 * radius)
-    mx = [k for k in range(net.n_joints) if nb[k] and z[k] > thr and all(z[k] > z[j] for j in nb[k])]
-    mn = [k for k in range(net.n_joints) if nb[k] and z[k] < -thr and all(z[k] < z[j] for j in nb[k])]
+    mx, mn = _extrema(net, z, max(BUMP_THRESHOLD * top, 1e-9 * radius))
     apex = [k for k, ij in enumerate(np.asarray(net.index)) if ij[0] == 0 and ij[1] == 0]
     return {"bumps": len(mx) + len(mn), "maxima": len(mx), "minima": len(mn),
             "symmetry": joint_symmetries(net, z), "apex_height": float(z[apex[0]]) if apex else float("nan"),
@@ -202,11 +196,12 @@ def mode_summary(shell: Gridshell, net: ChebyshevNet, X, radius: float) -> dict:
 
 
 def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: str = "single", schedule=None,
-                   segments: int = 2, law=None, inflation_steps: int = 960, v_end_factor: float = 1.02,
+                   segments: int = 2, law=None, inflation_steps: int = 960, v_end_factor: float = 1.05,
                    radius: float | None = None, progress=None, **path_options) -> dict:
     """The inflation path of the flat gridshell of ``net`` (module docstring): ``frames`` (>= 2)
     frames at equally spaced path parameters from 0 to the full-deployment volume times
-    ``v_end_factor``; ``schedule`` (a :class:`jaxdeploy.rods.gridshell.schedule.Schedule`, or None:
+    ``v_end_factor`` (default 1.05: at the nominal full-deployment volume the last element of the
+    paper's network is only nucleating, at 1.02 of it); ``schedule`` (a :class:`jaxdeploy.rods.gridshell.schedule.Schedule`, or None:
     every supply injected alike) maps the path parameter to each supply's injected volume.
     ``law``: the deployed stiffness ``B_eq(P)`` (default the paper scenes' linear law).
     ``path_options`` go to :func:`~jaxdeploy.rods.path3d.spatial_path` (here ``bisect_tol = 1e-3`` of
@@ -292,12 +287,18 @@ def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: st
             "dome": dome, "solves": p.solves, "seconds": p.seconds, "sequence": seq}
 
 
-def _count_extrema(net, z):
+def _extrema(net, z, thr):
+    """``(maxima, minima)``: joints whose value is a strict local extremum over their net
+    neighbours, above ``thr`` (below ``-thr``)."""
     nb = [set() for _ in range(net.n_joints)]
     for a, b in np.asarray(net.edges):
         nb[int(a)].add(int(b))
         nb[int(b)].add(int(a))
-    thr = BUMP_THRESHOLD * float(np.max(np.abs(z))) if np.size(z) else 0.0
-    return int(sum(1 for k in range(net.n_joints) if nb[k] and (
-        (z[k] > thr and all(z[k] > z[j] for j in nb[k])) or (z[k] < -thr and all(z[k] < z[j] for j in nb[k])))))
+    mx = [k for k in range(net.n_joints) if nb[k] and z[k] > thr and all(z[k] > z[j] for j in nb[k])]
+    mn = [k for k in range(net.n_joints) if nb[k] and z[k] < -thr and all(z[k] < z[j] for j in nb[k])]
+    return mx, mn
 
+
+def _count_extrema(net, z):
+    mx, mn = _extrema(net, np.asarray(z), BUMP_THRESHOLD * float(np.max(np.abs(z))) if np.size(z) else 0.0)
+    return len(mx) + len(mn)

@@ -34,8 +34,10 @@ __all__ = ["DEPLOYED_RATIO", "CORE_RATIO", "stretch_energy", "with_stretch", "ba
 
 #: ``EA`` of a deployed part over the bare tube's (the shell is taut: 'stiff' rather than exact,
 #: so that one compiled model serves every state; the error on a deployed element's length is
-#: ``N / (DEPLOYED_RATIO EA)``, see ``docs/theory/stretching.md``).
-DEPLOYED_RATIO = 1.0e6
+#: ``N / (DEPLOYED_RATIO EA)``, about 1e-6 strain at a gridshell's forces; larger ratios leave the
+#: strain rows of the Newton residual unresolvable at the solver's tolerance in float64, see
+#: ``docs/theory/stretching.md``).
+DEPLOYED_RATIO = 1.0e3
 #: The paper's shell-to-core length ratio ``L_s / L = 17.5 / 10`` (default ``core_length = L_s / 1.75``).
 CORE_RATIO = 1.75
 
