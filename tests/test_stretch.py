@@ -134,7 +134,7 @@ def test_element_axial_stiffness_is_series_of_core_and_shell():
     EA, L, Ls = 10.0, 1.0, 1.75
     assert np.isclose(element_axial_stiffness(EA, L, L, Ls), EA)  # undeployed: the bare tube
     assert np.isclose(element_axial_stiffness(EA, Ls, L, Ls), DEPLOYED_RATIO * EA)  # deployed: stiff
-    l = 1.3  # f = 0.4: unbulged core 0.6 m at EA, deployed 0.7 m at 1e6 EA
+    l = 1.3  # f = 0.4: unbulged core 0.6 m at EA, deployed 0.7 m at DEPLOYED_RATIO EA
     np.testing.assert_allclose(element_axial_stiffness(EA, l, L, Ls), l / (0.6 / EA + 0.7 / (DEPLOYED_RATIO * EA)))
 
 
