@@ -16,6 +16,8 @@ from jaxdeploy.rods.spatial._frames import cayley, darboux, directors, frame_fro
 from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constraints, constraints_of, energy, energy_of,
                                            frames, nodes, torque_energy)
 from jaxdeploy.rods.spatial._solve import Equilibrium3, kkt_residual, solve3, stability3
+from jaxdeploy.rods.spatial._model import stretches
+from jaxdeploy.rods.spatial._stretch import with_stretch
 
 __all__ = [
     "TWIST_RATIO", "Joint3", "Load3", "Rod3", "Support3", "Torque3", "assemble", "initial_guess",
@@ -24,5 +26,5 @@ __all__ = [
     "torque_energy",
     "Equilibrium3", "kkt_residual", "solve3", "stability3",
     "ContactItem3", "ContactSet3", "SegmentCandidate", "contact_gaps3", "contact_report3", "refresh_contact3",
-    "with_contact",
+    "with_contact", "stretches", "with_stretch",
 ]
