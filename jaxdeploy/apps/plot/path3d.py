@@ -52,7 +52,8 @@ def frame_strip(res, path, *, n_shown: int = 6):
         ax.set_title(f"V = {fr['volume'] * 1e6:.1f} mL\n{fr['bumps']} bump(s)" + ("" if fr["stable"] else ", unstable"),
                      fontsize=7)
     sm = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
-    fig.colorbar(sm, ax=axes[0].tolist(), shrink=0.8, label="height (mm)")
+    fig.subplots_adjust(right=0.9)
+    fig.colorbar(sm, cax=fig.add_axes([0.92, 0.18, 0.012, 0.62]), label="height (mm)")
     return _save(fig, path)
 
 
