@@ -101,6 +101,7 @@ nav:
       - Inverse design: theory/design.md
       - Tolerance analysis: theory/tolerance.md
       - Gridshells and 3D rods: theory/gridshells.md
+      - Stretching of undeployed tubes: theory/stretching.md
   - Reliability: reliability.md
   - API reference:
       - Overview: api/index.md

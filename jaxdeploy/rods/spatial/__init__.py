@@ -28,6 +28,9 @@ from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constrain
 from jaxdeploy.rods.spatial._solve import (DENSE_STABILITY_MAX, Equilibrium, kkt_residual, lagrangian, solve, solve3,
                                            sparse_stability3, stability3)
 from jaxdeploy._deprecate import module_getattr
+from jaxdeploy.rods.spatial._model import stretches
+from jaxdeploy.rods.spatial._stretch import (CORE_RATIO, DEPLOYED_RATIO, bare_tube_axial_stiffness,
+                                             element_axial_stiffness, with_stretch)
 
 __all__ = [
     "TWIST_RATIO", "Joint3", "Load3", "Rod3", "Support3", "Torque3", "assemble", "initial_guess",
@@ -36,7 +39,8 @@ __all__ = [
     "torque_energy",
     "DENSE_STABILITY_MAX", "Equilibrium", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
     "ContactItem3", "ContactSet3", "SegmentCandidate", "contact_gaps3", "contact_scales", "contact_report3", "refresh_contact3",
-    "with_contact",
+    "with_contact", "stretches", "with_stretch",
+    "CORE_RATIO", "DEPLOYED_RATIO", "bare_tube_axial_stiffness", "element_axial_stiffness",
 ]
 
 __getattr__ = module_getattr(__name__, {"Equilibrium3": (f"{__name__}.Equilibrium", lambda: Equilibrium)})

@@ -346,7 +346,7 @@ def _solve_sparse(model, y0, rtol, atol, max_steps, stability, jacobian="auto"):
         mode = jnp.where(jnp.isfinite(mode), mode, 0.0)
     forces = None if model.contact is None else mu_c * C.contact_scales(model)[1]
     return Equilibrium(y=jnp.concatenate([x, lam, mu_c]), x=x, multipliers=lam, nodes=X, frames=q,
-                       energy=energy_of(model, X, phi, q), result=result, residual=res,
+                       energy=energy_of(model, X, phi, q, S.ext_strains(model, y)), result=result, residual=res,
                        iterations=sol.stats["num_steps"], max_axial_strain=edge_strain(model, X), stable=stable,
                        min_eigenvalue=lo, mode=mode, contact_forces=forces)
 
