@@ -61,9 +61,9 @@ def test_repeated_list_option_accumulates(name, sub, action):
 @pytest.mark.parametrize("name,sub,action", SCALARS, ids=[f"{n} {a.option_strings[0]}" for n, _, a in SCALARS])
 def test_repeated_scalar_option_is_refused(name, sub, action, capsys):
     opt = action.option_strings[0]
-    v = _value(action)
+    v = [_value(action)] * (action.nargs if isinstance(action.nargs, int) else 1)  # e.g. --apex X Y
     with pytest.raises(SystemExit) as err:
-        PARSER.parse_args([name, *_required_args(sub, action), opt, v, opt, v])
+        PARSER.parse_args([name, *_required_args(sub, action), opt, *v, opt, *v])
     assert err.value.code == 2
     assert f"{opt} given more than once" in capsys.readouterr().err
 

@@ -48,6 +48,8 @@ def files(tmp_path):
 
 
 #: (class, argv, words the one line must contain); ``{t}`` is the fixture's folder.
+WING_SPEC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "design_examples", "wing.json")
+
 CLI_INVALID = [
     ("unknown subcommand", ["bulgee"], "invalid choice"),
     ("unknown option", ["bulge", "--colour", "red"], "unrecognized arguments"),
@@ -85,6 +87,10 @@ CLI_INVALID = [
     ("rod-scene output under a file", ["rod-scene", "{t}/good.json", "--out", "{t}/plain/o"], "is a file"),
     ("gridshell one cell", ["gridshell", "--cells", "1", "--no-plot"], "cells"),
     ("gridshell surface unknown", ["gridshell", "--surface", "torus"], "--surface"),
+    ("tolerance spec missing", ["tolerance", "{t}/no_such_spec.json"], "SPEC"),
+    ("tolerance one sample", ["tolerance", WING_SPEC, "--samples", "1"], "--samples"),
+    ("tolerance no process", ["tolerance", WING_SPEC, "--processes", "0"], "--processes"),
+    ("tolerance half a cluster", ["tolerance", WING_SPEC, "--coordinator", "127.0.0.1:1"], "--coordinator"),
     ("gridshell radius negative", ["gridshell", "--radius", "-1", "--cells", "2", "--no-plot"], "radius"),
     ("design spec missing", ["design", "{t}/none.json"], "does not exist"),
     ("design spec is a folder", ["design", "{t}/folder.json"], "folder"),
