@@ -56,6 +56,8 @@ import fnmatch
 import math
 import re
 
+from jaxdeploy.design.spec_fields import check_keys
+
 __all__ = ["Tolerance", "ToleranceGroup", "OutputSpec", "parse_tolerances", "parse_outputs",
            "TOLERANCE_FAMILIES", "DISTRIBUTIONS", "OUTPUT_KINDS"]
 
@@ -105,17 +107,6 @@ class OutputSpec:
     @property
     def names(self) -> tuple:
         return (f"{self.name}.x", f"{self.name}.y") if self.kind == "point" else (self.name,)
-
-
-def _fields(where, d, allowed, required=()):
-    if not isinstance(d, dict):
-        raise ValueError(f"{where} must be an object, got {d!r}")
-    unknown = sorted(set(d) - set(allowed))
-    if unknown:
-        raise ValueError(f"{where} has unknown fields {unknown}; allowed {list(allowed)}")
-    missing = [k for k in required if k not in d]
-    if missing:
-        raise ValueError(f"{where} is missing fields {missing}")
 
 
 def _num(where, x, family=None):
@@ -173,7 +164,7 @@ def parse_tolerances(raw, values, scene) -> tuple:
     entries = []
     for i, it in enumerate(raw):
         where = f"spec.tolerances[{i}]"
-        _fields(where, it, _TOL_FIELDS, ("key",))
+        check_keys(where, it, _TOL_FIELDS, ("key",))
         key = it["key"]
         if not isinstance(key, str) or not key:
             raise ValueError(f"{where}.key must be a non-empty string, got {key!r}")
@@ -247,7 +238,7 @@ def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> 
             raise ValueError(f"{where} must be an object with a 'kind' in {list(OUTPUT_KINDS)}, got {it!r}")
         kind = it["kind"]
         required = ("element",) if kind in ("point", "amplitude") else ()
-        _fields(where, it, ("kind", "name") + _OUT_FIELDS[kind], required)
+        check_keys(where, it, ("kind", "name") + _OUT_FIELDS[kind], required)
         el, frac = None, 1.0
         if "element" in it:
             el = it["element"]
