@@ -30,7 +30,7 @@ def _path_result(n_frames=5):
 
 
 def test_animation_writes_a_gif_and_no_mp4_without_ffmpeg(tmp_path, monkeypatch):
-    monkeypatch.setattr(plot_path.shutil, "which", lambda name: None)
+    monkeypatch.setattr(shutil, "which", lambda name: None)  # the shared writer (apps.plot.style) asks shutil
     written = plot_path.path_animation(_path_result(), tmp_path / "anim.gif")
     assert [p.name for p in written] == ["anim.gif"]
     assert (tmp_path / "anim.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")

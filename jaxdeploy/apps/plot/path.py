@@ -9,15 +9,13 @@ written as a GIF through Pillow (always) and as MP4 when ``ffmpeg`` is on the ``
 
 from __future__ import annotations
 
-import os
 import pathlib
-import shutil
 
 import numpy as np
 
 from jaxdeploy.apps.plot.style import plt
 from jaxdeploy.apps.plot.style import save as _save
-from jaxdeploy.jsonio import atomic_path
+from jaxdeploy.apps.plot.style import save_animation
 
 __all__ = ["path_figure", "path_animation"]
 
@@ -107,16 +105,6 @@ def path_animation(path_result, path, *, fps: int = 6, title: str = "deployment 
         return lines + [head]
 
     anim = animation.FuncAnimation(fig, draw, frames=len(pr.volume), blit=False)
-    written = []
-    writers = [(".gif", animation.PillowWriter(fps=fps), 90)]
-    if shutil.which("ffmpeg"):
-        writers.append((".mp4", animation.FFMpegWriter(fps=fps), 110))
-    for suffix, writer, dpi in writers:
-        target = path.with_suffix(suffix)
-        with atomic_path(target) as tmp:  # the writers read the format off the name: keep the suffix
-            named = tmp.with_name(tmp.name + suffix)
-            anim.save(str(named), writer=writer, dpi=dpi)
-            os.replace(named, tmp)
-        written.append(target)
+    written = save_animation(anim, path, fps=fps, dpi_gif=90, dpi_mp4=110)
     plt.close(fig)
     return written

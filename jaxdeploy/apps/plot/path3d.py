@@ -8,15 +8,13 @@ written as GIF through Pillow (always) and MP4 when ``ffmpeg`` is on the ``PATH`
 
 from __future__ import annotations
 
-import os
 import pathlib
-import shutil
 
 import numpy as np
 
 from jaxdeploy.apps.plot.style import plt
 from jaxdeploy.apps.plot.style import save as _save
-from jaxdeploy.jsonio import atomic_path
+from jaxdeploy.apps.plot.style import save_animation
 
 __all__ = ["frame_strip", "pressure_fraction_figure", "path3d_animation"]
 
@@ -109,16 +107,6 @@ def path3d_animation(res, path, *, fps: int = 6):
         return lines + [head]
 
     anim = animation.FuncAnimation(fig, draw, frames=len(p.t), blit=False)
-    written = []
-    writers = [(".gif", animation.PillowWriter(fps=fps), 80)]
-    if shutil.which("ffmpeg"):
-        writers.append((".mp4", animation.FFMpegWriter(fps=fps), 100))
-    for suffix, writer, dpi in writers:
-        target = path.with_suffix(suffix)
-        with atomic_path(target) as tmp:
-            named = tmp.with_name(tmp.name + suffix)
-            anim.save(str(named), writer=writer, dpi=dpi)
-            os.replace(named, tmp)
-        written.append(target)
+    written = save_animation(anim, path, fps=fps, dpi_gif=80, dpi_mp4=100)
     plt.close(fig)
     return written

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 
 from jaxdeploy.jsonio import atomic_path
 
-__all__ = ["new_figure", "savefig_atomic", "save"]
+__all__ = ["new_figure", "savefig_atomic", "save", "save_animation"]
 
 
 def new_figure(width=6.0, height=4.2, **kwargs):
@@ -44,3 +44,27 @@ def save(fig, path, **kwargs) -> pathlib.Path:
         return savefig_atomic(fig, path, **kwargs)
     finally:
         plt.close(fig)
+
+
+def save_animation(anim, path, *, fps: int, dpi_gif: int, dpi_mp4: int) -> list:
+    """Write a matplotlib animation as ``path.gif`` (always) and ``path.mp4`` (where ffmpeg exists),
+    each atomically; returns the paths written. The writers read the format off the file name, so
+    the temporary file keeps the suffix."""
+    import os
+    import shutil
+
+    from matplotlib import animation
+
+    path = pathlib.Path(path)
+    writers = [(".gif", animation.PillowWriter(fps=fps), dpi_gif)]
+    if shutil.which("ffmpeg"):
+        writers.append((".mp4", animation.FFMpegWriter(fps=fps), dpi_mp4))
+    written = []
+    for suffix, writer, dpi in writers:
+        target = path.with_suffix(suffix)
+        with atomic_path(target) as tmp:
+            named = tmp.with_name(tmp.name + suffix)
+            anim.save(str(named), writer=writer, dpi=dpi)
+            os.replace(named, tmp)
+        written.append(target)
+    return written

@@ -54,7 +54,7 @@ from jaxdeploy.rods.spatial._model import (SpatialModel, axial_strain, constrain
                                            frames, nodes)
 
 
-__all__ = ["Equilibrium", "LOCAL_JACOBIAN_MIN_UNKNOWNS", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
+__all__ = ["Equilibrium", "LOCAL_JACOBIAN_MIN_UNKNOWNS", "reduced_min_eig", "kkt_residual", "lagrangian", "solve", "stability3", "sparse_stability3",
            "AUTO_SPARSE_MIN_UNKNOWNS", "DENSE_STABILITY_MAX"]
 
 #: ``linear_solver="auto"`` picks the sparse path from this many reduced unknowns plus
@@ -127,7 +127,7 @@ class Equilibrium(BaseEquilibrium):
         return self.iterations
 
 
-def _reduced_min_eig(H, J):
+def reduced_min_eig(H, J):
     """``(min_eigenvalue, mode, max|eigenvalue|)`` of ``Z^T H Z``, ``Z`` the last ``n - m``
     columns of the complete QR of ``J^T`` (``mode = Z v``, unit)."""
     m = J.shape[0]
@@ -154,7 +154,7 @@ def _dense_verdict(model, x, lam, tol=1e-8):
     """``(stable, min_eigenvalue, mode)`` of :func:`stability3`."""
     H = jax.hessian(lagrangian, argnums=1)(model, x, lam)
     J = jax.jacfwd(constraints, argnums=1)(model, x)
-    lo, mode, scale = _reduced_min_eig(H, J)
+    lo, mode, scale = reduced_min_eig(H, J)
     return lo > -tol * scale, lo, mode
 
 

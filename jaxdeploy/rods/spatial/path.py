@@ -40,6 +40,7 @@ from jaxdeploy.rods.core.sparse import inertia_min_eig, sparse_jacobian_values
 from jaxdeploy.rods.spatial import SpatialModel, constraints, initial_guess, nodes, solve
 from jaxdeploy.rods.spatial import _sparse as S  # the extended (maximal-coordinate) system of this package
 from jaxdeploy.rods.spatial import DENSE_STABILITY_MAX, lagrangian
+from jaxdeploy.rods.spatial._solve import reduced_min_eig  # this package's dense reduced eigen-solve
 
 __all__ = ["critical_mode", "SpatialPath", "spatial_path"]
 
@@ -48,17 +49,9 @@ __all__ = ["critical_mode", "SpatialPath", "spatial_path"]
 def _dense_mode(model, x, lam):
     H = jax.hessian(lagrangian, argnums=1)(model, x, lam)
     J = jax.jacfwd(constraints, argnums=1)(model, x)
-    m = J.shape[0]
-    if m == 0:
-        Z = jnp.eye(x.shape[0], dtype=x.dtype)
-    else:
-        Q, _ = jnp.linalg.qr(J.T, mode="complete")
-        Z = Q[:, m:]
-    Hr = Z.T @ H @ Z
-    ev, vec = jnp.linalg.eigh(0.5 * (Hr + Hr.T))
-    dx = Z @ vec[:, 0]
+    lo, dx, scale = reduced_min_eig(H, J)
     dX = jax.jvp(lambda z: nodes(model, z), (x,), (dx,))[1]
-    return ev[0], jnp.max(jnp.abs(ev)), dx, dX
+    return lo, scale, dx, dX
 
 
 def _closure_multipliers(model, y):
