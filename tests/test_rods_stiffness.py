@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxdeploy.rods.core.stiffness import (ConstantStiffness, LinearStiffness, fit_three_point_bending, law_from_dict,
-                                 law_to_dict, three_point_bending_stiffness)
+from jaxdeploy.rods.core.stiffness import (ConstantStiffness, LinearStiffness, ModulusScaled, fit_three_point_bending,
+                                 law_from_dict, law_to_dict, three_point_bending_stiffness)
 
 
 def test_linear_law_values_and_zero():
@@ -24,6 +24,22 @@ def test_law_vmap_and_json_roundtrip():
     back = law_from_dict(law_to_dict(law))
     assert isinstance(back, LinearStiffness) and float(back.slope) == pytest.approx(2e-9)
     assert float(law_from_dict({"kind": "constant", "value": 3.0})(7.0)) == 3.0
+
+
+def test_a_stiffer_latex_scales_the_offset_not_the_pressure_stiffening():
+    # B(P; s mu) = s B(P / s; mu): a linear law b0 + b P becomes s b0 + b P, a constant one s B
+    s, P = 1.3, jnp.linspace(0.0, 2e5, 4)
+    law = ModulusScaled(LinearStiffness(1e-4, 1e-8), s)
+    np.testing.assert_allclose(jax.vmap(law)(P), s * 1e-4 + 1e-8 * P, rtol=1e-14)
+    assert float(law.zero_pressure()) == pytest.approx(-s * 1e4, rel=1e-14)
+    assert float(ModulusScaled(ConstantStiffness(2.0), s)(5.0)) == pytest.approx(2.6, rel=1e-15)
+    assert float(jax.grad(lambda f: ModulusScaled(LinearStiffness(1e-4, 1e-8), f)(1e5))(s)) == pytest.approx(1e-4)
+    with pytest.raises(ValueError, match="ModulusScaled.factor must be > 0"):
+        ModulusScaled(LinearStiffness(1e-4, 1e-8), 0.0)
+    with pytest.raises(ValueError, match="law must be a stiffness law"):
+        ModulusScaled(1.0, 2.0)
+    with pytest.raises(ValueError, match="not registered"):
+        law_to_dict(law)
 
 
 def test_three_point_law_inverts():

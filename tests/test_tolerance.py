@@ -18,7 +18,7 @@ from jaxdeploy.rods.core.stiffness import LinearStiffness
 from jaxdeploy.rods.planar.scene import Element, PointLoad, Scene, Supply, Support
 
 L, B0, B1, P, F = 1.0, 1.0, 1e-5, 1e5, 1e-4  # B = 2 N m^2; tip deflection F L^3 / (3 B) ~ 1.7e-5 m: linear
-SIG_L, SIG_P, SIG_S = 1e-3, 1e3, 0.05
+SIG_L, SIG_P, SIG_S, SIG_MU = 1e-3, 1e3, 0.05, 0.03
 
 
 def cantilever(force=F):
@@ -33,7 +33,8 @@ def spec_dict(tolerances=None, outputs=None, force=F, n=16):
             "objectives": [{"kind": "point", "element": "rod", "target": [1.0, 0.0]}],
             "tolerances": tolerances if tolerances is not None else [
                 {"key": "length/*", "sigma": "1 mm"}, {"key": "pressure/p", "sigma": "1 kPa"},
-                {"key": "stiffness/rod", "relative": SIG_S, "distribution": "lognormal"}],
+                {"key": "stiffness/rod", "relative": SIG_S, "distribution": "lognormal"},
+                {"key": "material/mu", "relative": SIG_MU, "distribution": "lognormal"}],
             "outputs": outputs if outputs is not None else [{"kind": "point", "element": "rod", "name": "tip"}]}
 
 
@@ -48,17 +49,19 @@ def fo(model):
 
 
 def test_first_order_std_matches_the_cantilever_closed_form(model, fo):
-    # delta = F L^3 / (3 s B), B = b0 + b1 P: d delta/dL = F L^2 / (s B), d delta/dP = -delta b1 / B,
-    # d delta/ds = -delta
+    # delta = F L^3 / (3 s B), B = m b0 + b1 P (a latex m times stiffer: B(P) -> m B(P / m)):
+    # d delta/dL = F L^2 / (s B), d delta/dP = -delta b1 / B, d delta/ds = -delta, d delta/dm = -delta b0 / B
     B = B0 + B1 * P
     delta = F * L**3 / (3 * B)
-    parts = np.array([F * L**2 / B * SIG_L, delta * B1 / B * SIG_P, delta * SIG_S])
+    parts = np.array([F * L**2 / B * SIG_L, delta * B1 / B * SIG_P, delta * SIG_S, delta * B0 / B * SIG_MU])
     assert model.output_names == ("tip.x", "tip.y")
     assert fo.nominal[1] == pytest.approx(-delta, rel=2e-3)
     assert fo.std[1] == pytest.approx(np.sqrt(np.sum(parts**2)), rel=5e-3)
     np.testing.assert_allclose(fo.shares[1], parts**2 / np.sum(parts**2), atol=5e-3)
     np.testing.assert_allclose(fo.shares.sum(axis=1), 1.0, atol=1e-12)
-    assert fo.units == ("length/rod", "pressure/p", "stiffness/rod")
+    assert fo.units == ("length/rod", "pressure/p", "stiffness/rod", "material/mu")
+    # the discrete tip deflection is proportional to 1 / B too: its modulus part is exact
+    assert abs(fo.jacobian[1, 3]) * SIG_MU / abs(fo.nominal[1]) == pytest.approx(B0 / B * SIG_MU, rel=1e-6)
 
 
 def test_monte_carlo_agrees_with_first_order_and_is_reproducible(model, fo):
@@ -89,8 +92,8 @@ def _draws(m, n, seed=0):
 
 
 def test_distributions_have_the_stated_mean_and_std(model):
-    m = dataclasses.replace(model, distributions=("uniform", "lognormal", "normal"),
-                            sigma=jnp.asarray([0.02, 0.2 * P, 0.1]))
+    m = dataclasses.replace(model, distributions=("uniform", "lognormal", "normal", "lognormal"),
+                            sigma=jnp.asarray([0.02, 0.2 * P, 0.1, 0.3]))
     x = _draws(m, 40000)
     np.testing.assert_allclose(x.mean(axis=0), m.x0, rtol=3e-3)
     np.testing.assert_allclose(x.std(axis=0), m.sigma, rtol=2e-2)
@@ -102,19 +105,19 @@ def test_distributions_have_the_stated_mean_and_std(model):
 def test_a_correlated_entry_has_its_covariance_and_one_share(model, fo):
     # length and pressure in one entry (copula correlation 0.6): the parameter correlation is
     # rho for normal draws and 6/pi asin(rho/2) for uniform ones; the entry gets one share
-    base = dict(group_of=(0, 0, 1), correlations=(0.6, 0.0), entries=("g", "stiffness/rod"))
+    base = dict(group_of=(0, 0, 1, 2), correlations=(0.6, 0.0, 0.0), entries=("g", "stiffness/rod", "material/mu"))
     sig = np.asarray(model.sigma)
     for dist, rho_x in (("normal", 0.6), ("uniform", 6 / math.pi * math.asin(0.3))):
-        m = dataclasses.replace(model, distributions=(dist, dist, "normal"), **base)
+        m = dataclasses.replace(model, distributions=(dist, dist, "normal", "normal"), **base)
         S = parameter_covariance(m)
         expect = np.diag(sig**2)
         expect[0, 1] = expect[1, 0] = rho_x * sig[0] * sig[1]
         np.testing.assert_allclose(S, expect, rtol=1e-12)
         x = _draws(m, 20000, seed=1)
         assert np.corrcoef(x[:, :2].T)[0, 1] == pytest.approx(rho_x, abs=0.02)
-    m = dataclasses.replace(model, distributions=("normal",) * 3, **base)
+    m = dataclasses.replace(model, distributions=("normal",) * 4, **base)
     units, shares = variance_shares(m, fo.jacobian)  # the Jacobian does not depend on the grouping
-    assert units == ("g", "stiffness/rod")
+    assert units == ("g", "stiffness/rod", "material/mu")
     J = fo.jacobian[1]
     S = parameter_covariance(m)
     v_g = J[:2] @ S[:2, :2] @ J[:2]
@@ -156,8 +159,16 @@ def test_split_blocks_gather_to_the_single_run(model):
 
 @pytest.mark.parametrize("tols, match", [
     ([{"key": "length/*", "sigma": -1.0}], r"tolerances\[0\]\.sigma must be >= 0"),
-    ([{"key": "length/*", "sigma": "nan mm"}], r"tolerances\[0\]\.sigma must be finite"),
+    ([{"key": "length/*", "sigma": "nan mm"}], r"tolerances\[0\]\.sigma must be a number \(SI\) or a string"),
+    ([{"key": "length/*", "sigma": "1e999 mm"}], r"tolerances\[0\]\.sigma must be finite"),
     ([{"key": "length/*", "sigma": 1e400}], r"tolerances\[0\]\.sigma must be finite"),
+    ([{"key": "length/*", "sigma": float("nan")}], r"tolerances\[0\]\.sigma must be finite"),
+    ([{"key": "pressure/*", "sigma": float("inf")}], r"tolerances\[0\]\.sigma must be finite"),
+    ([{"key": "length/*", "relative": -0.1}], r"tolerances\[0\]\.relative must be >= 0"),
+    ([{"key": "length/*", "relative": float("nan")}], r"tolerances\[0\]\.relative must be finite"),
+    ([{"key": "stiffness/*", "relative": "0.1"}], r"tolerances\[0\]\.relative must be a number"),
+    ([{"key": "material/E", "relative": 0.1}], r"key 'material/E' matches nothing; material keys are \['mu'\]"),
+    ([{"key": "material/mu", "sigma": "10 kPa"}], r"tolerances\[0\]\.sigma: the spec has no tube.*give 'relative'"),
     ([{"key": "length/nope*", "sigma": 1e-3}], r"tolerances\[0\]\.key 'length/nope\*' matches nothing"),
     ([{"key": "shell_ratio/*", "sigma": 1e-3}], r"matches nothing; shell_ratio parameters"),
     ([{"key": "mass/rod", "sigma": 1e-3}], r"key must read '<family>/"),
@@ -250,3 +261,37 @@ def test_chain_deploy_and_synchrony_margins_first_order_against_monte_carlo():
         assert abs(st["std"][i] - fo.std[i]) < 3 * st["stderr_std"][i]
     assert st["mean"][0] < fo.nominal[0] - 3 * st["stderr"][0]
     assert fo.units[int(np.argmax(fo.shares[1]))] == "pressure/P_s1"
+
+
+@pytest.mark.slow
+def test_the_latex_modulus_scales_the_plateau_pressure_and_the_offset_of_the_law():
+    # a chain cantilever with the paper's core tube: mu -> s mu gives P_p -> s P_p (P_p = p_p mu H / R), so
+    # the deploy ratio P / P_p -> ratio / s exactly; the drop is dimensionless (unchanged); the law
+    # b0 + b1 P -> s b0 + b1 P, so the tip deflection (proportional to 1 / B) -> delta B / (s b0 + b1 P)
+    from jaxdeploy.physics.inflation.paper import SHEAR_MODULUS
+
+    d = spec_dict([{"key": "material/mu", "relative": 0.02, "distribution": "lognormal"}], n=2,
+                  outputs=[{"kind": "point", "element": "rod", "name": "tip"}, {"kind": "deploy"},
+                           {"kind": "synchrony"}])
+    d["parameters"].append({"key": "shell_ratio/rod", "initial": 3.0, "lower": 1.8, "upper": 4.0})
+    d["tube"] = "paper"
+    m = build_model(parse_spec(d))
+    assert m.keys == ("material/mu",) and float(m.x0[0]) == SHEAR_MODULUS  # nominal: the tube's modulus, Pa
+    fo = first_order(m)
+    s, B = 1.1, B0 + B1 * P
+    import equinox as eqx
+
+    y = np.asarray(eqx.filter_jit(type(m).outputs_of)(m, m.x0 * s))
+    assert y[2] == pytest.approx(fo.nominal[2] / s, rel=1e-12)
+    assert y[3] == pytest.approx(fo.nominal[3], rel=1e-6)
+    assert y[1] == pytest.approx(fo.nominal[1] * B / (s * B0 + B1 * P), rel=1e-9)
+    assert fo.std[2] == pytest.approx(0.02 * fo.nominal[2], rel=1e-9)
+    assert fo.std[1] == pytest.approx(0.02 * B0 / B * abs(fo.nominal[1]), rel=1e-6)
+    mc = monte_carlo(m, range(96), seed=0, batch_size=32)
+    st = statistics(mc.y, mc.ok)
+    assert mc.ok.all()
+    for i in (1, 2):
+        assert abs(st["mean"][i] - fo.nominal[i]) < 3 * st["stderr"][i]
+        assert abs(st["std"][i] - fo.std[i]) < 3 * st["stderr_std"][i]
+    # sample by sample the deploy ratio is c / mu (the first-order model of it is exact in log space)
+    np.testing.assert_allclose(mc.y[:, 2], fo.nominal[2] * float(m.x0[0]) / mc.x[:, 0], rtol=1e-10)

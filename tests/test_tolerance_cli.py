@@ -62,11 +62,15 @@ def test_bad_options_exit_2_naming_the_option(spec_file, argv, match, capsys):
 
 
 def test_bad_spec_sections_exit_2(tmp_path, capsys):
-    d = spec_dict([{"key": "length/*", "sigma": "-1 mm"}])
     p = tmp_path / "bad.json"
-    p.write_text(json.dumps(d))
-    assert main(["tolerance", str(p), "--samples", "4", "--processes", "2"]) == 2  # refused before any launch
-    assert "spec.tolerances[0].sigma must be >= 0" in capsys.readouterr().err
+    for tol, msg in (({"key": "length/*", "sigma": "-1 mm"}, "spec.tolerances[0].sigma must be >= 0"),
+                     ({"key": "length/*", "sigma": "1e999 mm"}, "spec.tolerances[0].sigma must be finite"),
+                     ({"key": "pressure/q*", "sigma": "1 kPa"}, "spec.tolerances[0].key 'pressure/q*' matches nothing")):
+        d = spec_dict([tol])
+        p.write_text(json.dumps(d))
+        assert main(["tolerance", str(p), "--samples", "4", "--processes", "2"]) == 2  # refused before any launch
+        err = capsys.readouterr().err
+        assert msg in err and err.count("\n") == 1, err
     d.pop("tolerances")
     p.write_text(json.dumps(d))
     assert main(["tolerance", str(p), "--samples", "4"]) == 2

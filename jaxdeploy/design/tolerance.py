@@ -1,7 +1,7 @@
 """Fabrication tolerance analysis of a design: first-order propagation and Monte Carlo.
 
-The toleranced parameters ``x`` (lengths, pressures, shell ratios, stiffness factors; see
-:mod:`jaxdeploy.design.tolerance_spec`) scatter about their nominal values ``x0`` with
+The toleranced parameters ``x`` (lengths, pressures, shell ratios, stiffness factors, the
+latex modulus; see :mod:`jaxdeploy.design.tolerance_spec`) scatter about their nominal values ``x0`` with
 covariance ``Sigma``; the outputs ``y = f(x)`` (tip positions, outline RMS, ...) are read from
 the deployed equilibrium. Theory: ``docs/theory/tolerance.md``.
 
@@ -17,7 +17,7 @@ the deployed equilibrium. Theory: ``docs/theory/tolerance.md``.
   ``vmap`` of the warm-started equilibrium (the nominal equilibrium is the start of every
   sample); a sample whose equilibrium does not converge, whose outputs are not finite, or
   whose parameters leave the physical range (a length <= 0, a pressure < 0, a stiffness
-  factor <= 0, a shell ratio <= 1) is *failed*: counted, listed by index, and excluded from
+  factor or a modulus <= 0, a shell ratio <= 1) is *failed*: counted, listed by index, and excluded from
   the statistics (:func:`statistics`).
 
 Parameter distributions (mean ``x0``, standard deviation ``sigma`` for each): normal
@@ -48,7 +48,7 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "nominal_jacobian", "variance_shares", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
+           "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -100,6 +100,7 @@ class ToleranceModel(eqx.Module):
 
     # -- the physics ---------------------------------------------------------------------
     def _valid(self, x):
+        """Every parameter in its physical range (module docstring) and finite."""
         ok = jnp.asarray(True)
         for i, k in enumerate(self.keys):
             fam = k.split("/", 1)[0]
@@ -114,14 +115,18 @@ class ToleranceModel(eqx.Module):
         valid = self._valid(x)
         x = jnp.where(valid, x, self.x0)
         values = dict(self.values)
-        factors = {}
+        factors, mu = {}, None
         for i, k in enumerate(self.keys):
             fam, name = k.split("/", 1)
             if fam == "stiffness":
                 factors[name] = x[i]
+            elif fam == "material":
+                mu = (x[i], self.x0[i])
             else:
                 values[k] = x[i]
         ev = _scale_stiffness(self.evaluator, factors)
+        if mu is not None:
+            ev = _scale_modulus(ev, *mu)
         out, _, diag = ev(values, self.carry)
         parts = []
         shells = tuple(k.split("/", 1)[1] for k in getattr(self.evaluator, "shell_keys", ()))
@@ -161,6 +166,26 @@ def _scale_stiffness(ev, factors):
     return new_rod if rod is ev else eqx.tree_at(lambda e: e.rod, ev, new_rod)
 
 
+def _scale_modulus(ev, mu, mu0):
+    """``ev`` built from latex of shear modulus ``mu`` instead of ``mu0`` (Pa; or two factors
+    when the spec has no tube), ``s = mu / mu0``: every element's law becomes
+    :class:`~jaxdeploy.rods.core.stiffness.ModulusScaled` ``(law, s)``, ``B_eq(P) -> s
+    B_eq(P / s)`` (the tube's scale invariance), and a chain's core tube gets the modulus
+    ``s mu_tube``, so that the chain's own ``pressure_scale`` and ``bulge`` give ``P_p``."""
+    from jaxdeploy.rods.core.stiffness import ModulusScaled
+
+    s = mu / mu0
+    rod = _rod(ev)
+    scene = rod.model.scene
+    laws = [ModulusScaled(e.law, s) for e in scene.elements]
+    scene = eqx.tree_at(lambda sc: [e.law for e in sc.elements], scene, laws)
+    new_rod = eqx.tree_at(lambda r: r.model.scene, rod, scene)
+    if rod is ev:
+        return new_rod
+    ev = eqx.tree_at(lambda e: e.rod, ev, new_rod)
+    return eqx.tree_at(lambda e: e.tube.material.shear_modulus, ev, s * ev.tube.material.shear_modulus)
+
+
 def _read(o: OutputSpec, out, target, shells):
     if o.kind == "point":
         return out["points"][o.name]
@@ -176,6 +201,13 @@ def _read(o: OutputSpec, out, target, shells):
     if o.element is not None:
         return out[key][shells.index(o.element)]
     return jnp.min(out[key]) if o.kind == "deploy" else jnp.max(out[key])
+
+
+def spec_modulus(spec):
+    """The nominal shear modulus ``mu`` (Pa) of a spec's core tube (``spec.tube``), None
+    without one: the nominal value of the ``material/mu`` tolerance key."""
+    tube = spec.evaluator.core_tube()
+    return None if tube is None else float(tube.material.mu)
 
 
 @eqx.filter_jit
@@ -208,7 +240,7 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"values[{k!r}] must be a finite number, got {v!r}")
             nominal[k] = float(v)
-    tols, groups = parse_tolerances(spec.tolerances, nominal, spec.scene)
+    tols, groups = parse_tolerances(spec.tolerances, nominal, spec.scene, mu=spec_modulus(spec))
     i_out = spec.outline_term_index()
     has_shells = bool(spec.space.family("shell_ratio"))
     outs = parse_outputs(spec.outputs, spec.scene, has_shells=has_shells, has_outline_target=i_out is not None)

@@ -26,13 +26,19 @@ Tolerance keys (``fnmatch`` globs, as for parameters):
   ``initial`` when the key is a parameter, else from the scene;
 * ``shell_ratio/<element>`` (dimensionless): only keys that are parameters of the spec;
 * ``stiffness/<element>``: a dimensionless factor ``s`` (nominal 1) on the element's bending
-  stiffness law, ``B_eq(P) -> s B_eq(P)``: the scatter of the shell's modulus (``B`` is
-  proportional to the wall's modulus in the linear law's fit). A latex batch shared by
-  every element is ``{"key": "stiffness/*", "relative": 0.1, "correlation": 1}``. There is
-  no ``material/mu`` key: the rod layer reads the modulus only through its fitted law.
+  stiffness law, ``B_eq(P) -> s B_eq(P)``: an element's own scatter of the whole law
+  (``{"key": "stiffness/*", "relative": 0.1, "correlation": 1}`` scales every law alike).
+  The modulus of one latex batch is ``material/mu``, which scales a law differently;
+* ``material/mu`` (Pa): the shear modulus ``mu`` of the latex of every core, which sets both
+  layers (:class:`jaxdeploy.design.tolerance.ToleranceModel`): the propagation pressure
+  ``P_p = p_p mu H / R`` of a chain spec's core tube, and every element's stiffness law by the
+  tube's scale invariance, ``B_eq(P) -> s B_eq(P / s)`` with ``s = mu / mu_0``
+  (:class:`jaxdeploy.rods.core.stiffness.ModulusScaled`). Nominal ``mu_0``: the spec's
+  ``tube`` (``"paper"`` included); a spec without a tube knows the modulus only relative to
+  its fitted laws: nominal 1 (the factor ``s``), and the entry must give ``relative``.
 
 Each entry gives exactly one of ``sigma`` (the standard deviation of the parameter, in the
-family's units; a number or ``"<number> <unit>"``) or ``relative`` (std as a fraction of the
+family's units; a number or ``"<number> <unit>"``, ``material/mu`` in pressure units) or ``relative`` (std as a fraction of the
 nominal value). ``distribution``: ``"normal"`` (default), ``"uniform"`` (half-width
 ``sqrt(3) sigma``) or ``"lognormal"`` (mean the nominal value, std ``sigma``; nominal > 0).
 Every distribution has mean the nominal value and standard deviation ``sigma``.
@@ -53,22 +59,23 @@ from __future__ import annotations
 
 import dataclasses
 import fnmatch
-import math
 import re
 
-from jaxdeploy.design.spec_fields import check_keys
+from jaxdeploy.design.spec_fields import check_keys, number
 
 __all__ = ["Tolerance", "ToleranceGroup", "OutputSpec", "parse_tolerances", "parse_outputs",
            "TOLERANCE_FAMILIES", "DISTRIBUTIONS", "OUTPUT_KINDS"]
 
-TOLERANCE_FAMILIES = ("length", "pressure", "shell_ratio", "stiffness")
+TOLERANCE_FAMILIES = ("length", "pressure", "shell_ratio", "stiffness", "material")
 DISTRIBUTIONS = ("normal", "uniform", "lognormal")
 OUTPUT_KINDS = ("point", "outline_rms", "amplitude", "apex", "deploy", "synchrony")
 _TOL_FIELDS = ("key", "sigma", "relative", "distribution", "correlation")
 _OUT_FIELDS = {"point": ("element", "fraction"), "outline_rms": (), "amplitude": ("element",), "apex": (),
                "deploy": ("element",), "synchrony": ("element",)}
-_UNITS = {"length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3}, "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5},
-          "shell_ratio": {}, "stiffness": {}}
+#: The unit family (:data:`jaxdeploy.design.spec_fields.UNITS`) of each tolerance family's
+#: ``sigma`` (None: a plain number); a modulus reads as a pressure (Pa).
+_UNIT_FAMILY = {"length": "length", "pressure": "pressure", "material": "pressure", "shell_ratio": None,
+                "stiffness": None}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,38 +116,18 @@ class OutputSpec:
         return (f"{self.name}.x", f"{self.name}.y") if self.kind == "point" else (self.name,)
 
 
-def _num(where, x, family=None):
-    if isinstance(x, str) and family is not None:
-        units = _UNITS[family]
-        m = re.fullmatch(r"\s*([-+0-9.eE]+|nan|inf|-inf)\s*([A-Za-z]*)\s*", x)
-        if m is None or m.group(2) not in units:
-            raise ValueError(f"{where} must be a number (SI) or '<number> <unit>' with unit in {list(units)}, "
-                             f"got {x!r}")
-        try:
-            x = float(m.group(1)) * units[m.group(2)]
-        except ValueError:
-            raise ValueError(f"{where} must be a number, got {x!r}") from None
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        raise ValueError(f"{where} must be a number, got {x!r}")
-    try:
-        x = float(x)
-    except OverflowError:
-        raise ValueError(f"{where} must be finite, got an integer of {len(str(x))} digits") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{where} must be finite, got {x!r}")
-    return x
-
-
 def _names(scene, parameter_keys):
     return {"length": list(scene.element_names), "pressure": [s.name for s in scene.supplies],
-            "stiffness": list(scene.element_names),
+            "stiffness": list(scene.element_names), "material": ["mu"],
             "shell_ratio": [k.split("/", 1)[1] for k in parameter_keys if k.startswith("shell_ratio/")]}
 
 
-def _nominal(key, values, scene):
+def _nominal(key, values, scene, mu):
     if key in values:
         return float(values[key])
     fam, name = key.split("/", 1)
+    if fam == "material":
+        return 1.0 if mu is None else float(mu)
     if fam == "length":
         return float(scene.element(name).length)
     if fam == "pressure":
@@ -148,13 +135,14 @@ def _nominal(key, values, scene):
     return 1.0  # stiffness factor
 
 
-def parse_tolerances(raw, values, scene) -> tuple:
+def parse_tolerances(raw, values, scene, *, mu=None) -> tuple:
     """``(tolerances, groups)`` from the spec's ``tolerances`` list (module docstring).
 
     ``values``: the design's nominal values ``{key: value}`` (every spec parameter; other
     length and pressure keys read the scene); ``scene``: the planar scene (element and supply
-    names, nominal values, stiffness laws). Keys are ordered as matched (entry by entry, each
-    in scene order)."""
+    names, nominal values, stiffness laws); ``mu``: the nominal shear modulus (Pa) of the
+    spec's core tube, None without one (``material/mu`` is then a factor, nominal 1). Keys
+    are ordered as matched (entry by entry, each in scene order)."""
     from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
 
     if not isinstance(raw, list) or not raw:
@@ -175,25 +163,28 @@ def parse_tolerances(raw, values, scene) -> tuple:
         matched = [n for n in names[fam] if fnmatch.fnmatchcase(n, pat)]
         if not matched:
             what = {"length": "elements", "stiffness": "elements", "pressure": "supplies",
-                    "shell_ratio": "shell_ratio parameters of the spec"}[fam]
+                    "shell_ratio": "shell_ratio parameters of the spec", "material": "material keys"}[fam]
             raise ValueError(f"{where}.key {key!r} matches nothing; {what} are {names[fam]}")
         if ("sigma" in it) == ("relative" in it):
             raise ValueError(f"{where} must give exactly one of 'sigma' (absolute std) or 'relative' "
                              f"(std / nominal), got {sorted(k for k in it if k in ('sigma', 'relative'))}")
         if "sigma" in it:
-            sigma = _num(f"{where}.sigma", it["sigma"], fam)
+            if fam == "material" and mu is None:
+                raise ValueError(f"{where}.sigma: the spec has no tube, so the modulus is known only relative to "
+                                 f"its fitted stiffness laws; give 'relative' for {key!r}, got sigma {it['sigma']!r}")
+            sigma = number(f"{where}.sigma", it["sigma"], family=_UNIT_FAMILY[fam])
             if sigma < 0:
                 raise ValueError(f"{where}.sigma must be >= 0, got {sigma!r}")
             rel = None
         else:
-            rel = _num(f"{where}.relative", it["relative"])
+            rel = number(f"{where}.relative", it["relative"])
             if rel < 0:
                 raise ValueError(f"{where}.relative must be >= 0, got {rel!r}")
             sigma = None
         dist = it.get("distribution", "normal")
         if dist not in DISTRIBUTIONS:
             raise ValueError(f"{where}.distribution must be one of {list(DISTRIBUTIONS)}, got {dist!r}")
-        rho = _num(f"{where}.correlation", it.get("correlation", 0.0))
+        rho = number(f"{where}.correlation", it.get("correlation", 0.0))
         if not 0.0 <= rho <= 1.0:
             raise ValueError(f"{where}.correlation must lie in [0, 1], got {rho!r}")
         entries.append((key, sigma, rel, dist, rho))
@@ -209,7 +200,7 @@ def parse_tolerances(raw, values, scene) -> tuple:
         idx = []
         for k in members:
             where = f"spec.tolerances[{i}] ({k})"
-            x0 = _nominal(k, values, scene)
+            x0 = _nominal(k, values, scene, mu)
             s = sigma if sigma is not None else rel * abs(x0)
             if dist == "lognormal" and not x0 > 0:
                 raise ValueError(f"{where}: a lognormal tolerance needs a nominal value > 0, got {x0!r}")
@@ -245,7 +236,7 @@ def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> 
             if el not in elements:
                 raise ValueError(f"{where}.element names element {el!r}, which does not exist; elements are {elements}")
         if "fraction" in it:
-            frac = _num(f"{where}.fraction", it["fraction"])
+            frac = number(f"{where}.fraction", it["fraction"])
             if not 0.0 <= frac <= 1.0:
                 raise ValueError(f"{where}.fraction must lie in [0, 1], got {frac!r}")
         if kind in ("deploy", "synchrony") and not has_shells:

@@ -85,6 +85,7 @@ def _values(path):
 def _validate_spec(args):
     """Parse the spec and its two sections without solving (cheap; the launcher's check)."""
     from jaxdeploy.design.spec import load_spec
+    from jaxdeploy.design.tolerance import spec_modulus
     from jaxdeploy.design.tolerance_spec import parse_outputs, parse_tolerances
 
     spec = load_spec(args.spec)
@@ -93,7 +94,7 @@ def _validate_spec(args):
             raise ValueError(f"spec.{k} is required for a tolerance analysis (see jaxdeploy.design.tolerance_spec)")
     values = {k: float(v) for k, v in spec.space.initial_values().items()}
     values.update(_values(args.values) or {})
-    parse_tolerances(spec.tolerances, values, spec.scene)
+    parse_tolerances(spec.tolerances, values, spec.scene, mu=spec_modulus(spec))
     parse_outputs(spec.outputs, spec.scene, has_shells=bool(spec.space.family("shell_ratio")),
                   has_outline_target=spec.outline_term_index() is not None)
 

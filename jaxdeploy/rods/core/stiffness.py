@@ -26,6 +26,7 @@ __all__ = [
     "AbstractStiffnessLaw",
     "LinearStiffness",
     "ConstantStiffness",
+    "ModulusScaled",
     "StiffnessFit",
     "fit_three_point_bending",
     "three_point_bending_stiffness",
@@ -87,6 +88,36 @@ class ConstantStiffness(AbstractStiffnessLaw):
 
     def zero_pressure(self):
         return -jnp.inf
+
+
+class ModulusScaled(AbstractStiffnessLaw):
+    """The law of the same element built from a latex ``factor`` times stiffer:
+    ``B'(P) = factor * law(P / factor)`` (dimensionless ``factor = mu' / mu``).
+
+    Why (scale invariance of the core-shell element): the latex core is the element's only
+    elastic material (the shell is an inextensible sleeve, PHYSICS.md section 3), so every
+    stress of the deployed tube scales with ``mu`` at a fixed dimensionless pressure
+    ``p = P R / (mu H)`` (``jaxdeploy.physics.tube``), and the bending stiffness reads
+    ``B_eq = mu H R^3 f(P R / (mu H))``. Hence ``B_eq(P; s mu) = s B_eq(P / s; mu)`` for any law:
+    a linear law ``B_0 + b P`` becomes ``s B_0 + b P`` (the core's own bending scales with the
+    modulus, the pressure stiffening does not). Used by the tolerance analysis's ``material/mu``
+    key (:mod:`jaxdeploy.design.tolerance`); not a JSON scene law."""
+
+    law: AbstractStiffnessLaw
+    factor: jnp.ndarray
+
+    def __init__(self, law, factor):
+        if not isinstance(law, AbstractStiffnessLaw):
+            raise ValueError(f"law must be a stiffness law (AbstractStiffnessLaw), got {type(law).__name__}")
+        V.positive("ModulusScaled.factor", factor)
+        self.law = law
+        self.factor = _arr(factor)
+
+    def __call__(self, pressure):
+        return self.factor * self.law(pressure / self.factor)
+
+    def zero_pressure(self):
+        return self.factor * self.law.zero_pressure()
 
 
 _LAWS: dict[str, type] = {"linear": LinearStiffness, "constant": ConstantStiffness}
