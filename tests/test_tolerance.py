@@ -64,6 +64,26 @@ def test_first_order_std_matches_the_cantilever_closed_form(model, fo):
     assert abs(fo.jacobian[1, 3]) * SIG_MU / abs(fo.nominal[1]) == pytest.approx(B0 / B * SIG_MU, rel=1e-6)
 
 
+def test_the_design_reports_table_is_the_first_order_std_and_its_largest_shares(model, fo):
+    # tolerance_table builds the same model (its compiled functions are reused) at a design's values
+    from jaxdeploy.apps.cli.design import _tolerance_lines
+    from jaxdeploy.design.tolerance import tolerance_table
+
+    table = tolerance_table(parse_spec(spec_dict()), {"length/rod": L}, top=2)
+    assert table["tolerances"] == list(model.keys) and [o["name"] for o in table["outputs"]] == ["tip.x", "tip.y"]
+    tip = table["outputs"][1]
+    assert tip["nominal"] == pytest.approx(fo.nominal[1], rel=1e-12) and tip["std_linear"] == pytest.approx(fo.std[1], rel=1e-12)
+    order = np.argsort(-fo.shares[1])[:2]
+    assert [(c["tolerance"], c["share"]) for c in tip["largest"]] == [(fo.units[j], pytest.approx(fo.shares[1, j], rel=1e-12))
+                                                                      for j in order]
+    assert tip["largest"][0]["share"] >= tip["largest"][1]["share"] > 0
+    text = _tolerance_lines(table)
+    assert text.count("\n") == 2 and f"tip.y: {tip['nominal']:.6g} +- {tip['std_linear']:.3g} ({fo.units[order[0]]} " in text
+    assert _tolerance_lines({"error": "no"}) == "tolerance table: not computed: no"
+    with pytest.raises(ValueError, match="top must be an integer >= 1"):
+        tolerance_table(parse_spec(spec_dict()), top=0)
+
+
 def test_monte_carlo_agrees_with_first_order_and_is_reproducible(model, fo):
     mc = monte_carlo(model, range(200), seed=3, batch_size=8)
     assert mc.ok.all() and mc.batches == 25

@@ -3,6 +3,7 @@ bounded wait for an unreachable coordinator, and 1 against 2 local processes (ja
 on 127.0.0.1)."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -108,3 +109,42 @@ def test_one_and_two_processes_give_the_same_statistics(spec_file, tmp_path):
         for k in ("nominal", "mean", "std_linear", "std_mc", "stderr_mc", "q05", "q95"):
             assert abs(a[k] - b[k]) <= 1e-12 * max(1.0, abs(a[k])), (a["name"], k)
     assert one["contributions"] == two["contributions"] and one["failed"] == two["failed"] == 0
+
+
+@pytest.mark.slow
+def test_the_design_report_gains_the_first_order_tolerance_table(spec_file, tmp_path, capsys):
+    # the cantilever's tip: std of tip.y from delta = c F L^3 / B (test_tolerance's closed form; c = 1/3 in the
+    # continuum, and the discrete deflection at a fixed segment count scales the same way in L, B, F), and
+    # the same numbers in the printed report, the written report and the text summary
+    from test_tolerance import B0, B1, P, SIG_L, SIG_MU, SIG_P, SIG_S
+
+    out = tmp_path / "d"
+    assert main(["design", spec_file, "--steps", "1", "--json", "--no-progress", "--out", str(out)]) in (0, 1)
+    rep = loads_strict(capsys.readouterr().out)
+    table = rep["tolerance"]
+    assert table["tolerances"] == ["length/rod", "pressure/p", "stiffness/rod", "material/mu"]
+    tip = {o["name"]: o for o in table["outputs"]}["tip.y"]
+    L = rep["parameters"]["length/rod"]
+    B = B0 + B1 * P
+    delta = abs(tip["nominal"])
+    parts = {"length/rod": 3 * delta / L * SIG_L, "pressure/p": delta * B1 / B * SIG_P, "stiffness/rod": delta * SIG_S,
+             "material/mu": delta * B0 / B * SIG_MU}
+    total = sum(v**2 for v in parts.values())
+    assert tip["std_linear"] == pytest.approx(math.sqrt(total), rel=1e-6)
+    assert [c["tolerance"] for c in tip["largest"]] == sorted(parts, key=parts.get, reverse=True)[:3]
+    for c in tip["largest"]:
+        assert c["share"] == pytest.approx(parts[c["tolerance"]] ** 2 / total, rel=1e-6)
+    saved = loads_strict(open(rep["files"]["json"]).read())
+    assert saved["report"]["tolerance"] == table
+    assert main(["design", spec_file, "--steps", "1", "--json", "--no-progress", "--no-tolerances",
+                 "--out", str(out)]) in (0, 1)
+    assert "tolerance" not in loads_strict(capsys.readouterr().out)
+
+
+def test_a_design_with_a_bad_tolerance_section_is_refused_before_it_runs(tmp_path, capsys):
+    d = spec_dict([{"key": "length/*", "sigma": "-1 mm"}], n=4)
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(d))
+    t0 = time.monotonic()
+    assert main(["design", str(p), "--no-progress", "--out", str(tmp_path)]) == 2
+    assert "spec.tolerances[0].sigma must be >= 0" in capsys.readouterr().err and time.monotonic() - t0 < 5

@@ -48,7 +48,7 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance", "summary", "NOMINAL_STEPS"]
+           "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance", "summary", "tolerance_table", "check_sections", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -475,3 +475,39 @@ def summary(model: ToleranceModel, fo: FirstOrder, y, ok, *, seconds: float) -> 
     return {"outputs": outs, "contributions": contrib, "tolerances": tols, "samples": int(np.asarray(ok).size),
             "used": int(st["n"]), "failed": int(st["failed"].size), "failed_indices": st["failed"].tolist(),
             "seconds": float(seconds), "seconds_first_order": float(fo.seconds)}
+
+
+# -- the design report's table -------------------------------------------------------------------
+def check_sections(spec, values=None) -> None:
+    """Validate a spec's ``tolerances`` and ``outputs`` sections without solving (cheap):
+    ``ValueError`` naming the field, as :func:`build_model` would raise it. ``values``: the
+    nominal design (default the spec's initial values)."""
+    for k in ("tolerances", "outputs"):
+        if getattr(spec, k) is None:
+            raise ValueError(f"spec.{k} is required for a tolerance analysis (see jaxdeploy.design.tolerance_spec)")
+    nominal = {k: float(v) for k, v in spec.space.initial_values().items()}
+    nominal.update(values or {})
+    parse_tolerances(spec.tolerances, nominal, spec.scene, mu=spec_modulus(spec))
+    parse_outputs(spec.outputs, spec.scene, has_shells=bool(spec.space.family("shell_ratio")),
+                  has_outline_target=spec.outline_term_index() is not None)
+
+
+def tolerance_table(spec, values=None, *, top: int = 3) -> dict:
+    """The first-order tolerance table of a design (what ``jaxdeploy design SPEC.json`` adds to
+    its report when the spec has ``tolerances`` and ``outputs``): at the design ``values``
+    (default the spec's initial values), ``outputs`` ``[{name, nominal, std_linear,
+    largest: [{tolerance, share}]}]`` with the ``top`` largest variance shares (largest first,
+    zero shares left out), ``tolerances`` (the toleranced keys) and ``seconds`` (the Jacobian's
+    wall time, compilation included). No sampling: ``jaxdeploy tolerance`` adds the Monte
+    Carlo. Raises ``ValueError`` as :func:`build_model` (e.g. an unconverged nominal
+    equilibrium)."""
+    if isinstance(top, bool) or not isinstance(top, int) or top < 1:
+        raise ValueError(f"top must be an integer >= 1, got {top!r}")
+    model = build_model(spec, values=None if values is None else {k: float(v) for k, v in values.items()})
+    fo = first_order(model)
+    rows = []
+    for i, name in enumerate(model.output_names):
+        order = [j for j in np.argsort(-fo.shares[i], kind="stable")[:top] if fo.shares[i, j] > 0]
+        rows.append({"name": name, "nominal": float(fo.nominal[i]), "std_linear": float(fo.std[i]),
+                     "largest": [{"tolerance": fo.units[j], "share": float(fo.shares[i, j])} for j in order]})
+    return {"outputs": rows, "tolerances": list(model.keys), "seconds": float(fo.seconds)}

@@ -8,7 +8,10 @@ prints one JSON object: ``parameters`` (final value of every key), ``rms_over_sp
 an outline objective), ``status``, ``iterations``, ``files`` and the rest of the report;
 without it a one-line summary. ``--starts K``: K Latin-hypercube starts in the bounded
 parameters, best kept, all reported (``starts``); ``--screen`` first evaluates every start in
-one vmapped call (the sweep machinery) and skips those that cannot be solved. Exit code 0 when the run converged
+one vmapped call (the sweep machinery) and skips those that cannot be solved. A spec with
+``tolerances`` and ``outputs`` sections gets a first-order tolerance table at the final
+design in its report (``tolerance``: each output's ``std_linear`` and its largest variance
+shares; ``jaxdeploy tolerance`` adds the Monte Carlo); ``--no-tolerances`` skips it. Exit code 0 when the run converged
 (``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
 
 ``jaxdeploy design wing [--out DIR] [--steps N] [--checkpoint PATH.npz]``: the wing network
@@ -56,7 +59,7 @@ def _run_spec(args) -> int:
     rep, paths = X.run_spec_file(args.example, args.out, steps=args.steps, progress=progress, starts=args.starts,
                                  seed=args.seed, screen=args.screen,
                                  checkpoint=True if args.checkpoint is None else args.checkpoint,
-                                 checkpoint_every=args.checkpoint_every)
+                                 checkpoint_every=args.checkpoint_every, tolerances=not args.no_tolerances)
     rep["files"] = paths
     if args.json:
         print(dump_json(with_schema("design.report", rep)))
@@ -65,7 +68,20 @@ def _run_spec(args) -> int:
         extra = "" if rms is None else f", rms/span {rms:.3e}"
         print(f"{rep['name']}: {rep['status']} after {rep['iterations']} iterations, loss {rep['loss']:.3e}{extra}; "
               f"files {paths}")
+        if "tolerance" in rep:
+            print(_tolerance_lines(rep["tolerance"]))
     return 1 if rep["status"] == "failed" else 0
+
+
+def _tolerance_lines(table) -> str:
+    """The report's tolerance table as text, one line per output."""
+    if "error" in table:
+        return f"tolerance table: not computed: {table['error']}"
+    lines = ["tolerance table (first order): output, nominal, std, largest shares"]
+    for o in table["outputs"]:
+        top = ", ".join(f"{c['tolerance']} {100 * c['share']:.0f}%" for c in o["largest"]) or "-"
+        lines.append(f"  {o['name']}: {o['nominal']:.6g} +- {o['std_linear']:.3g} ({top})")
+    return "\n".join(lines)
 
 
 def _run(args) -> int:
@@ -120,4 +136,7 @@ def register(subparsers) -> None:
     p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
                    help="iterations between checkpoints (default: the spec's, else 10)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    p.add_argument("--no-tolerances", action="store_true",
+                   help="spec files: no first-order tolerance table in the report (default: one when the spec has "
+                        "a 'tolerances' section)")
     p.set_defaults(func=_run)

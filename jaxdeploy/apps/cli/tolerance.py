@@ -85,18 +85,9 @@ def _values(path):
 def _validate_spec(args):
     """Parse the spec and its two sections without solving (cheap; the launcher's check)."""
     from jaxdeploy.design.spec import load_spec
-    from jaxdeploy.design.tolerance import spec_modulus
-    from jaxdeploy.design.tolerance_spec import parse_outputs, parse_tolerances
+    from jaxdeploy.design.tolerance import check_sections
 
-    spec = load_spec(args.spec)
-    for k in ("tolerances", "outputs"):
-        if getattr(spec, k) is None:
-            raise ValueError(f"spec.{k} is required for a tolerance analysis (see jaxdeploy.design.tolerance_spec)")
-    values = {k: float(v) for k, v in spec.space.initial_values().items()}
-    values.update(_values(args.values) or {})
-    parse_tolerances(spec.tolerances, values, spec.scene, mu=spec_modulus(spec))
-    parse_outputs(spec.outputs, spec.scene, has_shells=bool(spec.space.family("shell_ratio")),
-                  has_outline_target=spec.outline_term_index() is not None)
+    check_sections(load_spec(args.spec), _values(args.values))
 
 
 def _child_argv(args, pid, n, coordinator):

@@ -29,19 +29,33 @@ __all__ = [*_problems, "run_spec_file", "run_wing", "run_loop", "run_shell", "ru
 
 # -- runners: figure + JSON (the CLI and design_examples/ call these) ------------------------
 def run_spec_file(path, out_dir=None, *, steps=None, progress=None, starts=None, seed=0, screen=False,
-                  annotate=None, checkpoint=True, checkpoint_every=None):
+                  annotate=None, checkpoint=True, checkpoint_every=None, tolerances=True):
     """Run a design spec file by :func:`jaxdeploy.design.spec_run.run_spec` and write
     ``<name>.json`` (the result with its report) and ``<name>.png`` (outline figure with an
     outline objective, else the history) into ``out_dir`` (if given,
     :func:`jaxdeploy.apps.design_files.write_spec_run`). ``starts``, ``seed``, ``screen``,
     ``checkpoint``, ``checkpoint_every``: those of ``run_spec``. ``annotate(report)``: adds
-    fields to the report before it is written. Returns ``(report, paths)``."""
+    fields to the report before it is written. ``tolerances``: when the spec has a
+    ``tolerances`` section, its sections are checked before the run (``ValueError`` naming the
+    field) and the report gains ``tolerance``, the first-order table at the final design
+    (:func:`jaxdeploy.design.tolerance.tolerance_table`; ``{"error": message}`` when its
+    nominal equilibrium does not converge). Returns ``(report, paths)``."""
     from jaxdeploy.design.spec import load_spec
     from jaxdeploy.design.spec_run import run_spec
 
     spec = load_spec(path)
+    table = bool(tolerances) and spec.tolerances is not None
+    if table:
+        from jaxdeploy.design.tolerance import check_sections, tolerance_table
+
+        check_sections(spec)  # a bad section is refused before the optimisation, not after it
     res = run_spec(spec, steps=steps, progress=progress, starts=starts, seed=seed, screen=screen,
                    checkpoint=checkpoint, checkpoint_every=checkpoint_every)
+    if table:
+        try:
+            res.report["tolerance"] = tolerance_table(spec, res.values)
+        except ValueError as e:  # e.g. the final design's equilibrium does not converge: said, not hidden
+            res.report["tolerance"] = {"error": str(e)}
     if annotate is not None:
         annotate(res.report)
     return _write(spec, res, out_dir, f"{spec.name}: design from {os.path.basename(str(path))}")
