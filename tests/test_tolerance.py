@@ -30,7 +30,9 @@ def cantilever(force=F):
 def spec_dict(tolerances=None, outputs=None, force=F, n=16):
     return {"scene": cantilever(force).to_dict(), "n_segments": n,
             "parameters": [{"key": "length/rod", "lower": 0.1, "upper": 2.0}],
-            "objectives": [{"kind": "point", "element": "rod", "target": [1.0, 0.0]}],
+            "objectives": [{"kind": "point", "element": "rod", "target": [1.0, 0.0]},  # an outline objective too:
+                           {"kind": "outline", "elements": ["rod"], "weight": 0.1,  # the model reads its elements
+                            "target": {"points": [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]]}}],
             "tolerances": tolerances if tolerances is not None else [
                 {"key": "length/*", "sigma": "1 mm"}, {"key": "pressure/p", "sigma": "1 kPa"},
                 {"key": "stiffness/rod", "relative": SIG_S, "distribution": "lognormal"},

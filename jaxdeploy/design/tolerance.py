@@ -254,7 +254,7 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
     rod = _rod(ev)
     points = tuple((o.name, o.element, o.fraction) for o in outs if o.kind == "point")
     amps = tuple(dict.fromkeys(o.element for o in outs if o.kind == "amplitude"))
-    outline = tuple(d["objectives"][i_out]["elements"]) if i_out is not None else ()
+    outline = tuple(spec.objectives[i_out].elements) if i_out is not None else ()
 
     def evaluator(steps):
         r = SceneEvaluator(rod.model, points=points, outline=outline, amplitudes=amps, rtol=rtol, atol=atol,
