@@ -290,7 +290,9 @@ def lattice_scene(N, n_cell=None, weight=0.05, stiffness=1.0, size=1.0):
 
 def bench_richardson_jit(n, repeats):
     """Richardson pair (n, 2n segments, ``richardson_pair``) with both solves and the
-    extrapolated amplitude in one ``jax.jit``: the cheapest way to call the accuracy knob."""
+    extrapolated amplitude in one ``jax.jit``: the cheapest way to call the accuracy knob. The
+    coarse solve starts from the rough guess shared by every solver, the fine one from the
+    coarse equilibrium (``richardson_pair``'s default, ``richardson.prolong``)."""
     from jaxdeploy.rods.core.richardson import richardson_pair
     from jaxdeploy.rods.scenes import pinned_elastica
     from jaxdeploy.rods.scenes.elastica import chord_amplitude
@@ -299,12 +301,12 @@ def bench_richardson_jit(n, repeats):
     mf, gf = pinned_elastica(2 * n, force=FORCE, length=L, stiffness=B)
 
     @jax.jit
-    def pair(mc, mf, gc, gf):
-        r = richardson_pair(lambda m, eq: chord_amplitude(eq.nodes[0]), mc, mf, gc, gf, stability=False)
+    def pair(mc, mf, gc):
+        r = richardson_pair(lambda m, eq: chord_amplitude(eq.nodes[0]), mc, mf, gc, stability=False)
         return r.value, r.converged
 
-    (a, ok), _ = first_call(lambda: pair(mc, mf, gc, gf))
-    t_med, t_min = timed(lambda: pair(mc, mf, gc, gf), repeats)
+    (a, ok), _ = first_call(lambda: pair(mc, mf, gc))
+    t_med, t_min = timed(lambda: pair(mc, mf, gc), repeats)
     return dict(n=n, err=float(a) - AMP, converged=bool(ok), warm=t_med, warm_min=t_min)
 
 

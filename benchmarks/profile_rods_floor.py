@@ -8,6 +8,12 @@ count; it writes a profiler trace under /tmp). ``--fixed``: the fixed per-execut
 compiled solve (section 5 of PROFILE_rods.md): CPU time (``time.process_time``) of the compiled
 solve alone with its full output, its output leaves, ``y`` only, a jitted scan of 1 and of 10
 solves, under async and sync CPU dispatch; run it also under ``taskset -c 0`` (one core).
+``--floors [ROUNDS]``: the two planar floors of issue 22 item 6 in one process, interleaved
+rounds (default 5) on the same machine state: the 100-segment warm public call (and its compiled
+solve alone), and the Richardson pair (n = 14, 28 in one ``jax.jit``, the fine solve from its
+own rough guess and from the coarse equilibrium, ``richardson.prolong``; the single solves at
+14 and 28 segments alone) against ``scipy.integrate.solve_bvp`` at tol 2e-4 (its cheapest
+setting at 1e-5 of L, ``benchmarks/bench_rods.py``); fastest calls, wall and CPU.
 """
 
 from __future__ import annotations
@@ -158,9 +164,53 @@ def fixed(ns):
                   + f" | marginal solve in the scan {marginal:.0f}", flush=True)
 
 
+def floors(rounds):
+    """Issue 22 item 6: the public call at 100 segments and the Richardson pair against solve_bvp."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_rods as BR
+    from jaxdeploy.rods.core.richardson import richardson_pair
+    from jaxdeploy.rods.scenes.elastica import chord_amplitude
+
+    amp = lambda m, eq: chord_amplitude(eq.nodes[0])  # noqa: E731
+    m100, g100 = pinned_elastica(100, force=FORCE)
+    leaves, treedef = jax.tree_util.tree_flatten(m100)
+    ent = S._entry(m100, leaves, treedef, (None, None, 100, False, 1e-9, 1, "auto"), g100.dtype)
+    arrays = [x for x in leaves if isinstance(x, jax.Array)]
+    mc, gc = pinned_elastica(14, force=FORCE)
+    mf, gf = pinned_elastica(28, force=FORCE)
+    cold = jax.jit(lambda mc, mf, gc, gf: richardson_pair(amp, mc, mf, gc, gf, stability=False).value)
+    warm = jax.jit(lambda mc, mf, gc: richardson_pair(amp, mc, mf, gc, stability=False).value)
+    one = jax.jit(lambda m, g: amp(m, S.solve(m, g, stability=False)))
+    for name, a in (("cold", cold(mc, mf, gc, gf)), ("warm", warm(mc, mf, gc))):
+        print(f"pair {name}: amplitude error {float(a) - BR.AMP:+.3e} m", flush=True)
+    bvp = BR.solve_bvp_elastica(2e-4)
+    print(f"solve_bvp tol 2e-4: {len(bvp.x)} nodes, amplitude error {float(bvp.sol(BR.L / 2)[3]) - BR.AMP:+.3e} m")
+    cases = {"public 100": lambda: S.solve(m100, g100, stability=False).y,
+             "compiled solve 100": lambda: ent.fn(arrays, g100).y,
+             "pair cold": lambda: cold(mc, mf, gc, gf), "pair warm": lambda: warm(mc, mf, gc),
+             "solve 14": lambda: one(mc, gc), "solve 28": lambda: one(mf, gf),
+             "solve_bvp": lambda: BR.solve_bvp_elastica(2e-4)}
+    reps = {"solve_bvp": 60}
+    best_wall, best_cpu = {}, {}
+    for r in range(rounds):
+        row = {}
+        for k, fn in cases.items():
+            row[k] = fastest(fn, reps.get(k, 300))
+            best_wall[k] = min(best_wall.get(k, np.inf), row[k])
+            best_cpu[k] = min(best_cpu.get(k, np.inf), cpu_fastest(fn, 10 if k == "solve_bvp" else 30))
+        print(f"round {r}: " + " | ".join(f"{k} {v:.0f}" for k, v in row.items())
+              + f" | ratio bvp/cold {row['solve_bvp'] / row['pair cold']:.2f} bvp/warm {row['solve_bvp'] / row['pair warm']:.2f}",
+              flush=True)
+    for tag, b in (("wall", best_wall), ("CPU", best_cpu)):
+        print(f"fastest of {rounds} rounds, {tag} us: " + " | ".join(f"{k} {v:.0f}" for k, v in b.items())
+              + f" | ratio bvp/cold {b['solve_bvp'] / b['pair cold']:.2f} bvp/warm {b['solve_bvp'] / b['pair warm']:.2f}")
+
+
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    if "--fixed" in sys.argv:
+    if "--floors" in sys.argv:
+        floors(int(args[0]) if args else 5)
+    elif "--fixed" in sys.argv:
         fixed([int(a) for a in args] or [25, 100])
     else:
         main([int(a) for a in args] or [25, 100], "--trace" in sys.argv)
