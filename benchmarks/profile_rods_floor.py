@@ -198,12 +198,13 @@ def floors(rounds):
             row[k] = fastest(fn, reps.get(k, 300))
             best_wall[k] = min(best_wall.get(k, np.inf), row[k])
             best_cpu[k] = min(best_cpu.get(k, np.inf), cpu_fastest(fn, 10 if k == "solve_bvp" else 30))
-        print(f"round {r}: " + " | ".join(f"{k} {v:.0f}" for k, v in row.items())
-              + f" | ratio bvp/cold {row['solve_bvp'] / row['pair cold']:.2f} bvp/warm {row['solve_bvp'] / row['pair warm']:.2f}",
-              flush=True)
+        print(f"round {r}: " + " | ".join(f"{k} {v:.0f}" for k, v in row.items()) + _ratios(row), flush=True)
     for tag, b in (("wall", best_wall), ("CPU", best_cpu)):
-        print(f"fastest of {rounds} rounds, {tag} us: " + " | ".join(f"{k} {v:.0f}" for k, v in b.items())
-              + f" | ratio bvp/cold {b['solve_bvp'] / b['pair cold']:.2f} bvp/warm {b['solve_bvp'] / b['pair warm']:.2f}")
+        print(f"fastest of {rounds} rounds, {tag} us: " + " | ".join(f"{k} {v:.0f}" for k, v in b.items()) + _ratios(b))
+
+
+def _ratios(t):
+    return f" | ratio bvp/cold {t['solve_bvp'] / t['pair cold']:.2f} bvp/warm {t['solve_bvp'] / t['pair warm']:.2f}"
 
 
 if __name__ == "__main__":

@@ -74,13 +74,15 @@ def test_the_design_reports_table_is_the_first_order_std_and_its_largest_shares(
     table = tolerance_table(parse_spec(spec_dict()), {"length/rod": L}, top=2)
     assert table["tolerances"] == list(model.keys) and [o["name"] for o in table["outputs"]] == ["tip.x", "tip.y"]
     tip = table["outputs"][1]
-    assert tip["nominal"] == pytest.approx(fo.nominal[1], rel=1e-12) and tip["std_linear"] == pytest.approx(fo.std[1], rel=1e-12)
+    assert tip["nominal"] == pytest.approx(fo.nominal[1], rel=1e-12)
+    assert tip["std_linear"] == pytest.approx(fo.std[1], rel=1e-12)
     order = np.argsort(-fo.shares[1])[:2]
-    assert [(c["tolerance"], c["share"]) for c in tip["largest"]] == [(fo.units[j], pytest.approx(fo.shares[1, j], rel=1e-12))
-                                                                      for j in order]
+    assert [(c["tolerance"], c["share"]) for c in tip["largest"]] == [
+        (fo.units[j], pytest.approx(fo.shares[1, j], rel=1e-12)) for j in order]
     assert tip["largest"][0]["share"] >= tip["largest"][1]["share"] > 0
     text = _tolerance_lines(table)
-    assert text.count("\n") == 2 and f"tip.y: {tip['nominal']:.6g} +- {tip['std_linear']:.3g} ({fo.units[order[0]]} " in text
+    assert text.count("\n") == 2
+    assert f"tip.y: {tip['nominal']:.6g} +- {tip['std_linear']:.3g} ({fo.units[order[0]]} " in text
     assert _tolerance_lines({"error": "no"}) == "tolerance table: not computed: no"
     with pytest.raises(ValueError, match="top must be an integer >= 1"):
         tolerance_table(parse_spec(spec_dict()), top=0)

@@ -66,7 +66,8 @@ def test_bad_spec_sections_exit_2(tmp_path, capsys):
     p = tmp_path / "bad.json"
     for tol, msg in (({"key": "length/*", "sigma": "-1 mm"}, "spec.tolerances[0].sigma must be >= 0"),
                      ({"key": "length/*", "sigma": "1e999 mm"}, "spec.tolerances[0].sigma must be finite"),
-                     ({"key": "pressure/q*", "sigma": "1 kPa"}, "spec.tolerances[0].key 'pressure/q*' matches nothing")):
+                     ({"key": "pressure/q*", "sigma": "1 kPa"},
+                      "spec.tolerances[0].key 'pressure/q*' matches nothing")):
         d = spec_dict([tol])
         p.write_text(json.dumps(d))
         assert main(["tolerance", str(p), "--samples", "4", "--processes", "2"]) == 2  # refused before any launch

@@ -48,7 +48,8 @@ import numpy as np
 from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tolerances
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
-           "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance", "summary", "tolerance_table", "check_sections", "NOMINAL_STEPS"]
+           "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance",
+           "summary", "tolerance_table", "check_sections", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).

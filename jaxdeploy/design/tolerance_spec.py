@@ -38,8 +38,8 @@ Tolerance keys (``fnmatch`` globs, as for parameters):
   its fitted laws: nominal 1 (the factor ``s``), and the entry must give ``relative``.
 
 Each entry gives exactly one of ``sigma`` (the standard deviation of the parameter, in the
-family's units; a number or ``"<number> <unit>"``, ``material/mu`` in pressure units) or ``relative`` (std as a fraction of the
-nominal value). ``distribution``: ``"normal"`` (default), ``"uniform"`` (half-width
+family's units; a number or ``"<number> <unit>"``, ``material/mu`` in pressure units) or
+``relative`` (std as a fraction of the nominal value). ``distribution``: ``"normal"`` (default), ``"uniform"`` (half-width
 ``sqrt(3) sigma``) or ``"lognormal"`` (mean the nominal value, std ``sigma``; nominal > 0).
 Every distribution has mean the nominal value and standard deviation ``sigma``.
 ``correlation`` ``rho`` in ``[0, 1]`` (default 0): the keys of one entry are equicorrelated
