@@ -8,7 +8,8 @@ by the tolerance analysis (:mod:`jaxdeploy.design.tolerance`; the design run ign
     "tolerances": [
       {"key": "length/*", "sigma": "1 mm"},                      normal (default), absolute std
       {"key": "pressure/*", "sigma": "2 kPa", "correlation": 1.0},  one regulator for all supplies
-      {"key": "stiffness/*", "relative": 0.1, "distribution": "lognormal"}
+      {"key": "stiffness/*", "relative": 0.05, "distribution": "lognormal"},   each element's own law
+      {"key": "material/mu", "relative": 0.1, "distribution": "lognormal"}     one latex batch
     ],
     "outputs": [
       {"kind": "point", "element": "s3", "fraction": 1.0, "name": "tip"},   -> tip.x, tip.y (m)
