@@ -14,7 +14,8 @@ Document (SI units; ``?`` optional)::
                 "knots?": 32, "smoothing?": 1e-6}
             or {"builtin": "hemisphere" | "cap" | "paraboloid", "radius": 0.25, "height?": ...},
      "net": {"cells": 8} or {"step": 0.05}, "apex?": [x, y], "generators?": [[dx, dy], [dx, dy]],
-     "supplies?": "one" | "family", "pressure?": 5e4 or {"s0": ..., "s1": ...},
+     "supplies?": "one" | "family" | {"<supply>": [rod ids], ...},
+     "pressure?": 5e4 (Pa, > 0) or {"<supply>": Pa, ...},
      "shell?": {"radius?": 9.1e-3, "ratio?": 1.75}, "segments?": 2,
      "correction?": {"iterations": 10}}
 
@@ -51,14 +52,15 @@ def _unknown(field, d, allowed):
         raise ValueError(f"{field} has unknown keys {extra}; allowed: {sorted(allowed)}")
 
 
-def parse_gridshell_spec(doc: dict, base_dir: str = ".") -> dict:
+def parse_gridshell_spec(doc: dict, base_dir: str = ".", *, extra_keys=()) -> dict:
     """The checked spec (module docstring) as a dict of plain values, with ``target.file`` made
-    absolute. Raises ``ValueError`` naming the field."""
+    absolute. ``extra_keys``: further top-level keys the caller parses (the design sections of
+    :mod:`jaxdeploy.design.gridshell_design`). Raises ``ValueError`` naming the field."""
     if not isinstance(doc, dict):
         raise ValueError(f"spec must be a JSON object, got {type(doc).__name__}")
     if doc.get("kind") != GRIDSHELL_KIND:
         raise ValueError(f"spec.kind must be {GRIDSHELL_KIND!r}, got {doc.get('kind')!r}")
-    _unknown("spec", doc, _TOP)
+    _unknown("spec", doc, _TOP | set(extra_keys))
     t = doc.get("target")
     if not isinstance(t, dict) or (("file" in t) == ("builtin" in t)):
         raise ValueError(f"spec.target must be an object with exactly one of 'file' or 'builtin', got {t!r}")
@@ -93,16 +95,24 @@ def parse_gridshell_spec(doc: dict, base_dir: str = ".") -> dict:
             isinstance(g, list) and len(g) == 2 for g in gens)):
         raise ValueError(f"spec.generators must be [[dx, dy], [dx, dy]], got {gens!r}")
     supplies = doc.get("supplies", "one")
-    if supplies not in ("one", "family"):
-        raise ValueError(f"spec.supplies must be 'one' or 'family', got {supplies!r}")
+    if isinstance(supplies, dict):
+        names = sorted(supplies)
+        if not names or not all(isinstance(v, list) and v and all(
+                isinstance(r, int) and not isinstance(r, bool) and r >= 0 for r in v) for v in supplies.values()):
+            raise ValueError(f"spec.supplies as a mapping must give every supply a non-empty list of rod ids (integers "
+                             f">= 0), got {supplies!r}")
+        supplies = {k: list(v) for k, v in supplies.items()}
+    elif supplies not in ("one", "family"):
+        raise ValueError(f"spec.supplies must be 'one', 'family' or a mapping {{supply: [rod ids]}}, got {supplies!r}")
+    else:
+        names = ["s0"] if supplies == "one" else ["s0", "s1"]
     pressure = doc.get("pressure", 5e4)
     if isinstance(pressure, dict):
-        want = {"s0"} if supplies == "one" else {"s0", "s1"}
-        if set(pressure) != want:
-            raise ValueError(f"spec.pressure must name the supplies {sorted(want)}, got {sorted(pressure)}")
-        pressure = {k: _number(f"spec.pressure.{k}", v) for k, v in pressure.items()}
+        if set(pressure) != set(names):
+            raise ValueError(f"spec.pressure must name the supplies {names}, got {sorted(pressure)}")
+        pressure = {k: _number(f"spec.pressure.{k}", v, 0) for k, v in pressure.items()}
     else:
-        pressure = _number("spec.pressure", pressure)
+        pressure = _number("spec.pressure", pressure, 0)
     shell = doc.get("shell", {})
     if not isinstance(shell, dict):
         raise ValueError(f"spec.shell must be an object {{radius, ratio}}, got {shell!r}")

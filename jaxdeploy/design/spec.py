@@ -55,21 +55,19 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import fnmatch
 import json
 import math
 import os
 import re
 
 from jaxdeploy.design.spec_fields import boolean, check_keys, existing_path, number, pair, string
+from jaxdeploy.design.spec_sections import FAMILIES, SPEC_FORMAT, parse_checkpoint, parse_optimizer, parse_parameters, parse_tube
 from jaxdeploy.design.spec_model import OBJECTIVE_CLASSES, CheckpointSettings, EvaluatorSpec, OptimizerSettings
 from jaxdeploy.jsonio import read_json, write_atomic
 
 __all__ = ["DesignSpec", "load_spec", "parse_spec", "SPEC_FORMAT", "SPEC_KEYS", "REQUIRED_SPEC_KEYS",
            "OBJECTIVE_KINDS", "FAMILIES"]
 
-SPEC_FORMAT = "jaxdeploy.design.spec/1"
-FAMILIES = ("length", "pressure", "shell_ratio")
 OBJECTIVE_KINDS = ("outline", "point", "amplitude", "range", "smoothness", "deploy", "synchrony")
 
 #: Every top-level key a spec may hold (one place: a new section adds its key here and its
@@ -79,7 +77,6 @@ SPEC_KEYS = ("format", "name", "scene", "n_segments", "tube", "shell_model", "pa
 #: The top-level keys a spec must hold.
 REQUIRED_SPEC_KEYS = ("scene", "parameters", "objectives")
 
-_PARAM_FIELDS = ("key", "initial", "lower", "upper", "frozen")
 _OBJ_FIELDS = {
     "outline": ("elements", "target", "mode", "smoothing"),
     "point": ("label", "element", "fraction", "target", "scale"),
@@ -93,9 +90,6 @@ _OBJ_REQUIRED = {"outline": ("target",), "point": ("element", "target"), "amplit
                  "range": ("family", "lower", "upper"), "smoothness": ("keys",), "deploy": (),
                  "synchrony": ("fluctuation",)}
 _TARGET_FIELDS = ("file", "points", "scale", "offset", "closed", "id", "flip_y", "curve_samples")
-_OPT_FIELDS = ("method", "steps", "learning_rate", "memory_size", "target_loss", "gtol", "ftol", "max_failures")
-_CKPT_FIELDS = ("path", "every", "resume")
-_TUBE_FIELDS = ("radius", "thickness", "length", "mu", "jm")
 
 
 # -- the parsed spec -----------------------------------------------------------------------
@@ -135,6 +129,9 @@ class DesignSpec:
     #: design they scatter around; a design run ignores them.
     tolerances: list | None = None
     outputs: list | None = None
+    #: ``"planar"`` (a :class:`jaxdeploy.rods.planar.scene.Scene`) or ``"gridshell"`` (``scene`` is
+    #: a :class:`jaxdeploy.design.gridshell_design.GridshellScene`).
+    kind: str = "planar"
 
     @property
     def parameter_keys(self) -> tuple:
@@ -177,8 +174,13 @@ class DesignSpec:
         out = {"format": SPEC_FORMAT}
         if self.named:
             out["name"] = self.name
-        out["scene"] = rel(self.scene_path) if self.scene_path is not None else self.scene.to_dict()
-        out["n_segments"] = self.evaluator.n_segments
+        if self.kind == "gridshell":
+            from jaxdeploy.design.gridshell_design import gridshell_sections_dict
+
+            out.update(gridshell_sections_dict(self.scene, rel))
+        else:
+            out["scene"] = rel(self.scene_path) if self.scene_path is not None else self.scene.to_dict()
+            out["n_segments"] = self.evaluator.n_segments
         if self.evaluator.shell_model is not None:
             out["shell_model"] = self.evaluator.shell_model
         if self.evaluator.tube is not None:
@@ -221,6 +223,8 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
     """Validate a spec dict (paths relative to ``base_dir``) into a :class:`DesignSpec`."""
     from jaxdeploy.rods.planar.scene import Scene
 
+    if isinstance(d, dict) and d.get("kind") == "gridshell":
+        return _gridshell_spec(d, base_dir)
     check_keys("spec", d, SPEC_KEYS, REQUIRED_SPEC_KEYS)
     if "format" in d and d["format"] != SPEC_FORMAT:
         raise ValueError(f"spec.format must be {SPEC_FORMAT!r}, got {d['format']!r}")
@@ -242,14 +246,14 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
         raise ValueError(f"{where}: {err}") from None
     n_segments = number("spec.n_segments", d.get("n_segments", 8), lo=2, hi=4096, integer=True)
     shell_model = string("spec.shell_model", d["shell_model"], ("sliding", "wall")) if "shell_model" in d else None
-    tube = _tube(d["tube"]) if "tube" in d else None
+    tube = parse_tube(d["tube"]) if "tube" in d else None
     space = _parameters(d["parameters"], scene)
     if space.family("shell_ratio") and tube is None:
         raise ValueError("spec.tube is required when there are shell_ratio parameters (the core of every shell): "
                          "an object {radius, thickness, length, mu, jm} or \"paper\"")
     objectives = _objectives(d["objectives"], scene, space, base_dir)
-    optimizer = _optimizer(d["optimizer"]) if "optimizer" in d else OptimizerSettings()
-    checkpoint = _checkpoint(d["checkpoint"], base_dir) if d.get("checkpoint") is not None else None
+    optimizer = parse_optimizer(d["optimizer"]) if "optimizer" in d else OptimizerSettings()
+    checkpoint = parse_checkpoint(d["checkpoint"], base_dir) if d.get("checkpoint") is not None else None
     return DesignSpec(name=name or "design", named=name is not None, base_dir=os.path.abspath(base_dir),
                       scene=scene, scene_path=scene_path, space=space, objectives=tuple(objectives),
                       evaluator=EvaluatorSpec.from_objectives(objectives, n_segments=n_segments, tube=tube,
@@ -258,31 +262,16 @@ def parse_spec(d, base_dir=".") -> DesignSpec:
                       tolerances=copy.deepcopy(d.get("tolerances")), outputs=copy.deepcopy(d.get("outputs")))
 
 
+def _gridshell_spec(d, base_dir):
+    from jaxdeploy.design.gridshell_design import parse_gridshell_design
+
+    parts = parse_gridshell_design(d, base_dir)
+    spec = DesignSpec(base_dir=os.path.abspath(base_dir), scene_path=None, kind="gridshell", **parts)
+    spec.problem()  # every key checked against the gridshell now, before any solve
+    return spec
+
+
 # -- the sections --------------------------------------------------------------------------
-def _tube(t):
-    if t == "paper":
-        return t
-    check_keys("spec.tube", t, _TUBE_FIELDS, ("radius", "thickness", "length", "mu"))
-    t = {k: number(f"spec.tube.{k}", v, lo=0.0, lo_open=True) for k, v in t.items()}
-    if t["thickness"] >= 0.5 * t["radius"]:
-        raise ValueError(f"spec.tube.thickness must be < radius / 2 (thin wall), got {t['thickness']} "
-                         f"for radius {t['radius']}")
-    return t
-
-
-def _checkpoint(c, base_dir):
-    c = {"path": c} if isinstance(c, str) else c
-    check_keys("spec.checkpoint", c, _CKPT_FIELDS, ("path",))
-    p = string("spec.checkpoint.path", c["path"])
-    if not p.endswith(".npz"):
-        raise ValueError(f"spec.checkpoint.path must end in '.npz', got {p!r}")
-    full = p if os.path.isabs(p) else os.path.normpath(os.path.join(base_dir, p))
-    if os.path.isdir(full):
-        raise ValueError(f"spec.checkpoint.path: {p!r} is a directory, expected a .npz file")
-    return CheckpointSettings(full, number("spec.checkpoint.every", c.get("every", 10), lo=1, hi=10**9, integer=True),
-                              boolean("spec.checkpoint.resume", c.get("resume", True)))
-
-
 def _param_dict(p):
     d = {"key": p.key, "initial": p.value, "frozen": p.frozen}
     if math.isfinite(p.lower):
@@ -293,58 +282,11 @@ def _param_dict(p):
 
 
 def _parameters(items, scene):
-    from jaxdeploy.design.params import DesignSpace, Param
-
-    if not isinstance(items, list) or not items:
-        raise ValueError(f"spec.parameters must be a non-empty list, got {items!r}")
     names = {"length": list(scene.element_names), "pressure": [s.name for s in scene.supplies],
              "shell_ratio": list(scene.element_names)}
     base = {**{f"length/{e.name}": float(e.length) for e in scene.elements},
             **{f"pressure/{s.name}": float(s.pressure) for s in scene.supplies}}
-    fields: dict = {}
-    for i, it in enumerate(items):
-        where = f"spec.parameters[{i}]"
-        check_keys(where, it, _PARAM_FIELDS, ("key",))
-        key = string(f"{where}.key", it["key"])
-        fam, sep, pat = key.partition("/")
-        if not sep or fam not in FAMILIES or not pat:
-            raise ValueError(f"{where}.key must read '<family>/<name or glob>' with family in {list(FAMILIES)}, got {key!r}")
-        matched = [n for n in names[fam] if fnmatch.fnmatchcase(n, pat)]
-        if not matched:
-            what = "supplies" if fam == "pressure" else "elements"
-            raise ValueError(f"{where}.key {key!r} matches no {what[:-1] if what == 'elements' else 'supply'}; "
-                             f"{what} are {names[fam]}")
-        vals = {}
-        for f in ("initial", "lower", "upper"):
-            if f in it and it[f] is not None:
-                vals[f] = number(f"{where}.{f}", it[f], family=fam)
-        if "frozen" in it:
-            vals["frozen"] = boolean(f"{where}.frozen", it["frozen"])
-        for n in matched:
-            fields.setdefault(f"{fam}/{n}", {}).update(vals)
-    params = []
-    for key, f in fields.items():
-        fam = key.split("/")[0]
-        where = f"spec.parameters {key!r}"
-        lo_default = 1.0 if fam == "shell_ratio" else 0.0
-        lo, hi = f.get("lower", lo_default), f.get("upper", math.inf)
-        if fam in ("length", "shell_ratio") and lo < lo_default:
-            raise ValueError(f"{where} lower must be >= {lo_default} for {fam}, got {lo}")
-        if fam == "pressure" and lo < 0:
-            raise ValueError(f"{where} lower must be >= 0 Pa, got {lo}")
-        if "initial" in f:
-            x0 = f["initial"]
-        elif key in base:
-            x0 = base[key]
-        else:
-            raise ValueError(f"{where} initial is required (a shell ratio R_s/R has no scene value)")
-        if fam == "shell_ratio" and not x0 > 1.0:
-            raise ValueError(f"{where} initial must be > 1 (a shell wider than its core), got {x0}")
-        try:
-            params.append(Param(key, x0, lo, hi, frozen=f.get("frozen", False)))
-        except ValueError as err:
-            raise ValueError(f"spec.parameters: {err}") from None
-    return DesignSpace(tuple(params))
+    return parse_parameters(items, {f: [v] for f, v in names.items()}, base)
 
 
 def _target(where, t, base_dir):
@@ -484,24 +426,3 @@ def _objectives(items, scene, space, base_dir):
             fields["target"] = targets[i]
         parsed.append(OBJECTIVE_CLASSES[kind](**fields))
     return parsed
-
-
-def _optimizer(o):
-    from jaxdeploy.design.optimize import METHODS
-
-    check_keys("spec.optimizer", o, _OPT_FIELDS)
-    out = {}
-    if "method" in o:
-        out["method"] = string("spec.optimizer.method", o["method"], METHODS)
-    if "steps" in o:
-        out["steps"] = number("spec.optimizer.steps", o["steps"], lo=0, hi=10**7, integer=True)
-    if "learning_rate" in o:
-        out["learning_rate"] = number("spec.optimizer.learning_rate", o["learning_rate"], lo=0.0, lo_open=True)
-    if "memory_size" in o:
-        out["memory_size"] = number("spec.optimizer.memory_size", o["memory_size"], lo=1, hi=1000, integer=True)
-    for k in ("target_loss", "gtol", "ftol"):
-        if k in o:
-            out[k] = number(f"spec.optimizer.{k}", o[k], lo=0.0)
-    if "max_failures" in o:
-        out["max_failures"] = number("spec.optimizer.max_failures", o["max_failures"], lo=1, hi=1000, integer=True)
-    return OptimizerSettings(**out)

@@ -21,6 +21,8 @@ import numpy as np
 
 __all__ = ["ObjectiveSpec", "OutlineObjective", "PointObjective", "AmplitudeObjective", "RangeObjective",
            "SmoothnessObjective", "DeployObjective", "SynchronyObjective", "OBJECTIVE_CLASSES", "EvaluatorSpec",
+           "SurfaceObjective", "FootprintObjective", "ApexObjective", "RodSmoothnessObjective",
+           "GRIDSHELL_OBJECTIVE_CLASSES", "GridshellEvaluatorSpec",
            "OptimizerSettings", "CheckpointSettings"]
 
 
@@ -230,6 +232,91 @@ class EvaluatorSpec:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=r"H/R = .* thin-wall")
             return Tube(t["radius"], t["thickness"], t["length"], Gent(shear_modulus=t["mu"], jm=t.get("jm", 97.2)))
+
+
+# -- gridshell objectives (jaxdeploy.design.gridshell_design; outputs of
+#    jaxdeploy.design.gridshell_eval.GridshellDesignEvaluator) ---------------------------------
+@dataclasses.dataclass(frozen=True)
+class SurfaceObjective(ObjectiveSpec):
+    """Mean squared distance (m^2) of the deployed joints and element midpoints to the target
+    surface over ``scale^2`` (``scale`` m; default the net's step, filled in by the parser)."""
+
+    scale: float | None = None
+
+    kind = "surface"
+
+    def term(self):
+        from jaxdeploy.design.objectives import OutputValue
+
+        return OutputValue("mean_sq_surface_distance", self.scale**2)
+
+
+@dataclasses.dataclass(frozen=True)
+class FootprintObjective(ObjectiveSpec):
+    """Mean squared plan-view offset (m^2) of the deployed joints from the net's over ``scale^2``
+    (the joints stand over the positions the net gives them)."""
+
+    scale: float | None = None
+
+    kind = "footprint"
+
+    def term(self):
+        from jaxdeploy.design.objectives import OutputValue
+
+        return OutputValue("mean_sq_footprint", self.scale**2)
+
+
+@dataclasses.dataclass(frozen=True)
+class ApexObjective(ObjectiveSpec):
+    """The deployed apex (net joint (0, 0)) at height ``target`` (m; default the target
+    surface's there) over ``scale`` (m)."""
+
+    target: float | None = None
+    scale: float | None = None
+
+    kind = "apex"
+
+    def term(self):
+        from jaxdeploy.design.objectives import TargetValue
+
+        return TargetValue("apex_height", self.target, self.scale)
+
+
+@dataclasses.dataclass(frozen=True)
+class RodSmoothnessObjective(ObjectiveSpec):
+    """Smooth length changes along every rod: ``sum (log(L_k+1/L_net) - log(L_k/L_net))^2`` over
+    consecutive elements of a rod, over ``scale^2`` (dimensionless, default 0.01)."""
+
+    scale: float | None = None
+
+    kind = "smoothness"
+
+    def term(self):
+        from jaxdeploy.design.objectives import OutputValue
+
+        return OutputValue("length_roughness", (0.01 if self.scale is None else self.scale) ** 2)
+
+
+#: The objective classes of a gridshell spec, by kind (``smoothness`` with ``keys``: the planar
+#: :class:`SmoothnessObjective`; without: :class:`RodSmoothnessObjective`).
+GRIDSHELL_OBJECTIVE_CLASSES = {c.kind: c for c in (SurfaceObjective, FootprintObjective, ApexObjective,
+                                                   RodSmoothnessObjective, RangeObjective, DeployObjective,
+                                                   SynchronyObjective)}
+
+
+@dataclasses.dataclass(frozen=True)
+class GridshellEvaluatorSpec(EvaluatorSpec):
+    """What a gridshell spec computes: its gridshell (``n_segments`` per element) on the
+    target, with the shells' core ``tube`` when there are shell ratios."""
+
+    def build(self, scene, space):
+        """The :class:`~jaxdeploy.design.gridshell_eval.GridshellDesignEvaluator` of ``scene``
+        (a :class:`~jaxdeploy.design.gridshell_design.GridshellScene`)."""
+        from jaxdeploy.design.gridshell_eval import gridshell_evaluator
+
+        return gridshell_evaluator(scene.shell, scene.net, scene.surface, space, supplies=scene.supplies,
+                                   rod_supply=scene.rod_supply, pressures=scene.pressures, law=scene.law,
+                                   tube=self.core_tube(), shell_model=self.shell_model or "sliding")
 
 
 @dataclasses.dataclass(frozen=True)

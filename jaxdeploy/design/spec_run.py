@@ -112,4 +112,38 @@ def spec_report(spec: DesignSpec, prob, res) -> dict:
         rep["p_prop_pa"] = dict(zip(els, np.asarray(out["p_prop_pa"]).tolist()))
         rep["deployed"] = dict(zip(els, [bool(x) for x in np.asarray(out["deployed"])]))
         rep["required_fluctuation"] = dict(zip(els, np.asarray(out["required_fluctuation"]).tolist()))
+    if spec.kind == "gridshell":
+        rep.update(_gridshell_report(spec, prob, res))
+    return rep
+
+
+def _gridshell_report(spec, prob, res) -> dict:
+    """A gridshell run's own fields: ``surface`` (m: RMS and largest distance of the deployed
+    joints and element midpoints to the target, ``*_before`` the released net, ``*_after`` the
+    design), ``apex_height`` (m, before/after), ``length_ratio`` (designed over net lengths,
+    min/max), ``net`` (and ``fit`` for file targets), ``solves_per_iteration`` (mean
+    evaluations, each one warm-started solve and its adjoint) and ``seconds_per_iteration``
+    (median, compilation excluded)."""
+    from jaxdeploy.design.gridshell_design import released_space
+    from jaxdeploy.design.optimize import optimize
+
+    start = res.start_outputs
+    space = released_space(spec.scene, prob.space)
+    if start is None or space is not None:  # resumed, or the spec starts elsewhere: evaluate the released net
+        start = optimize(prob.with_space(space or prob.space), steps=0, keep_outputs=True, progress=False).start_outputs
+    out = res.outputs if res.outputs is not None else start
+    d0, d1 = (np.asarray(o["surface_sq_distance"], float) for o in (start, out))
+    L0 = np.asarray(spec.scene.shell.element_lengths, float)
+    ratio = np.asarray(out["lengths"], float) / L0
+    h = res.history
+    ev = np.asarray(h.get("evaluations", []), float)[1:]
+    t = np.diff(np.asarray(h.get("time", []), float))[1:]
+    rep = {"surface": {"rms_before": float(np.sqrt(d0.mean())), "rms_after": float(np.sqrt(d1.mean())),
+                       "max_before": float(np.sqrt(d0.max())), "max_after": float(np.sqrt(d1.max())),
+                       "points": int(d0.size)},
+           "apex_height": {"before": float(start["apex_height"]), "after": float(out["apex_height"])},
+           "length_ratio": {"min": float(ratio.min()), "max": float(ratio.max())},
+           "solves_per_iteration": float(ev.mean()) if ev.size else None,
+           "seconds_per_iteration": float(np.median(t)) if t.size else None}
+    rep.update(spec.scene.summary)
     return rep

@@ -53,6 +53,10 @@ def _write(spec, res, out_dir, title):
         from jaxdeploy.apps.design_files import write_spec_run
 
         paths = write_spec_run(spec, res, out_dir, title=title)
+        if spec.kind == "gridshell" and res.outputs is not None:
+            from jaxdeploy.apps.examples.gridshell_spec import write_gridshell_design_files
+
+            paths["gridshell"] = write_gridshell_design_files(spec, res, out_dir)
     res.report["files"] = paths
     return res.report, paths
 

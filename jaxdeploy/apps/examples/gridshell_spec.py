@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["run_gridshell_spec"]
+__all__ = ["run_gridshell_spec", "write_gridshell_design_files"]
 
 
 def run_gridshell_spec(spec: dict, out: str) -> dict:
@@ -57,3 +57,29 @@ def run_gridshell_spec(spec: dict, out: str) -> dict:
                           title=f"gridshell on {os.path.basename(str(name))}")
     rep["files"] = fab["files"] + [str(viewer)]
     return rep
+
+
+def write_gridshell_design_files(spec, res, out: str) -> list:
+    """The fabrication files and ``viewer.html`` of a gridshell design run (a
+    :class:`~jaxdeploy.design.spec.DesignSpec` of kind ``"gridshell"`` and its
+    :class:`~jaxdeploy.design.result.DesignResult`) under ``out``: the cut list with the designed
+    lengths and pressures, the deployed design, and the viewer with the released net (when the
+    run started from it in this process) and the design as frames. Returns the paths."""
+    import numpy as np
+
+    from jaxdeploy.apps.fabrication import write_fabrication
+    from jaxdeploy.apps.plot.viewer3d import write_viewer
+
+    sc = spec.scene
+    o = res.outputs
+    P = {n: float(p) for n, p in zip(sc.supplies, np.asarray(o["supply_pressure"]))}
+    sec = sc.sections
+    fab = write_fabrication(out, sc.net, sc.shell, np.asarray(o["nodes"]), lengths=np.asarray(o["lengths"]),
+                            supplies=sec["supplies"], pressure=P, shell_radius=sec["shell_radius"],
+                            shell_ratio=sec["shell_ratio"])
+    frames, labels = [np.asarray(o["nodes"])], ["design"]
+    if res.start_outputs is not None:
+        frames, labels = [np.asarray(res.start_outputs["nodes"])] + frames, ["start"] + labels
+    viewer = write_viewer(os.path.join(out, "viewer.html"), sc.surface, sc.net, sc.shell, frames, labels,
+                          title=f"gridshell design {spec.name} on {os.path.basename(sc.target_name)}")
+    return fab["files"] + [str(viewer)]

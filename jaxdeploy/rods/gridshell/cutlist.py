@@ -20,7 +20,7 @@ import numpy as np
 
 from jaxdeploy.rods.gridshell.nets import ChebyshevNet
 
-__all__ = ["SUPPLY_LAYOUTS", "CutList", "cut_list", "rod_node_ranges", "layout_nodes"]
+__all__ = ["SUPPLY_LAYOUTS", "CutList", "cut_list", "rod_node_ranges", "rod_supplies", "layout_nodes"]
 
 SUPPLY_LAYOUTS = ("one", "family")
 
@@ -48,13 +48,12 @@ def cut_list(net: ChebyshevNet, lengths=None, *, supplies="one", pressure=0.0, s
     """The :class:`CutList` of the gridshell on ``net`` (module docstring). ``lengths``: element
     shell lengths (m) in the gridshell's element order (:func:`jaxdeploy.rods.gridshell.gridshell`:
     rod by rod, anchor element, joint-to-joint elements, anchor element); default the net's.
-    ``supplies``: ``"one"`` (every element on supply ``s0``) or ``"family"`` (``s0`` for the grid
-    lines along i, ``s1`` along j); ``pressure`` (Pa): one number, or a mapping supply -> Pa."""
+    ``supplies``: ``"one"`` (every element on supply ``s0``), ``"family"`` (``s0`` for the grid
+    lines along i, ``s1`` along j) or a mapping ``{supply: [rod ids]}`` naming every rod once
+    (:func:`rod_supplies`); ``pressure`` (Pa): one number, or a mapping supply -> Pa."""
     if not isinstance(net, ChebyshevNet):
         raise ValueError(f"net must be a ChebyshevNet, got {type(net).__name__}")
-    if supplies not in SUPPLY_LAYOUTS:
-        raise ValueError(f"supplies must be one of {SUPPLY_LAYOUTS}, got {supplies!r}")
-    names = ("s0",) if supplies == "one" else ("s0", "s1")
+    names, rod_sup = rod_supplies(net, supplies)
     if isinstance(pressure, dict):
         if set(pressure) != set(names):
             raise ValueError(f"pressure must give one value per supply {list(names)}, got {sorted(pressure)}")
@@ -79,7 +78,7 @@ def cut_list(net: ChebyshevNet, lengths=None, *, supplies="one", pressure=0.0, s
     elements, rods, k = [], [], 0
     for r, line in enumerate(net.rods):
         fam = int(line.direction)
-        sup = names[0] if supplies == "one" else names[fam]
+        sup = names[rod_sup[r]]
         n = len(line.joints) + 1
         Ls = L[k:k + n]
         for e in range(n):
@@ -91,6 +90,30 @@ def cut_list(net: ChebyshevNet, lengths=None, *, supplies="one", pressure=0.0, s
                      "anchors": (int(line.ends[0]), int(line.ends[1]))})
         k += n
     return CutList(elements, rods)
+
+
+def rod_supplies(net: ChebyshevNet, supplies="one"):
+    """``(supply names, supply index of every rod)`` for a supply layout: ``"one"`` (``s0``),
+    ``"family"`` (``s0`` along i, ``s1`` along j) or ``{supply: [rod ids]}`` naming every rod of
+    ``net`` exactly once (``ValueError`` naming ``supplies`` otherwise)."""
+    if isinstance(supplies, dict):
+        names = tuple(sorted(supplies))
+        idx = -np.ones(net.n_rods, int)
+        for i, n in enumerate(names):
+            for r in supplies[n]:
+                if not (isinstance(r, (int, np.integer)) and 0 <= r < net.n_rods):
+                    raise ValueError(f"supplies[{n!r}] names rod {r!r}; rods are 0..{net.n_rods - 1}")
+                if idx[r] >= 0:
+                    raise ValueError(f"supplies names rod {r} twice ({names[idx[r]]!r} and {n!r})")
+                idx[r] = i
+        if np.any(idx < 0):
+            raise ValueError(f"supplies must name every rod once; missing rods {np.nonzero(idx < 0)[0].tolist()[:10]}")
+        return names, idx
+    if supplies not in SUPPLY_LAYOUTS:
+        raise ValueError(f"supplies must be one of {SUPPLY_LAYOUTS} or a mapping {{supply: [rod ids]}}, got {supplies!r}")
+    if supplies == "one":
+        return ("s0",), np.zeros(net.n_rods, int)
+    return ("s0", "s1"), np.asarray([int(line.direction) for line in net.rods])
 
 
 def layout_nodes(shell):

@@ -36,7 +36,7 @@ from jaxdeploy._deprecate import alias
 from jaxdeploy.rods.spatial import Equilibrium, Joint3, Rod3, SpatialModel, Support3, assemble, directors, solve
 
 __all__ = ["Gridshell", "gridshell", "with_lengths", "solve_gridshell", "compare_with_target", "distance_to_surface",
-           "check_shell", "check_net_on", "deploy"]
+           "check_shell", "check_net_on", "deploy", "project_to_surface"]
 
 
 class Gridshell(eqx.Module):
@@ -197,12 +197,7 @@ def _offset(uv, args):
     return surface.point(uv) - p
 
 
-def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: bool = False):
-    """Distance (m) of ``points`` (n, 3) to the surface: ``min_uv |X(uv) - p|`` by
-    Levenberg-Marquardt (optimistix, robust from a rough guess) from ``uv_guess`` (n, 2).
-    Returns ``(distance, ok)``, or the squared distance (m^2) with ``squared=True`` (the
-    form to differentiate: smooth where a point lies on the surface). Differentiable in
-    ``points`` (implicit adjoint). Concrete inputs are checked first (shapes, finite)."""
+def _check_points(surface, points, uv_guess):
     if not isinstance(surface, AbstractSurface):
         raise ValueError(f"surface must be a surface of jaxdeploy.rods.gridshell.nets, got {type(surface).__name__}")
     for name, x, d in (("points", points, 3), ("uv_guess", uv_guess, 2)):
@@ -211,16 +206,34 @@ def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: boo
         V.finite(name, x)
     if np.shape(points)[0] != np.shape(uv_guess)[0]:
         raise ValueError(f"uv_guess must have one row per point ({np.shape(points)[0]}), got {np.shape(uv_guess)[0]}")
-    return _distance_to_surface(surface, points, uv_guess, bool(squared))
+
+
+def distance_to_surface(surface: AbstractSurface, points, uv_guess, squared: bool = False):
+    """Distance (m) of ``points`` (n, 3) to the surface: ``min_uv |X(uv) - p|`` by
+    Levenberg-Marquardt (optimistix, robust from a rough guess) from ``uv_guess`` (n, 2).
+    Returns ``(distance, ok)``, or the squared distance (m^2) with ``squared=True`` (the
+    form to differentiate: smooth where a point lies on the surface). Differentiable in
+    ``points`` (implicit adjoint). Concrete inputs are checked first (shapes, finite)."""
+    _check_points(surface, points, uv_guess)
+    d2, _, ok = _project(surface, points, uv_guess)
+    return (d2 if squared else jnp.sqrt(d2)), ok
+
+
+def project_to_surface(surface: AbstractSurface, points, uv_guess):
+    """``(squared distance (m^2), closest parameters uv (n, 2), ok)`` of ``points`` (n, 3): the
+    projection of :func:`distance_to_surface`, with the parameters of the closest points (the
+    next warm start of a design loop). Differentiable in ``points``."""
+    _check_points(surface, points, uv_guess)
+    return _project(surface, points, uv_guess)
 
 
 @eqx.filter_jit
-def _distance_to_surface(surface, points, uv_guess, squared):
+def _project(surface, points, uv_guess):
     def one(p, uv0):
         sol = optx.least_squares(_offset, optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12), uv0, args=(surface, p),
                                  max_steps=200, throw=False)
         d2 = jnp.sum((surface.point(sol.value) - p) ** 2)
-        return (d2 if squared else jnp.sqrt(d2)), sol.result == optx.RESULTS.successful
+        return d2, sol.value, sol.result == optx.RESULTS.successful
 
     return jax.vmap(one)(points, uv_guess)
 

@@ -1,0 +1,115 @@
+"""Gridshell design specs through ``jaxdeploy design`` (``jaxdeploy.design.gridshell_design``,
+``jaxdeploy.design.gridshell_eval``): bad input is refused naming the field (fast, no solve); the
+surface objective's implicit gradient matches central differences (float64) and a short L-BFGS
+design lowers the RMS distance to the target and reports it (one small net, slow)."""
+
+import json
+import os
+
+import jax
+import numpy as np
+import pytest
+
+jax.config.update("jax_enable_x64", True)
+
+from jaxdeploy.design.spec import parse_spec  # noqa: E402
+
+HERE = os.path.join(os.path.dirname(__file__), "..", "design_examples")
+
+
+def _doc(cells=3, **edit):
+    with open(os.path.join(HERE, "gridshell_hemisphere.json")) as fh:
+        d = json.load(fh)
+    d.pop("checkpoint")
+    d["net"] = {"cells": cells}
+    d.update(edit)
+    return d
+
+
+def test_shipped_spec_parses_into_a_design_spec():
+    spec = parse_spec(_doc(cells=8), HERE)
+    assert spec.kind == "gridshell" and spec.scene.net.n_rods > 0
+    n_el = len(spec.scene.shell.element_lengths)
+    assert len(spec.space.family("length")) == n_el
+    assert spec.space.family("pressure") == ("pressure/s0", "pressure/s1")
+    assert [o.kind for o in spec.objectives] == ["surface", "smoothness", "deploy", "synchrony"]
+    # the normalised JSON parses back to the same problem
+    again = parse_spec(spec.to_dict(os.path.join(HERE, "x.json")), HERE)
+    assert again.problem().fingerprint() == spec.problem().fingerprint()
+
+
+def test_mesh_example_reads_as_a_length_correction():
+    with open(os.path.join(HERE, "gridshell_mesh.json")) as fh:
+        spec = parse_spec(json.load(fh), HERE)
+    assert [o.kind for o in spec.objectives] == ["surface"] and spec.optimizer.steps == 10
+    assert set(spec.space.family("length")) == {f"length/e{k}" for k in range(len(spec.scene.shell.element_lengths))}
+
+
+@pytest.mark.parametrize("edit, field", [
+    ({"parameters": [{"key": "length/rod999"}]}, r"spec\.parameters\[0\]\.key"),
+    ({"parameters": [{"key": "colour/e1"}]}, r"spec\.parameters\[0\]\.key"),
+    ({"parameters": [{"key": "length/*"}, {"key": "length/rod0"}]}, "length/rod0"),
+    ({"parameters": [{"key": "shell_ratio/family0", "initial": 0.9}]}, "shell_ratio/family0"),
+    ({"parameters": [{"key": "shell_ratio/family0", "initial": 1.0}]}, "initial must be > 1"),
+    ({"parameters": [{"key": "pressure/s0", "initial": -5.0}]}, "pressure/s0"),
+    ({"pressure": {"s0": 0.0, "s1": 5e4}}, r"spec\.pressure\.s0"),
+    ({"pressure": -1.0}, r"spec\.pressure"),
+    ({"supplies": "family", "parameters": [{"key": "shell_ratio/e0", "initial": 1.8}], "tube": None},
+     r"spec\.tube"),
+    ({"supplies": {"a": [0, 1]}}, "supplies"),
+    ({"objectives": [{"kind": "outline"}]}, r"spec\.objectives\[0\]\.kind"),
+    ({"objectives": [{"kind": "surface", "scale": 0}]}, r"spec\.objectives\[0\]\.scale"),
+    ({"parameters": [{"key": "length/*"}], "objectives": [{"kind": "deploy"}]}, r"spec\.objectives\[0\]\.kind"),
+    ({"correction": {"iterations": 3}}, r"spec\.correction"),
+])
+def test_bad_input_names_the_field(edit, field):
+    d = _doc(**{"objectives": [{"kind": "surface"}], **edit})
+    if d.get("tube", 0) is None:
+        d.pop("tube")
+    with pytest.raises(ValueError, match=field):
+        parse_spec(d, HERE)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    """The smallest useful net (3 cells, 1 segment per element): lengths and pressures only."""
+    d = _doc(cells=3, segments=1, parameters=[{"key": "length/*"}, {"key": "pressure/*"}],
+             objectives=[{"kind": "surface"}, {"kind": "apex", "target": 0.24}, {"kind": "footprint", "weight": 0.1}],
+             optimizer={"steps": 4})
+    d.pop("tube")
+    return parse_spec(d, HERE)
+
+
+@pytest.mark.slow
+def test_surface_gradient_matches_central_differences(tiny):
+    import equinox as eqx
+
+    prob = tiny.problem()
+    u = prob.space.initial()
+    carry = prob.init_carry()
+    loss = eqx.filter_jit(lambda u: prob.loss(u, carry)[0])
+    g = eqx.filter_jit(jax.grad(lambda u: prob.loss(u, carry)[0]))(u)
+    rng = np.random.default_rng(0)
+    keys = list(u)
+    for _ in range(2):
+        v = {k: float(x) for k, x in zip(keys, rng.standard_normal(len(keys)))}
+        h = 1e-5
+        up = {k: u[k] + h * v[k] for k in keys}
+        um = {k: u[k] - h * v[k] for k in keys}
+        fd = (float(loss(up)) - float(loss(um))) / (2 * h)
+        an = sum(float(g[k]) * v[k] for k in keys)
+        assert abs(an - fd) <= 1e-5 * abs(fd) + 1e-12, (an, fd)
+
+
+@pytest.mark.slow
+def test_short_design_lowers_the_surface_distance_and_reports_it(tiny):
+    from jaxdeploy.design.spec_run import run_spec
+
+    res = run_spec(tiny)
+    rep = res.report
+    s = rep["surface"]
+    assert set(s) >= {"rms_before", "rms_after", "max_before", "max_after"}
+    assert res.status != "failed" and s["rms_after"] < 0.9 * s["rms_before"]
+    assert s["max_before"] >= s["rms_before"] > 0
+    assert rep["solves_per_iteration"] is not None and rep["solves_per_iteration"] >= 1
+    assert set(rep["apex_height"]) == {"before", "after"} and rep["net"]["n_rods"] == tiny.scene.net.n_rods
