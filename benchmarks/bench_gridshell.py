@@ -18,6 +18,18 @@ wall and process CPU), warm solve (best of 3), Newton steps, and per Newton step
 values (coloured products and local derivatives, jitted, best of 5) and one SciPy SuperLU
 (COLAMD) factorisation of the KKT matrix at the equilibrium (best of 3, process CPU).
 
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py --spec [N [STEPS]]   (default 8 60)
+
+``--spec``: the gridshell design spec (``design_examples/gridshell_hemisphere.json``: lengths per
+element, pressures and shell ratios, surface + smoothness + deploy + synchrony objectives,
+L-BFGS) run by ``jaxdeploy.design.spec_run.run_spec`` on the hemisphere and on a paraboloid
+(R = 0.25 m, height 0.15 m) with N cells: time per iteration (median, compile excluded), solves
+per iteration (mean line-search trials, each one warm-started solve and its adjoint), RMS
+distance of the joints and element midpoints to the target before (the released net) and after,
+and the first iteration at which the RMS is at most half the released net's; the baseline in the
+same run: the same problem at N = 3 with central finite-difference gradients
+(``Optimizer(gradient="fd")``: 2 n extra warm solves per iteration).
+
 Timings are wall clock on a shared machine: noisy.
 """
 
@@ -166,9 +178,58 @@ def speed(Ns):
               flush=True)
 
 
+def _spec_doc(N, steps, target):
+    import json
+    import os
+
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "design_examples")
+    with open(os.path.join(here, "gridshell_hemisphere.json")) as fh:
+        d = json.load(fh)
+    d.pop("checkpoint")
+    d.update(net={"cells": N}, target=target, optimizer={"method": "lbfgs", "steps": steps})
+    return d, here
+
+
+def spec_design(N=8, steps=60):
+    from jaxdeploy.design.optimize import Optimizer, optimize
+    from jaxdeploy.design.spec import parse_spec
+    from jaxdeploy.design.spec_run import run_spec
+
+    targets = {"hemisphere": {"builtin": "hemisphere", "radius": R},
+               "paraboloid": {"builtin": "paraboloid", "radius": R, "height": 0.15}}
+    print(f"{'target':<11}{'N':>3}{'params':>7}{'iters':>6}{'s/iter':>8}{'solves/it':>10}{'rms0 mm':>9}{'rms mm':>8}"
+          f"{'ratio':>7}{'half at':>8}{'total s':>9}", flush=True)
+    for name, t in targets.items():
+        d, here = _spec_doc(N, steps, t)
+        spec = parse_spec(d, here)
+        w0 = time.perf_counter()
+        res = run_spec(spec)
+        wall = time.perf_counter() - w0
+        rep = res.report
+        s = rep["surface"]
+        # RMS along the run: the surface term is mean d^2 / scale^2 at every accepted iterate
+        scale = next(o.scale for o in spec.objectives if o.kind == "surface")
+        acc = np.asarray(res.history["accepted"], bool)
+        rms = scale * np.sqrt(np.asarray(res.history["term/surface"], float))[acc]
+        half = next((k for k, r in enumerate(rms) if r <= 0.5 * s["rms_before"]), None)
+        print(f"{name:<11}{N:>3}{len(spec.space.free_keys):>7}{rep['iterations']:>6}{rep['seconds_per_iteration']:>8.3f}"
+              f"{rep['solves_per_iteration']:>10.2f}{1e3 * s['rms_before']:>9.3f}{1e3 * s['rms_after']:>8.3f}"
+              f"{s['rms_after'] / s['rms_before']:>7.3f}{str(half):>8}{wall:>9.1f}  {res.status}", flush=True)
+    # baseline: central finite differences of the same objective (N = 3, a few iterations)
+    d, here = _spec_doc(3, 3, targets["hemisphere"])
+    prob = parse_spec(d, here).problem()
+    for grad in ("implicit", "fd"):
+        r = optimize(prob, method=Optimizer.create("lbfgs", gradient=grad), steps=3, progress=False)
+        t = np.diff(np.asarray(r.history["time"], float))[1:]
+        print(f"baseline N=3 {grad:>8} gradient: {float(np.median(t)):.3f} s per iteration "
+              f"({len(prob.space.free_keys)} parameters)", flush=True)
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
-    if args and args[0] == "--speed":
+    if args and args[0] == "--spec":
+        spec_design(*[int(a) for a in args[1:3]])
+    elif args and args[0] == "--speed":
         speed([int(a) for a in args[1:]] or [4, 8, 16])
     else:
         main([int(a) for a in args] or [2, 3, 4, 6, 8, 12, 16])

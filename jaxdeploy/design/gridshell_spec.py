@@ -1,11 +1,11 @@
-"""Gridshell design specs: a JSON document that names a target surface (a file or a built-in), the
-net, the supplies and the shells, and asks for the released gridshell, optionally the length
-correction (:func:`jaxdeploy.design.gridshell.correct_lengths`), and the fabrication files and the
-3D viewer (``docs/theory/gridshells.md#fabrication-files``). Not yet wired into
-``jaxdeploy design SPEC.json`` (:mod:`jaxdeploy.design.spec` parses the planar kinds); the module
-stands alone: :func:`parse_gridshell_spec` checks a document here, and
-:func:`jaxdeploy.apps.examples.gridshell_spec.run_gridshell_spec` runs it (it writes files, so it
-lives with the applications).
+"""The physical sections of a gridshell spec: a JSON document that names a target surface (a file
+or a built-in), the net, the supplies and the shells. :func:`parse_gridshell_spec` checks them;
+``jaxdeploy design SPEC.json`` reads the whole document, these sections and the design's
+(parameters, objectives, optimiser, checkpoint), through :func:`jaxdeploy.design.spec.parse_spec`
+(:mod:`jaxdeploy.design.gridshell_design`). :func:`jaxdeploy.apps.examples.gridshell_spec.run_gridshell_spec`
+still runs the sections alone (the released gridshell, the optional length correction of
+:func:`jaxdeploy.design.gridshell.correct_lengths`, the fabrication files and the 3D viewer,
+``docs/theory/gridshells.md#fabrication-files``).
 
 Document (SI units; ``?`` optional)::
 

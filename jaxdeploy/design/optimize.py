@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from jax.flatten_util import ravel_pytree
 
 from jaxdeploy.design.params import as_numpy
 from jaxdeploy.design.problem import Problem
@@ -146,14 +147,23 @@ def _value_and_grad(problem: Problem, u, carry, fd_step):
     return J, g, new_carry, {"loss": J, "terms": terms, "grad_norm": gnorm, "ok": ok, **diag}, outputs
 
 
+def _init_state(opt: Optimizer, u):
+    """The optimiser state over the flat vector of ``u`` (see :func:`_direction`)."""
+    return opt.tx.init(ravel_pytree(u)[0])
+
+
 @eqx.filter_jit
 def _direction(opt: Optimizer, g, opt_state, u):
+    # The transformation runs on one flat vector, not on the dict of scalars: L-BFGS over a
+    # design of a few hundred keys (a gridshell's element lengths) otherwise traces its two-loop
+    # recursion leaf by leaf, and the compilation takes minutes and gigabytes.
     # optax mixes Python floats with its int32 step count (``decay ** count``): it is not written
     # for strict dtype promotion, so its update is traced under the standard rules.
+    uf, unravel = ravel_pytree(u)
+    gf, _ = ravel_pytree(g)
     with jax.numpy_dtype_promotion("standard"):
-        d, new_state = opt.tx.update(g, opt_state, u)
-    gd = sum(jnp.sum(a * b) for a, b in zip(jax.tree_util.tree_leaves(g), jax.tree_util.tree_leaves(d)))
-    return d, new_state, gd
+        d, new_state = opt.tx.update(gf, opt_state, uf)
+    return unravel(d), new_state, jnp.dot(gf, d)
 
 
 @eqx.filter_jit
@@ -197,7 +207,7 @@ def _lbfgs_iteration(problem, opt, it: _Iterate):
     d, state, gd = _direction(opt, it.g, it.opt_state, it.u)
     gd = float(gd)
     if not (gd < 0 and np.isfinite(gd)):  # not a descent direction: restart from steepest descent
-        state = opt.tx.init(it.u)
+        state = _init_state(opt, it.u)
         d, state, gd = _direction(opt, it.g, state, it.u)
         gd = float(gd)
     predicted = -gd if np.isfinite(gd) else np.inf  # first-order decrease of the full step
@@ -225,7 +235,7 @@ def _lbfgs_iteration(problem, opt, it: _Iterate):
 
 
 # -- checkpoints ---------------------------------------------------------------------------
-CHECKPOINT_FORMAT = "jaxdeploy.design.checkpoint/2"
+CHECKPOINT_FORMAT = "jaxdeploy.design.checkpoint/3"  # /3: the optimiser state over the flat design vector
 
 
 def _save_checkpoint(path, state, meta):
@@ -345,7 +355,7 @@ def optimize(problem: Problem, *, method: str | Optimizer = "lbfgs", steps: int 
     fp = problem.fingerprint()
     t0 = time.perf_counter()
     u0 = problem.space.initial()
-    opt_state0 = opt.tx.init(u0)
+    opt_state0 = _init_state(opt, u0)
     carry0 = problem.init_carry()
     history: dict = {}
     status, elapsed0, start = "max_steps", 0.0, 0
