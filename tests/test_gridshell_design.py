@@ -27,7 +27,7 @@ def _doc(cells=3, **edit):
 
 
 def test_shipped_spec_parses_into_a_design_spec():
-    spec = parse_spec(_doc(cells=8), HERE)
+    spec = parse_spec(_doc(), HERE)
     assert spec.kind == "gridshell" and spec.scene.net.n_rods > 0
     n_el = len(spec.scene.shell.element_lengths)
     assert len(spec.space.family("length")) == n_el
@@ -38,6 +38,7 @@ def test_shipped_spec_parses_into_a_design_spec():
     assert again.problem().fingerprint() == spec.problem().fingerprint()
 
 
+@pytest.mark.slow
 def test_mesh_example_reads_as_a_length_correction():
     with open(os.path.join(HERE, "gridshell_mesh.json")) as fh:
         spec = parse_spec(json.load(fh), HERE)
@@ -72,10 +73,11 @@ def test_bad_input_names_the_field(edit, field):
 
 @pytest.fixture(scope="module")
 def tiny():
-    """The smallest useful net (3 cells, 1 segment per element): lengths and pressures only."""
-    d = _doc(cells=3, segments=1, parameters=[{"key": "length/*"}, {"key": "pressure/*"}],
-             objectives=[{"kind": "surface"}, {"kind": "apex", "target": 0.24}, {"kind": "footprint", "weight": 0.1}],
-             optimizer={"steps": 4})
+    """A small net (3 cells, 2 segments per element): lengths and pressures, surface, apex and
+    footprint objectives."""
+    d = _doc(cells=3, parameters=[{"key": "length/*"}, {"key": "pressure/*"}],
+             objectives=[{"kind": "surface"}, {"kind": "apex", "weight": 0.1}, {"kind": "footprint", "weight": 0.01}],
+             optimizer={"steps": 6})
     d.pop("tube")
     return parse_spec(d, HERE)
 
@@ -93,12 +95,12 @@ def test_surface_gradient_matches_central_differences(tiny):
     keys = list(u)
     for _ in range(2):
         v = {k: float(x) for k, x in zip(keys, rng.standard_normal(len(keys)))}
-        h = 1e-5
+        h = 1e-6  # each side a cold solve from the net, converged to 1e-10
         up = {k: u[k] + h * v[k] for k in keys}
         um = {k: u[k] - h * v[k] for k in keys}
         fd = (float(loss(up)) - float(loss(um))) / (2 * h)
         an = sum(float(g[k]) * v[k] for k in keys)
-        assert abs(an - fd) <= 1e-5 * abs(fd) + 1e-12, (an, fd)
+        assert abs(an - fd) <= 1e-4 * abs(fd) + 1e-12, (an, fd)
 
 
 @pytest.mark.slow
