@@ -20,7 +20,7 @@ HERE = os.path.join(os.path.dirname(__file__), "..", "design_examples")
 def _doc(cells=3, **edit):
     with open(os.path.join(HERE, "gridshell_hemisphere.json")) as fh:
         d = json.load(fh)
-    d.pop("checkpoint")
+    d.pop("checkpoint", None)
     d["net"] = {"cells": cells}
     d.update(edit)
     return d

@@ -9,7 +9,11 @@ an outline objective), ``status``, ``iterations``, ``files`` and the rest of the
 without it a one-line summary. ``--starts K``: K Latin-hypercube starts in the bounded
 parameters, best kept, all reported (``starts``); ``--screen`` first evaluates every start in
 one vmapped call (the sweep machinery) and skips those that cannot be solved. Exit code 0 when the run converged
-(``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
+(``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed. A spec of
+``"kind": "gridshell"`` (``design_examples/gridshell_hemisphere.json``,
+``docs/theory/gridshells.md#design-specs``) runs the same way; its report adds ``surface``
+(``rms_before``, ``rms_after``, ``max_before``, ``max_after``, m) and ``DIR`` also gets the
+fabrication files and ``viewer.html`` of the design.
 
 ``jaxdeploy design wing [--out DIR] [--steps N] [--checkpoint PATH.npz]``: the wing network
 matched to its target outline from a deliberately wrong design; runs
