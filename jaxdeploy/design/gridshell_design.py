@@ -195,6 +195,7 @@ def parse_gridshell_design(d: dict, base_dir: str = ".") -> dict:
 
 def _objectives(items, scene, space):
     from jaxdeploy.design.spec_model import GRIDSHELL_OBJECTIVE_CLASSES, SmoothnessObjective
+    from jaxdeploy.design.spec_sections import margin_fields, range_fields
 
     if not isinstance(items, list) or not items:
         raise ValueError(f"spec.objectives must be a non-empty list, got {items!r}")
@@ -232,21 +233,9 @@ def _objectives(items, scene, space):
             o["keys"] = tuple(keys)
             cls = SmoothnessObjective
         elif kind == "range":
-            o["family"] = string(f"{where}.family", it["family"], ("length", "pressure", "shell_ratio"))
-            o["lower"] = number(f"{where}.lower", it["lower"], family=o["family"])
-            o["upper"] = number(f"{where}.upper", it["upper"], family=o["family"])
-            if o["lower"] > o["upper"]:
-                raise ValueError(f"{where} must have lower <= upper, got lower={o['lower']} > upper={o['upper']}")
+            o.update(range_fields(where, it))
         elif kind in ("deploy", "synchrony"):
-            if not space.family("shell_ratio"):
-                raise ValueError(f"{where}.kind {kind!r} needs shell_ratio/<group> parameters, and the spec has none")
-            if kind == "synchrony":
-                o["fluctuation"] = number(f"{where}.fluctuation", it["fluctuation"], lo=0.0, lo_open=True, hi=10.0)
-            o["margin"] = number(f"{where}.margin", it.get("margin", 0.0), lo=0.0, hi=10.0)
-            if kind == "synchrony" and not o["margin"] < o["fluctuation"]:
-                raise ValueError(f"{where}.margin must be < fluctuation ({o['fluctuation']}), got {o['margin']}")
-            if "width" in it:
-                o["width"] = number(f"{where}.width", it["width"], lo=0.0, lo_open=True, hi=1.0)
+            o.update(margin_fields(where, it, kind, bool(space.family("shell_ratio"))))
         out.append(cls(**o))
     return out
 

@@ -61,7 +61,8 @@ import os
 import re
 
 from jaxdeploy.design.spec_fields import boolean, check_keys, existing_path, number, pair, string
-from jaxdeploy.design.spec_sections import FAMILIES, SPEC_FORMAT, parse_checkpoint, parse_optimizer, parse_parameters, parse_tube
+from jaxdeploy.design.spec_sections import (FAMILIES, SPEC_FORMAT, margin_fields, parse_checkpoint, parse_optimizer,
+                                            parse_parameters, parse_tube, range_fields)
 from jaxdeploy.design.spec_model import OBJECTIVE_CLASSES, CheckpointSettings, EvaluatorSpec, OptimizerSettings
 from jaxdeploy.jsonio import read_json, write_atomic
 
@@ -393,11 +394,7 @@ def _objectives(items, scene, space, base_dir):
             o["target"] = number(f"{where}.target", it["target"], lo=0.0, family="length")
             scale()
         elif kind == "range":
-            o["family"] = string(f"{where}.family", it["family"], FAMILIES)
-            o["lower"] = number(f"{where}.lower", it["lower"], family=o["family"])
-            o["upper"] = number(f"{where}.upper", it["upper"], family=o["family"])
-            if o["lower"] > o["upper"]:
-                raise ValueError(f"{where} must have lower <= upper, got lower={o['lower']} > upper={o['upper']}")
+            o.update(range_fields(where, it))
             scale()
         elif kind == "smoothness":
             keys = it["keys"]
@@ -410,15 +407,7 @@ def _objectives(items, scene, space, base_dir):
             o["keys"] = list(keys)
             scale()
         else:
-            if not space.family("shell_ratio"):
-                raise ValueError(f"{where}.kind {kind!r} needs shell_ratio/<element> parameters, and the spec has none")
-            if kind == "synchrony":
-                o["fluctuation"] = number(f"{where}.fluctuation", it["fluctuation"], lo=0.0, lo_open=True, hi=10.0)
-            o["margin"] = number(f"{where}.margin", it.get("margin", 0.0), lo=0.0, hi=10.0)
-            if kind == "synchrony" and not o["margin"] < o["fluctuation"]:
-                raise ValueError(f"{where}.margin must be < fluctuation ({o['fluctuation']}), got {o['margin']}")
-            if "width" in it:
-                o["width"] = number(f"{where}.width", it["width"], lo=0.0, lo_open=True, hi=1.0)
+            o.update(margin_fields(where, it, kind, bool(space.family("shell_ratio"))))
         out.append(o)
         fields = {k: tuple(v) if isinstance(v, list) else v for k, v in o.items() if k != "kind"}
         if kind == "outline":

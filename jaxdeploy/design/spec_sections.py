@@ -12,7 +12,8 @@ import os
 from jaxdeploy.design.spec_fields import boolean, check_keys, number, string
 from jaxdeploy.design.spec_model import CheckpointSettings, OptimizerSettings
 
-__all__ = ["SPEC_FORMAT", "FAMILIES", "parse_parameters", "parse_tube", "parse_checkpoint", "parse_optimizer"]
+__all__ = ["SPEC_FORMAT", "FAMILIES", "parse_parameters", "parse_tube", "parse_checkpoint", "parse_optimizer",
+           "range_fields", "margin_fields"]
 
 SPEC_FORMAT = "jaxdeploy.design.spec/1"
 FAMILIES = ("length", "pressure", "shell_ratio")
@@ -126,3 +127,29 @@ def parse_optimizer(o):
     if "max_failures" in o:
         out["max_failures"] = number("spec.optimizer.max_failures", o["max_failures"], lo=1, hi=1000, integer=True)
     return OptimizerSettings(**out)
+
+
+def range_fields(where, it) -> dict:
+    """``family``, ``lower``, ``upper`` of a ``range`` objective (``lower <= upper``)."""
+    fam = string(f"{where}.family", it["family"], FAMILIES)
+    o = {"family": fam, "lower": number(f"{where}.lower", it["lower"], family=fam),
+         "upper": number(f"{where}.upper", it["upper"], family=fam)}
+    if o["lower"] > o["upper"]:
+        raise ValueError(f"{where} must have lower <= upper, got lower={o['lower']} > upper={o['upper']}")
+    return o
+
+
+def margin_fields(where, it, kind, has_shells: bool) -> dict:
+    """``fluctuation`` (synchrony), ``margin`` and ``width`` of a ``deploy`` or ``synchrony``
+    objective; both need shell-ratio parameters (``has_shells``)."""
+    if not has_shells:
+        raise ValueError(f"{where}.kind {kind!r} needs shell_ratio/<element> parameters, and the spec has none")
+    o = {}
+    if kind == "synchrony":
+        o["fluctuation"] = number(f"{where}.fluctuation", it["fluctuation"], lo=0.0, lo_open=True, hi=10.0)
+    o["margin"] = number(f"{where}.margin", it.get("margin", 0.0), lo=0.0, hi=10.0)
+    if kind == "synchrony" and not o["margin"] < o["fluctuation"]:
+        raise ValueError(f"{where}.margin must be < fluctuation ({o['fluctuation']}), got {o['margin']}")
+    if "width" in it:
+        o["width"] = number(f"{where}.width", it["width"], lo=0.0, lo_open=True, hi=1.0)
+    return o
