@@ -32,7 +32,7 @@ def test_shipped_spec_parses_into_a_design_spec():
     n_el = len(spec.scene.shell.element_lengths)
     assert len(spec.space.family("length")) == n_el
     assert spec.space.family("pressure") == ("pressure/s0", "pressure/s1")
-    assert [o.kind for o in spec.objectives] == ["surface", "smoothness", "deploy", "synchrony"]
+    assert [o.kind for o in spec.objectives] == ["surface", "deploy", "synchrony"]
     # the normalised JSON parses back to the same problem
     again = parse_spec(spec.to_dict(os.path.join(HERE, "x.json")), HERE)
     assert again.problem().fingerprint() == spec.problem().fingerprint()

@@ -195,7 +195,7 @@ def parse_gridshell_design(d: dict, base_dir: str = ".") -> dict:
 
 def _objectives(items, scene, space):
     from jaxdeploy.design.spec_model import GRIDSHELL_OBJECTIVE_CLASSES, SmoothnessObjective
-    from jaxdeploy.design.spec_sections import margin_fields, range_fields
+    from jaxdeploy.design.spec_sections import margin_fields, objective_head, range_fields
 
     if not isinstance(items, list) or not items:
         raise ValueError(f"spec.objectives must be a non-empty list, got {items!r}")
@@ -203,18 +203,7 @@ def _objectives(items, scene, space):
     out, used = [], {}
     for i, it in enumerate(items):
         where = f"spec.objectives[{i}]"
-        if not isinstance(it, dict) or "kind" not in it:
-            raise ValueError(f"{where} must be an object with a 'kind' in {list(GRIDSHELL_OBJECTIVE_KINDS)}, got {it!r}")
-        kind = string(f"{where}.kind", it["kind"], GRIDSHELL_OBJECTIVE_KINDS)
-        check_keys(where, it, ("kind", "weight", "name") + _OBJ_FIELDS[kind], _OBJ_REQUIRED.get(kind, ()))
-        o = {"weight": number(f"{where}.weight", it.get("weight", 1.0), lo=0.0)}
-        name = string(f"{where}.name", it.get("name", kind))
-        if name in used:
-            if "name" in it:
-                raise ValueError(f"{where}.name {name!r} is already used by objectives[{used[name]}]; names must be unique")
-            name = f"{kind}_{i}"
-        used[name] = i
-        o["name"] = name
+        kind, o = objective_head(i, it, GRIDSHELL_OBJECTIVE_KINDS, _OBJ_FIELDS, _OBJ_REQUIRED, used)
         if "scale" in it:
             o["scale"] = number(f"{where}.scale", it["scale"], lo=0.0, lo_open=True)
         cls = GRIDSHELL_OBJECTIVE_CLASSES[kind]

@@ -61,7 +61,7 @@ import os
 import re
 
 from jaxdeploy.design.spec_fields import boolean, check_keys, existing_path, number, pair, string
-from jaxdeploy.design.spec_sections import (FAMILIES, SPEC_FORMAT, margin_fields, parse_checkpoint, parse_optimizer,
+from jaxdeploy.design.spec_sections import (FAMILIES, SPEC_FORMAT, margin_fields, objective_head, parse_checkpoint, parse_optimizer,
                                             parse_parameters, parse_tube, range_fields)
 from jaxdeploy.design.spec_model import OBJECTIVE_CLASSES, CheckpointSettings, EvaluatorSpec, OptimizerSettings
 from jaxdeploy.jsonio import read_json, write_atomic
@@ -341,18 +341,8 @@ def _objectives(items, scene, space, base_dir):
     elements = list(scene.element_names)
     for i, it in enumerate(items):
         where = f"spec.objectives[{i}]"
-        if not isinstance(it, dict) or "kind" not in it:
-            raise ValueError(f"{where} must be an object with a 'kind' in {list(OBJECTIVE_KINDS)}, got {it!r}")
-        kind = string(f"{where}.kind", it["kind"], OBJECTIVE_KINDS)
-        check_keys(where, it, ("kind", "weight", "name") + _OBJ_FIELDS[kind], _OBJ_REQUIRED[kind])
-        o = {"kind": kind, "weight": number(f"{where}.weight", it.get("weight", 1.0), lo=0.0)}
-        name = string(f"{where}.name", it.get("name", kind))
-        if name in used:
-            if "name" in it:
-                raise ValueError(f"{where}.name {name!r} is already used by objectives[{used[name]}]; names must be unique")
-            name = f"{kind}_{i}"
-        used[name] = i
-        o["name"] = name
+        kind, o = objective_head(i, it, OBJECTIVE_KINDS, _OBJ_FIELDS, _OBJ_REQUIRED, used)
+        o = {"kind": kind, **o}
 
         def element(field):
             e = string(f"{where}.{field}", it[field])

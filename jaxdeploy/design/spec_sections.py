@@ -13,7 +13,7 @@ from jaxdeploy.design.spec_fields import boolean, check_keys, number, string
 from jaxdeploy.design.spec_model import CheckpointSettings, OptimizerSettings
 
 __all__ = ["SPEC_FORMAT", "FAMILIES", "parse_parameters", "parse_tube", "parse_checkpoint", "parse_optimizer",
-           "range_fields", "margin_fields"]
+           "range_fields", "margin_fields", "objective_head"]
 
 SPEC_FORMAT = "jaxdeploy.design.spec/1"
 FAMILIES = ("length", "pressure", "shell_ratio")
@@ -153,3 +153,24 @@ def margin_fields(where, it, kind, has_shells: bool) -> dict:
     if "width" in it:
         o["width"] = number(f"{where}.width", it["width"], lo=0.0, lo_open=True, hi=1.0)
     return o
+
+
+def objective_head(i, it, kinds, fields, required, used) -> tuple:
+    """``(kind, {"weight", "name"})`` of objective entry ``i``, ``it`` (``spec.objectives[i]``): its ``kind`` among ``kinds``,
+    its keys among ``fields[kind]`` (``required[kind]`` present), ``weight >= 0`` and a ``name``
+    unique in the spec (``used``: ``{name: index}``, updated; a repeated default name becomes
+    ``<kind>_<index>``)."""
+    where = f"spec.objectives[{i}]"
+    if not isinstance(it, dict) or "kind" not in it:
+        raise ValueError(f"{where} must be an object with a 'kind' in {list(kinds)}, got {it!r}")
+    kind = string(f"{where}.kind", it["kind"], kinds)
+    check_keys(where, it, ("kind", "weight", "name") + tuple(fields[kind]), required.get(kind, ()))
+    o = {"weight": number(f"{where}.weight", it.get("weight", 1.0), lo=0.0)}
+    name = string(f"{where}.name", it.get("name", kind))
+    if name in used:
+        if "name" in it:
+            raise ValueError(f"{where}.name {name!r} is already used by objectives[{used[name]}]; names must be unique")
+        name = f"{kind}_{i}"
+    used[name] = i
+    o["name"] = name
+    return kind, o
