@@ -6,7 +6,8 @@ The physical sections are those of :mod:`jaxdeploy.design.gridshell_spec` (``tar
 ``apex``, ``generators``, ``supplies``, ``pressure``, ``shell``, ``segments``); the design
 sections are the planar spec's (:mod:`jaxdeploy.design.spec`): ``name``, ``tube`` and
 ``shell_model`` (with shell ratios), ``parameters``, ``objectives``, ``optimizer``,
-``checkpoint``, ``tolerances``, ``outputs``.
+``checkpoint`` (``tolerances`` and ``outputs`` are refused: the tolerance analysis reads planar
+specs only).
 
 Parameters (:mod:`jaxdeploy.design.gridshell_eval`): ``length/e<k>``, ``length/rod<r>``,
 ``length/family<f>`` (m), ``pressure/<supply>`` (Pa), ``shell_ratio/<e<k>, rod<r> or
@@ -159,6 +160,10 @@ def parse_gridshell_design(d: dict, base_dir: str = ".") -> dict:
     if "format" in d and d["format"] != SPEC_FORMAT:
         raise ValueError(f"spec.format must be {SPEC_FORMAT!r}, got {d['format']!r}")
     sec = parse_gridshell_spec(d, base_dir, extra_keys=GRIDSHELL_DESIGN_KEYS)
+    for k in ("tolerances", "outputs"):
+        if k in d:
+            raise ValueError(f"spec.{k}: the tolerance analysis (jaxdeploy.design.tolerance_spec) reads planar specs "
+                             "only; a gridshell spec cannot hold this section yet")
     d = dict(d)
     if sec["correction"] is not None:
         if "parameters" in d or "objectives" in d:
