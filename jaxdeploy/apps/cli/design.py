@@ -12,7 +12,11 @@ one vmapped call (the sweep machinery) and skips those that cannot be solved. A 
 ``tolerances`` and ``outputs`` sections gets a first-order tolerance table at the final
 design in its report (``tolerance``: each output's ``std_linear`` and its largest variance
 shares; ``jaxdeploy tolerance`` adds the Monte Carlo); ``--no-tolerances`` skips it. Exit code 0 when the run converged
-(``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed.
+(``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed. A spec of
+``"kind": "gridshell"`` (``design_examples/gridshell_hemisphere.json``,
+``docs/theory/gridshells.md#design-specs``) runs the same way; its report adds ``surface``
+(``rms_before``, ``rms_after``, ``max_before``, ``max_after``, m) and ``DIR`` also gets the
+fabrication files and ``viewer.html`` of the design.
 
 ``jaxdeploy design wing [--out DIR] [--steps N] [--checkpoint PATH.npz]``: the wing network
 matched to its target outline from a deliberately wrong design; runs
