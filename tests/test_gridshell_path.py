@@ -97,8 +97,9 @@ def test_first_frame_is_flat_and_in_tension(net4):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known: past the first (high-order) bifurcation the warm-started Newton does not converge "
-                          "across the elements' nucleation jumps at 4 frames (reported as not converged)", strict=False)
+@pytest.mark.xfail(reason="known (docs/theory/path.md#gridshell-from-flat, status): the dome-up lift passes the "
+                          "out-of-plane buckling smoothly, but an in-plane mode of the grid lines loses stability at "
+                          "t = 0.155 and the path does not yet follow that branch to full deployment", strict=False)
 def test_path_ends_on_the_released_dome(net4):
     s, net = net4
     res = gridshell_path(net, s, frames=4)

@@ -41,6 +41,10 @@ __all__ = ["SUPPLIES", "flat_gridshell", "gridshell_network", "GridshellPathMode
            "mode_summary", "joint_symmetries", "gridshell_path", "BUMP_THRESHOLD", "SYMMETRY_TOL"]
 
 SUPPLIES = ("single", "rows")
+#: The dome-up branch selector: a declared upward load per length ``LIFT B_tube / R^3`` on every
+#: edge at the path's start, removed linearly with the path parameter (zero on the last frame;
+#: ``docs/theory/path.md#gridshell-from-flat``).
+LIFT = 30.0
 #: A joint is a bump (a local extremum of the height over the net's neighbours) only where its
 #: height exceeds this share of the frame's largest height (and 1e-9 of the footprint radius).
 BUMP_THRESHOLD = 0.05
@@ -121,6 +125,34 @@ def gridshell_network(shell: Gridshell, net: ChebyshevNet, supplies: str = "sing
     return Network(tuple(els))
 
 
+def model_at_b_tube(network: Network) -> np.ndarray:
+    """The bare tubes' bending stiffnesses ``B_tube`` (N m^2), one per element."""
+    return np.asarray([bare_tube_stiffness(e.tube) for e in network.elements])
+
+
+def lift_load(lift: float, b_tube: float, radius: float) -> float:
+    """The selector's upward load per length at the path's start (N/m): ``lift B_tube / R^3``
+    (:data:`LIFT`; ``B_tube`` the bare tube's bending stiffness, ``R`` the footprint radius)."""
+    V.nonnegative("lift", lift)
+    return float(lift) * b_tube / radius**3
+
+
+def jump_substeps(s, lengths, max_step: float) -> np.ndarray:
+    """Inner path parameters that spread each fast change of the sequence over steps: for every
+    sequence interval ``[s_i, s_i+1]`` in which some element's length (``lengths`` (len(s), E), m)
+    changes by more than ``max_step`` (m; a nucleation: the element's bulge appears and its length
+    jumps), its two ends and ``ceil(change / max_step) - 1`` equally spaced points inside (the
+    lengths are linear in between: a homotopy between two consecutive states of the sequence)."""
+    s, L = np.asarray(s, float), np.asarray(lengths, float)
+    V.positive("max_length_step", max_step)
+    dL = np.max(np.abs(np.diff(L, axis=0)), axis=1) if L.shape[0] > 1 else np.zeros(0)
+    out = []
+    for i in np.nonzero(dL > max_step)[0]:
+        n = int(np.ceil(dL[i] / max_step))
+        out += list(s[i] + (s[i + 1] - s[i]) * np.arange(n + 1) / n)
+    return np.unique(np.asarray(out, float))
+
+
 def mean_height(X) -> float:
     """The dome-up branch selector: the mean node height (m)."""
     return float(np.mean(np.asarray(X)[:, 2]))
@@ -130,12 +162,13 @@ class GridshellPathModel:
     """``model_at(v)``: the flat gridshell's :class:`~jaxdeploy.rods.spatial.SpatialModel` at the
     sequence's state of volume ``v`` (lengths, per-edge ``B`` and ``EA`` replaced; one topology)."""
 
-    def __init__(self, shell: Gridshell, states, network: Network, law, core_lengths, EA):
+    def __init__(self, shell: Gridshell, states, network: Network, law, core_lengths, EA, lift: float = 0.0):
         self.shell, self.states, self.law = shell, states, law
+        self.lift0 = float(lift)
         self.core = np.asarray(core_lengths, float)
         self.Ls = np.asarray(shell.element_lengths, float)
         self.EA = float(EA)
-        self.b_tube = np.asarray([bare_tube_stiffness(e.tube) for e in network.elements])
+        self.b_tube = model_at_b_tube(network)
         m = shell.model
         self.pa, self.pb = np.asarray(m.pair_a), np.asarray(m.pair_b)
 
@@ -148,7 +181,12 @@ class GridshellPathModel:
         EA = np.repeat(element_axial_stiffness(self.EA, L, self.core, self.Ls), n)
         return L, P, phi, Bedge, EA
 
-    def __call__(self, v):
+    def lift(self, v) -> float:
+        """The branch selector's declared upward load per edge length (N/m) at path parameter ``v``
+        (in [0, 1]): ``lift0 (1 - v)``, removed linearly, zero on the last frame (:data:`LIFT`)."""
+        return self.lift0 * max(0.0, 1.0 - float(v))
+
+    def __call__(self, v, lift=None):
         import equinox as eqx
 
         L, _, _, Bedge, EA = self.parameters(v)
@@ -158,7 +196,9 @@ class GridshellPathModel:
         ia, ib = np.minimum(self.pa, E), np.minimum(self.pb, E)
         pB = 0.5 * (Bf[ia] + Bf[ib])
         f = lambda a: jnp.asarray(np.asarray(a, float))  # noqa: E731
-        return eqx.tree_at(lambda m: (m.pair_B, m.pair_C, m.axial_EA), m, (f(pB), f((2.0 / 3.0) * pB), f(EA)))
+        w = f(np.full(E, -(self.lift(v) if lift is None else float(lift))))  # a weight per length along -z: negative, the lift points up
+        return eqx.tree_at(lambda m: (m.pair_B, m.pair_C, m.axial_EA, m.weight), m,
+                           (f(pB), f((2.0 / 3.0) * pB), f(EA), w), is_leaf=lambda x: x is None)
 
 
 def _joint_heights(shell, X):
@@ -196,7 +236,8 @@ def mode_summary(shell: Gridshell, net: ChebyshevNet, X, radius: float) -> dict:
 
 def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: str = "single", schedule=None,
                    segments: int = 2, law=None, inflation_steps: int = 960, v_end_factor: float = 1.05,
-                   radius: float | None = None, progress=None, **path_options) -> dict:
+                   radius: float | None = None, lift: float = LIFT, max_length_step: float = 0.25, progress=None,
+                   **path_options) -> dict:
     """The inflation path of the flat gridshell of ``net`` (module docstring): ``frames`` (>= 2)
     frames at equally spaced path parameters from 0 to the full-deployment volume times
     ``v_end_factor`` (default 1.05: at the nominal full-deployment volume the last element of the
@@ -235,13 +276,16 @@ def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: st
                           lengths=states.lengths, fraction=states.fraction, stiff_share=states.stiff_share)
     core = np.asarray([float(np.asarray(e.tube.length)) for e in network.elements])
     EA = bare_tube_axial_stiffness(network.elements[0].tube)
-    model_at = GridshellPathModel(shell, states, network, law, core, EA)
     R = float(radius) if radius is not None else float(np.max(np.linalg.norm(np.asarray(net.attach_point), axis=1)))
+    w_lift = lift_load(lift, float(np.mean(model_at_b_tube(network))), R)
+    model_at = GridshellPathModel(shell, states, network, law, core, EA, lift=w_lift)
     ts = s[np.arange(frames) * per]
     m0 = model_at(ts[0])
     opts = {"bisect_tol": 1e-3, "max_refine": 3, **path_options}
-    p = spatial_path(model_at, ts, length_scale=float(np.mean(shell.element_lengths)) / segments,
-                     guess=initial_guess(m0), selector=mean_height, progress=progress, **opts)
+    ell = float(np.mean(shell.element_lengths)) / segments
+    inner = jump_substeps(s, states.lengths, max_length_step * ell)
+    p = spatial_path(model_at, ts, length_scale=ell, guess=initial_guess(m0), selector=mean_height,
+                     progress=progress, inner=inner, **opts)
     # the released dome of the same net, at the last frame's deployed stiffness
     P_last = model_at.parameters(ts[-1])[1]
     dome_shell = gridshell(net, surface, law, pressure=float(np.mean(P_last)), segments=segments)

@@ -133,13 +133,17 @@ class SpatialPath:
 def spatial_path(model_at, ts, *, length_scale: float, guess=None, snap_tol: float = 0.25, max_refine: int = 5,
                  bisect_tol: float = 1e-6, branch_amplitude: float = 0.02, selector=None,
                  stability_tol: float = 1e-9, linear_solver: str = "auto", max_steps: int = 100,
-                 progress=None) -> SpatialPath:
+                 progress=None, inner=None) -> SpatialPath:
     """The path of ``model_at(t)`` (a function of the path parameter returning a
     :class:`SpatialModel` of one topology) over the increasing frame parameters ``ts`` (module
     docstring). ``length_scale`` (m) measures jumps (``snap_tol``) and branch amplitudes;
     ``bisect_tol``: bifurcations located to this width in ``t``; ``guess``: the first frame's
     start (default the layout); ``selector(nodes) -> float``: the branch selector (default
-    none: ``+`` then ``-``); ``progress``: a callable told each finished frame index."""
+    none: ``+`` then ``-``); ``progress``: a callable told each finished frame index; ``inner``:
+    further path parameters between the frames that the path visits (accepted states, stability
+    and bifurcations as for frames) but does not record as frames: a continuation device for a
+    path whose parameters move fast somewhere (an element's nucleation jump, spread over inner
+    steps by the caller)."""
     t0 = time.perf_counter()
     ts = np.asarray(ts, float)
     if ts.ndim != 1 or ts.size < 2 or not np.all(np.diff(ts) > 0):
@@ -166,14 +170,18 @@ def spatial_path(model_at, ts, *, length_scale: float, guess=None, snap_tol: flo
     L = float(length_scale)
 
     def locate(ta, fa, tb, fb, frame):
-        """Bisect ``[ta, tb]`` (stable at ``ta``, unstable at ``tb``); then follow the branch."""
-        a, b = fa, fb
+        """Bisect ``[ta, tb]`` (stable at ``ta``, unstable at ``tb``); then follow the branch: the
+        unstable state at the bracket's end perturbed along its critical mode (selector's sign
+        first, growing amplitudes), solved there, and the stable state reached followed on to ``tb``."""
+        t_end, a, b = tb, fa, fb
         while tb - ta > bisect_tol:
             tm = 0.5 * (ta + tb)
             mm = model_at(tm)
             em = run(mm, a["eq"])
             if not bool(em.converged):
-                break
+                em = run(mm, b["eq"])
+            if not bool(em.converged):
+                break  # next to the bifurcation the Newton matrix is near-singular: the bracket so far
             fm = verdict(mm, em)
             if fm["stable"]:
                 ta, a = tm, fm
@@ -190,23 +198,26 @@ def spatial_path(model_at, ts, *, length_scale: float, guess=None, snap_tol: flo
             if selector(Xb - L * dX) > selector(Xb + L * dX):
                 signs = [-1.0, 1.0]
         best = None
-        for amp in (branch_amplitude, 4 * branch_amplitude, 16 * branch_amplitude):
+        for amp in (branch_amplitude, 4 * branch_amplitude, 16 * branch_amplitude, 64 * branch_amplitude):
             for sign in signs:
                 g = (jnp.asarray(np.asarray(b["eq"].x) + sign * amp * L * dx), b["eq"].multipliers)
-                e2 = run(fb["model"], g)
+                e2 = run(b["model"], g)
                 if bool(e2.converged):
-                    f2 = verdict(fb["model"], e2)
+                    f2 = verdict(b["model"], e2)
                     if f2["stable"]:
                         best = (f2, "+" if sign > 0 else "-", amp)
                         break
             if best is not None:
                 break
-        if best is not None:
-            rec["branch"], rec["branch_amplitude"] = best[1], best[2]
-            fb = best[0]
-            fb["prev"] = (tb, b["eq"])  # the secant from the bifurcation point leads away from the old branch
         bifurcations.append(rec)
-        return fb
+        if best is None:
+            return fb
+        rec["branch"], rec["branch_amplitude"] = best[1], best[2]
+        fb2 = best[0]
+        fb2["prev"] = (tb, b["eq"])  # same t: no secant from the other branch
+        if tb < t_end:
+            fb2 = advance(tb, fb2, t_end, 0, frame)
+        return fb2
 
     def predict(ta, fa, tb):
         """Secant predictor from the last two accepted states of one branch (else ``fa``)."""
@@ -259,7 +270,14 @@ def spatial_path(model_at, ts, *, length_scale: float, guess=None, snap_tol: flo
     good = (ts[0], f)
     if progress is not None:
         progress(0)
+    extra = np.sort(np.asarray([] if inner is None else inner, float).ravel())
     for k in range(1, ts.size):
+        for ti in extra[(extra > ts[k - 1]) & (extra < ts[k])]:
+            if not ti > good[0]:
+                continue
+            fi = advance(good[0], good[1], ti, 0, k)
+            if bool(fi["eq"].converged):
+                good = (ti, fi)
         f = advance(good[0], good[1], ts[k], 0, k)
         out.append(f)
         if bool(f["eq"].converged):
