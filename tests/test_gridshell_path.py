@@ -119,3 +119,18 @@ def test_cli_writes_the_frames_json_and_figures(tmp_path):
     assert isinstance(out["bifurcations"], list) and isinstance(out["snaps"], list)
     for name in ("gridshell_path.json", "gridshell_path.gif", "gridshell_path_strip.png", "gridshell_path_pressure.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_jump_substeps_spread_a_nucleation_over_inner_steps():
+    from jaxdeploy.rods.gridshell.path import jump_substeps, lift_load
+
+    s = np.linspace(0.0, 1.0, 5)
+    L = np.array([[1.0, 1.0], [1.01, 1.0], [1.02, 1.35], [1.03, 1.36], [1.04, 1.37]])  # element 1 jumps by 0.35
+    inner = jump_substeps(s, L, 0.1)
+    np.testing.assert_allclose(inner, 0.25 + 0.25 * np.arange(5) / 4)  # both ends and ceil(3.5) - 1 = 3 inside
+    assert jump_substeps(s, L, 0.5).size == 0  # no change beyond the step: nothing inserted
+    with pytest.raises(ValueError, match="max_length_step"):
+        jump_substeps(s, L, 0.0)
+    assert lift_load(30.0, 2e-4, 0.25) == pytest.approx(30.0 * 2e-4 / 0.25**3)
+    with pytest.raises(ValueError, match="lift"):
+        lift_load(-1.0, 2e-4, 0.25)
