@@ -10,6 +10,18 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# One persistent compilation cache per test session, shared by the xdist workers (the controller
+# makes the folder before the workers start; they inherit the variable): a program that several
+# test files compile alike (the wing scene, the shared nets) is compiled once per run, not once per
+# worker and file. Fresh per run, so CI measures nothing stale; XLA still reports every
+# compilation to ``count_compiles`` (a cache hit fires the same backend_compile event).
+if not os.environ.get("JAXDEPLOY_TEST_JAX_CACHE"):
+    import tempfile
+
+    os.environ["JAXDEPLOY_TEST_JAX_CACHE"] = tempfile.mkdtemp(prefix="jaxdeploy-test-jax-")
+jax.config.update("jax_compilation_cache_dir", os.environ["JAXDEPLOY_TEST_JAX_CACHE"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 # Strict dtype promotion, as optimistix's tests run: an implicit int/float or float32/float64
 # promotion inside the library is an error here, not a silent upcast. (optax is not strict-safe:
 # the design layer traces its updates under the standard rules.)
