@@ -18,17 +18,20 @@ wall and process CPU), warm solve (best of 3), Newton steps, and per Newton step
 values (coloured products and local derivatives, jitted, best of 5) and one SciPy SuperLU
 (COLAMD) factorisation of the KKT matrix at the equilibrium (best of 3, process CPU).
 
-    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py --spec [N [STEPS]]   (default 8 60)
+    PYTHONPATH=$PWD python benchmarks/bench_gridshell.py --spec [N [STEPS]] [TARGET ...]   (default 8 60, all)
 
 ``--spec``: the gridshell design spec (``design_examples/gridshell_hemisphere.json``: lengths per
-element, pressures and shell ratios, surface + smoothness + deploy + synchrony objectives,
-L-BFGS) run by ``jaxdeploy.design.spec_run.run_spec`` on the hemisphere and on a paraboloid
-(R = 0.25 m, height 0.15 m) with N cells: time per iteration (median, compile excluded), solves
-per iteration (mean line-search trials, each one warm-started solve and its adjoint), RMS
-distance of the joints and element midpoints to the target before (the released net) and after,
-and the first iteration at which the RMS is at most half the released net's; the baseline in the
-same run: the same problem at N = 3 with central finite-difference gradients
-(``Optimizer(gradient="fd")``: 2 n extra warm solves per iteration).
+element, pressures and shell ratios, surface + deploy + synchrony objectives, L-BFGS) run by
+``jaxdeploy.design.spec_run.run_spec`` with N cells on the targets of ``SPEC_TARGETS``
+(``hemisphere`` R = 0.25 m; ``paraboloid`` R = 0.25 m, height 0.15 m; ``ellipse``: the elliptic
+dome ``design_examples/gridshell_dome.obj``, semi-axes 0.36 x 0.24 m, height 0.15 m): time per
+iteration (median, compile excluded), solves per iteration (mean line-search trials, each one
+warm-started solve and its adjoint), Newton steps per evaluation (mean), the warm solve of
+:func:`main` on the same scene in the same process (best of 3, wall and process CPU) and the
+iteration's cost in those warm solves, RMS distance of the joints and element midpoints to the
+target before (the released net) and after, and the first iteration at which the RMS is at most
+half the released net's; the baseline in the same run: the same problem at N = 3 with central
+finite-difference gradients (``Optimizer(gradient="fd")``: 2 n extra warm solves per iteration).
 
 Timings are wall clock on a shared machine: noisy.
 """
@@ -190,15 +193,29 @@ def _spec_doc(N, steps, target):
     return d, here
 
 
-def spec_design(N=8, steps=60):
+SPEC_TARGETS = {"hemisphere": {"builtin": "hemisphere", "radius": R},
+                "paraboloid": {"builtin": "paraboloid", "radius": R, "height": 0.15},
+                "ellipse": {"file": "gridshell_dome.obj", "units": "m"}}
+
+
+def _warm_solve(shell):
+    """Warm solve of ``shell`` at its net lengths as in :func:`main` (compiled, started from the
+    net): best of 3, wall and process CPU seconds, and its Newton steps."""
+    deploy(shell, stability=False)
+    eq, wall = _best(lambda: deploy(shell, stability=False))
+    cpu = _cpu(lambda: jax.block_until_ready(deploy(shell, stability=False)), 3)
+    return wall, cpu, int(eq.steps)
+
+
+def spec_design(N=8, steps=60, names=None):
     from jaxdeploy.design.optimize import Optimizer, optimize
     from jaxdeploy.design.spec import parse_spec
     from jaxdeploy.design.spec_run import run_spec
 
-    targets = {"hemisphere": {"builtin": "hemisphere", "radius": R},
-               "paraboloid": {"builtin": "paraboloid", "radius": R, "height": 0.15}}
-    print(f"{'target':<11}{'N':>3}{'params':>7}{'iters':>6}{'s/iter':>8}{'solves/it':>10}{'rms0 mm':>9}{'rms mm':>8}"
-          f"{'ratio':>7}{'half at':>8}{'total s':>9}", flush=True)
+    targets = {k: SPEC_TARGETS[k] for k in (names or ("hemisphere", "paraboloid"))}
+    print(f"{'target':<11}{'N':>3}{'params':>7}{'iters':>6}{'s/iter':>8}{'solves/it':>10}{'newton/ev':>10}"
+          f"{'warm s':>8}{'warm cpu':>9}{'it/warm':>8}{'rms0 mm':>9}{'rms mm':>8}{'ratio':>7}{'half at':>8}"
+          f"{'total s':>9}", flush=True)
     for name, t in targets.items():
         d, here = _spec_doc(N, steps, t)
         spec = parse_spec(d, here)
@@ -212,8 +229,11 @@ def spec_design(N=8, steps=60):
         acc = np.asarray(res.history["accepted"], bool)
         rms = scale * np.sqrt(np.asarray(res.history["term/surface"], float))[acc]
         half = next((k for k, r in enumerate(rms) if r <= 0.5 * s["rms_before"]), None)
+        newton = np.asarray(res.history.get("solver_iterations", [np.nan]), float)[1:]
+        ws, wc, _ = _warm_solve(spec.scene.shell)  # same process, right after the run
         print(f"{name:<11}{N:>3}{len(spec.space.free_keys):>7}{rep['iterations']:>6}{rep['seconds_per_iteration']:>8.3f}"
-              f"{rep['solves_per_iteration']:>10.2f}{1e3 * s['rms_before']:>9.3f}{1e3 * s['rms_after']:>8.3f}"
+              f"{rep['solves_per_iteration']:>10.2f}{float(np.mean(newton)):>10.2f}{ws:>8.3f}{wc:>9.3f}"
+              f"{rep['seconds_per_iteration'] / ws:>8.2f}{1e3 * s['rms_before']:>9.3f}{1e3 * s['rms_after']:>8.3f}"
               f"{s['rms_after'] / s['rms_before']:>7.3f}{str(half):>8}{wall:>9.1f}  {res.status}", flush=True)
     # baseline: central finite differences of the same objective (N = 3, a few iterations)
     d, here = _spec_doc(3, 3, targets["hemisphere"])
@@ -228,7 +248,8 @@ def spec_design(N=8, steps=60):
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args and args[0] == "--spec":
-        spec_design(*[int(a) for a in args[1:3]])
+        nums = [int(a) for a in args[1:] if a.isdigit()]
+        spec_design(*nums[:2], names=[a for a in args[1:] if not a.isdigit()] or None)
     elif args and args[0] == "--speed":
         speed([int(a) for a in args[1:]] or [4, 8, 16])
     else:

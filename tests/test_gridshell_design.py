@@ -39,6 +39,34 @@ def test_shipped_spec_parses_into_a_design_spec():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("name", ["gridshell_hemisphere.json", "gridshell_paraboloid.json"])
+def test_shipped_design_specs_start_deployed_with_their_margin(name):
+    """The shipped design specs start where every shell deploys with the deploy objective's margin
+    (supply >= (1 + margin) P_p(R_s/R)): a start below it spends the first L-BFGS steps on the
+    margin and throws the lengths off the surface (benchmarks/RESULTS_gridshell.md)."""
+    import jax.numpy as jnp
+
+    from jaxdeploy.physics.bulging import bulge
+    from jaxdeploy.physics.tube import pressure_scale
+
+    with open(os.path.join(HERE, name)) as fh:
+        d = json.load(fh)
+    d.pop("checkpoint", None)
+    d["net"] = {"cells": 3}
+    spec = parse_spec(d, HERE)
+    margin = next(o.margin for o in spec.objectives if o.kind == "deploy")
+    v = spec.space.initial_values()
+    tube = spec.evaluator.core_tube()
+    keys = spec.space.family("shell_ratio")
+    res = bulge(tube, jnp.asarray([v[k] for k in keys]), shell_model=spec.evaluator.shell_model or "sliding")
+    p_prop = np.asarray(res.p_prop * pressure_scale(tube))
+    ev = spec.problem().evaluator
+    assert ev.shell_keys == keys
+    supply = [v[f"pressure/{ev.supplies[i]}"] for i in ev.shell_supply]
+    assert np.all(np.isfinite(p_prop)) and np.all(np.asarray(supply) / p_prop >= 1.0 + margin), (supply, p_prop)
+
+
+@pytest.mark.slow
 def test_mesh_example_reads_as_a_length_correction():
     with open(os.path.join(HERE, "gridshell_mesh.json")) as fh:
         spec = parse_spec(json.load(fh), HERE)
