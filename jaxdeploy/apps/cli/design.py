@@ -13,7 +13,7 @@ one vmapped call (the sweep machinery) and skips those that cannot be solved. A 
 design in its report (``tolerance``: each output's ``std_linear`` and its largest variance
 shares; ``jaxdeploy tolerance`` adds the Monte Carlo); ``--no-tolerances`` skips it. Exit code 0 when the run converged
 (``status`` ``target_loss``, ``gtol`` or ``ftol``) or used its steps, 1 when it failed. A spec of
-``"kind": "gridshell"`` (``design_examples/gridshell_hemisphere.json``,
+``"kind": "gridshell"`` (``design_examples/gridshell_hemisphere.json``, ``gridshell_paraboloid.json``,
 ``docs/theory/gridshells.md#design-specs``) runs the same way; its report adds ``surface``
 (``rms_before``, ``rms_after``, ``max_before``, ``max_after``, m) and ``DIR`` also gets the
 fabrication files and ``viewer.html`` of the design.
