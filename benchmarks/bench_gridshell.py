@@ -48,7 +48,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jaxdeploy.rods.gridshell import deploy, gridshell, with_lengths  # noqa: E402
+from jaxdeploy.rods.gridshell import gridshell, solve_gridshell, with_lengths  # noqa: E402
 from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_cells  # noqa: E402
 from jaxdeploy.rods.spatial import constraints, energy, initial_guess  # noqa: E402
 
@@ -98,21 +98,21 @@ def main(Ns):
         net = chebyshev_net(s, step_for_cells(s, N))
         sh = gridshell(net, s, 0.01, segments=2)
         n = sh.model.n_x + sh.model.n_constraints
-        eq, first = _t(lambda: deploy(sh, stability=False))
-        eq, warm = _best(lambda: deploy(sh, stability=False))
+        eq, first = _t(lambda: solve_gridshell(sh, stability=False))
+        eq, warm = _best(lambda: solve_gridshell(sh, stability=False))
         L = jnp.asarray(sh.element_lengths)
         apex = sh.joint_nodes[[k for k, ij in enumerate(net.index) if ij[0] == 0 and ij[1] == 0][0]][0]
 
         def apex_z(L):
-            return deploy(with_lengths(sh, L), stability=False).nodes[apex, 2]
+            return solve_gridshell(with_lengths(sh, L), stability=False).nodes[apex, 2]
 
         g = jax.jit(jax.grad(apex_z))
         _t(g, L)
         _, gt = _best(g, L * 1.0)
         dense = ""
         if N <= DENSE_MAX_N:
-            deploy(sh, stability=False, linear_solver="dense")
-            _, dw = _best(lambda: deploy(sh, stability=False, linear_solver="dense"), k=2)
+            solve_gridshell(sh, stability=False, linear_solver="dense")
+            _, dw = _best(lambda: solve_gridshell(sh, stability=False, linear_solver="dense"), k=2)
             dense = f"{dw:>14.3f}{dw / warm:>14.1f}"
         print(f"{N:<3}{n:>9}{n_ext(sh.model):>10}{first:>9.2f}{warm:>8.3f}{int(eq.steps):>7}{gt:>8.3f}{gt / warm:>12.2f}"
               f"{bool(eq.converged)!s:>11}{dense}", flush=True)
@@ -164,10 +164,10 @@ def speed(Ns):
         sh = gridshell(net, s, 0.01, segments=2)
         m = sh.model
         c0, w0 = time.process_time(), time.perf_counter()
-        eq = jax.block_until_ready(deploy(sh, stability=False))
+        eq = jax.block_until_ready(solve_gridshell(sh, stability=False))
         first_cpu, first = time.process_time() - c0, time.perf_counter() - w0
-        warm = min(_t(lambda: deploy(sh, stability=False))[1] for _ in range(3))
-        warm_cpu = _cpu(lambda: deploy(sh, stability=False), 3)
+        warm = min(_t(lambda: solve_gridshell(sh, stability=False))[1] for _ in range(3))
+        warm_cpu = _cpu(lambda: solve_gridshell(sh, stability=False), 3)
         y = S.to_extended(m, eq.x, eq.multipliers, eq.nodes)  # closure multipliers 0: the same pattern
         p = S.spatial_kkt_pattern(m)
         coloured(y, m), local(y, m)
@@ -201,9 +201,9 @@ SPEC_TARGETS = {"hemisphere": {"builtin": "hemisphere", "radius": R},
 def _warm_solve(shell):
     """Warm solve of ``shell`` at its net lengths as in :func:`main` (compiled, started from the
     net): best of 3, wall and process CPU seconds, and its Newton steps."""
-    deploy(shell, stability=False)
-    eq, wall = _best(lambda: deploy(shell, stability=False))
-    cpu = _cpu(lambda: jax.block_until_ready(deploy(shell, stability=False)), 3)
+    solve_gridshell(shell, stability=False)
+    eq, wall = _best(lambda: solve_gridshell(shell, stability=False))
+    cpu = _cpu(lambda: jax.block_until_ready(solve_gridshell(shell, stability=False)), 3)
     return wall, cpu, int(eq.steps)
 
 
