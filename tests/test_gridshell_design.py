@@ -62,7 +62,6 @@ def test_mesh_example_reads_as_a_length_correction():
     ({"objectives": [{"kind": "surface", "scale": 0}]}, r"spec\.objectives\[0\]\.scale"),
     ({"parameters": [{"key": "length/*"}], "objectives": [{"kind": "deploy"}]}, r"spec\.objectives\[0\]\.kind"),
     ({"correction": {"iterations": 3}}, r"spec\.correction"),
-    ({"tolerances": []}, r"spec\.tolerances"),
 ])
 def test_bad_input_names_the_field(edit, field):
     d = _doc(**{"objectives": [{"kind": "surface"}], **edit})

@@ -6,8 +6,9 @@ The physical sections are those of :mod:`jaxdeploy.design.gridshell_spec` (``tar
 ``apex``, ``generators``, ``supplies``, ``pressure``, ``shell``, ``segments``); the design
 sections are the planar spec's (:mod:`jaxdeploy.design.spec`): ``name``, ``tube`` and
 ``shell_model`` (with shell ratios), ``parameters``, ``objectives``, ``optimizer``,
-``checkpoint`` (``tolerances`` and ``outputs`` are refused: the tolerance analysis reads planar
-specs only).
+``checkpoint``, ``tolerances`` and ``outputs`` (read by the tolerance analysis,
+:mod:`jaxdeploy.design.tolerance_spec`: length, pressure, shell ratio and modulus tolerances;
+apex, surface RMS, deploy and synchrony outputs).
 
 Parameters (:mod:`jaxdeploy.design.gridshell_eval`): ``length/e<k>``, ``length/rod<r>``,
 ``length/family<f>`` (m), ``pressure/<supply>`` (Pa), ``shell_ratio/<e<k>, rod<r> or
@@ -36,7 +37,7 @@ import numpy as np
 from jaxdeploy.design.spec_fields import check_keys, number, string
 
 __all__ = ["GridshellScene", "GRIDSHELL_DESIGN_KEYS", "GRIDSHELL_OBJECTIVE_KINDS", "parse_gridshell_design",
-           "load_gridshell_scene", "gridshell_sections_dict", "released_space"]
+           "load_gridshell_scene", "gridshell_sections_dict", "released_space", "element_tiers", "group_values"]
 
 #: Top-level keys of a gridshell spec beyond the physical sections of
 #: :mod:`jaxdeploy.design.gridshell_spec`.
@@ -130,22 +131,32 @@ def _builtin(t):
     return paraboloid(r, 0.5 * r if h is None else h)
 
 
+def element_tiers(scene: GridshellScene) -> list:
+    """The tiers of names a ``length/`` or ``shell_ratio/`` glob expands over (first tier with a
+    match): the elements ``e<k>``, the rods ``rod<r>``, the families ``family0``, ``family1``."""
+    return [list(scene.element_names), [f"rod{r}" for r in range(scene.net.n_rods)], ["family0", "family1"]]
+
+
 def _names(scene: GridshellScene):
-    net = scene.net
-    els = list(scene.element_names)
-    rods = [f"rod{r}" for r in range(net.n_rods)]
-    fams = ["family0", "family1"]
-    groups = [els, rods, fams]
+    groups = element_tiers(scene)
     return {"length": groups, "pressure": [list(scene.supplies)], "shell_ratio": groups}
 
 
-def _base(scene: GridshellScene):
+def group_values(scene: GridshellScene, lengths=None, pressures=None) -> dict:
+    """``{length/<e, rod, family>: m, pressure/<supply>: Pa}`` for element ``lengths`` (m, one
+    per element; default the net's) and supply ``pressures`` (Pa, in ``scene.supplies`` order;
+    default the spec's): a group's length is the sum of its elements'."""
     from jaxdeploy.design.gridshell_eval import element_groups
 
-    L = np.asarray(scene.shell.element_lengths, float)
+    L = np.asarray(scene.shell.element_lengths if lengths is None else lengths, float)
+    P = scene.pressures if pressures is None else pressures
     base = {f"length/{g}": float(L[ids].sum()) for g, ids in element_groups(scene.net).items()}
-    base.update({f"pressure/{n}": p for n, p in zip(scene.supplies, scene.pressures)})
+    base.update({f"pressure/{n}": float(p) for n, p in zip(scene.supplies, P)})
     return base
+
+
+def _base(scene: GridshellScene):
+    return group_values(scene)
 
 
 def parse_gridshell_design(d: dict, base_dir: str = ".") -> dict:
@@ -160,10 +171,6 @@ def parse_gridshell_design(d: dict, base_dir: str = ".") -> dict:
     if "format" in d and d["format"] != SPEC_FORMAT:
         raise ValueError(f"spec.format must be {SPEC_FORMAT!r}, got {d['format']!r}")
     sec = parse_gridshell_spec(d, base_dir, extra_keys=GRIDSHELL_DESIGN_KEYS)
-    for k in ("tolerances", "outputs"):
-        if k in d:
-            raise ValueError(f"spec.{k}: the tolerance analysis (jaxdeploy.design.tolerance_spec) reads planar specs "
-                             "only; a gridshell spec cannot hold this section yet")
     d = dict(d)
     if sec["correction"] is not None:
         if "parameters" in d or "objectives" in d:

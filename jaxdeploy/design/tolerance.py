@@ -49,7 +49,7 @@ from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tol
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
            "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance",
-           "summary", "tolerance_table", "check_sections", "NOMINAL_STEPS"]
+           "summary", "tolerance_table", "check_sections", "nominal_values", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -127,7 +127,7 @@ class ToleranceModel(eqx.Module):
                 values[k] = x[i]
         ev = _scale_stiffness(self.evaluator, factors)
         if mu is not None:
-            ev = _scale_modulus(ev, *mu)
+            ev = _scale_modulus_gridshell(ev, *mu) if _is_gridshell_ev(ev) else _scale_modulus(ev, *mu)
         out, _, diag = ev(values, self.carry)
         parts = []
         shells = tuple(k.split("/", 1)[1] for k in getattr(self.evaluator, "shell_keys", ()))
@@ -187,6 +187,25 @@ def _scale_modulus(ev, mu, mu0):
     return eqx.tree_at(lambda e: e.tube.material.shear_modulus, ev, s * ev.tube.material.shear_modulus)
 
 
+def _is_gridshell_ev(ev) -> bool:
+    from jaxdeploy.design.gridshell_eval import GridshellDesignEvaluator
+
+    return isinstance(ev, GridshellDesignEvaluator)
+
+
+def _scale_modulus_gridshell(ev, mu, mu0):
+    """A gridshell evaluator built from latex of shear modulus ``mu`` instead of ``mu0``
+    (:func:`_scale_modulus`): its stiffness law ``B(P) -> s B(P / s)`` and its shells' core
+    tube's modulus ``s mu_tube`` (``P_p`` scales with it)."""
+    from jaxdeploy.rods.core.stiffness import ModulusScaled
+
+    s = mu / mu0
+    ev = eqx.tree_at(lambda e: e.law, ev, ModulusScaled(ev.law, s))
+    if ev.tube is None:
+        return ev
+    return eqx.tree_at(lambda e: e.tube.material.shear_modulus, ev, s * ev.tube.material.shear_modulus)
+
+
 def _read(o: OutputSpec, out, target, shells):
     if o.kind == "point":
         return out["points"][o.name]
@@ -197,7 +216,9 @@ def _read(o: OutputSpec, out, target, shells):
     if o.kind == "amplitude":
         return out[f"amplitude/{o.element}"]
     if o.kind == "apex":
-        return jnp.max(out["nodes"][..., 1])
+        return out["apex_height"] if "apex_height" in out else jnp.max(out["nodes"][..., 1])
+    if o.kind == "surface_rms":
+        return jnp.sqrt(out["mean_sq_surface_distance"])
     key = "deploy_ratio" if o.kind == "deploy" else "required_fluctuation"
     if o.element is not None:
         return out[key][shells.index(o.element)]
@@ -241,7 +262,9 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"values[{k!r}] must be a finite number, got {v!r}")
             nominal[k] = float(v)
-    tols, groups = parse_tolerances(spec.tolerances, nominal, spec.scene, mu=spec_modulus(spec))
+    prob = spec.problem()
+    full = nominal_values(spec, nominal, prob.evaluator)
+    tols, groups = parse_tolerances(spec.tolerances, full, spec.scene, mu=spec_modulus(spec))
     i_out = spec.outline_term_index()
     has_shells = bool(spec.space.family("shell_ratio"))
     outs = parse_outputs(spec.outputs, spec.scene, has_shells=has_shells, has_outline_target=i_out is not None)
@@ -250,17 +273,22 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
         if o.kind in ("deploy", "synchrony") and o.element is not None and o.element not in shelled:
             raise ValueError(f"spec.outputs[{i}].element {o.element!r} has no shell_ratio parameter; shelled elements "
                              f"are {shelled}")
-    prob = spec.problem()
     ev = prob.evaluator
-    rod = _rod(ev)
-    points = tuple((o.name, o.element, o.fraction) for o in outs if o.kind == "point")
-    amps = tuple(dict.fromkeys(o.element for o in outs if o.kind == "amplitude"))
-    outline = tuple(spec.objectives[i_out].elements) if i_out is not None else ()
+    if spec.kind == "gridshell":
+        ev, nominal = _gridshell_evaluator(spec, ev, full, tols)
 
-    def evaluator(steps):
-        r = SceneEvaluator(rod.model, points=points, outline=outline, amplitudes=amps, rtol=rtol, atol=atol,
-                           max_steps=steps)
-        return ChainEvaluator(r, ev.tube, ev.shell_keys, ev.shell_model) if ev is not rod else r
+        def evaluator(steps):
+            return ev
+    else:
+        rod = _rod(ev)
+        points = tuple((o.name, o.element, o.fraction) for o in outs if o.kind == "point")
+        amps = tuple(dict.fromkeys(o.element for o in outs if o.kind == "amplitude"))
+        outline = tuple(spec.objectives[i_out].elements) if i_out is not None else ()
+
+        def evaluator(steps):
+            r = SceneEvaluator(rod.model, points=points, outline=outline, amplitudes=amps, rtol=rtol, atol=atol,
+                               max_steps=steps)
+            return ChainEvaluator(r, ev.tube, ev.shell_keys, ev.shell_model) if ev is not rod else r
 
     target = jnp.asarray(spec.targets[i_out], float) if i_out is not None else None
     vals = {k: jnp.asarray(v, float) for k, v in nominal.items()}
@@ -277,6 +305,50 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60)
         target=target, keys=tuple(t.key for t in tols), distributions=tuple(t.distribution for t in tols),
         group_of=tuple(t.group for t in tols), correlations=tuple(g.correlation for g in groups),
         entries=tuple(g.entry for g in groups), outputs=outs)
+
+
+def nominal_values(spec, nominal, evaluator=None) -> dict:
+    """The nominal value of every key a tolerance may name: ``nominal`` (the design's
+    parameters), and for a gridshell spec also every ``length/<e, rod, family>`` (m) and
+    ``pressure/<supply>`` (Pa) of the nominal design (its element lengths and pressures,
+    :func:`jaxdeploy.design.gridshell_design.group_values`). ``evaluator``: the spec's
+    (default ``spec.problem().evaluator``). No solve."""
+    if spec.kind != "gridshell":
+        return dict(nominal)
+    from jaxdeploy.design.gridshell_design import group_values
+
+    ev = spec.problem().evaluator if evaluator is None else evaluator
+    vals = {k: jnp.asarray(v, float) for k, v in nominal.items()}
+    full = group_values(spec.scene, np.asarray(ev.lengths(vals)), np.asarray(ev.pressures(vals)))
+    full.update(nominal)
+    return full
+
+
+def _gridshell_evaluator(spec, design_ev, full, tols):
+    """``(evaluator, values)`` of a gridshell's tolerance model: the gridshell at the nominal
+    design's element lengths, reading the toleranced ``length/`` keys (each scaling its
+    elements in proportion), every supply's ``pressure/`` key (the law ``B(P)`` is evaluated,
+    so that ``material/mu`` reaches it) and the design's ``shell_ratio/`` keys; ``values``
+    their nominal values."""
+    from jaxdeploy.design.gridshell_eval import gridshell_evaluator
+    from jaxdeploy.design.params import DesignSpace, Param
+    from jaxdeploy.rods.gridshell.shell import with_lengths
+
+    sc = spec.scene
+    keys = [t.key for t in tols if t.key.startswith("length/")]
+    keys += [f"pressure/{n}" for n in sc.supplies]
+    keys += [k for k in spec.space.family("shell_ratio")]
+    keys += [t.key for t in tols if t.key.startswith("shell_ratio/") and t.key not in keys]
+    space = DesignSpace(tuple(Param(k, float(full[k])) for k in keys))
+    design = {k: jnp.asarray(v, float) for k, v in full.items()}
+    L, P = np.asarray(design_ev.lengths(design)), np.asarray(design_ev.pressures(design))
+    try:
+        ev = gridshell_evaluator(with_lengths(sc.shell, L), sc.net, sc.surface, space, supplies=sc.supplies,
+                                 rod_supply=sc.rod_supply, pressures=tuple(P), law=sc.law, tube=design_ev.tube,
+                                 shell_model=design_ev.shell_model)
+    except ValueError as err:
+        raise ValueError(f"spec.tolerances: {err}") from None
+    return ev, {k: float(full[k]) for k in keys}
 
 
 # -- first order -------------------------------------------------------------------------------
@@ -488,7 +560,7 @@ def check_sections(spec, values=None) -> None:
             raise ValueError(f"spec.{k} is required for a tolerance analysis (see jaxdeploy.design.tolerance_spec)")
     nominal = {k: float(v) for k, v in spec.space.initial_values().items()}
     nominal.update(values or {})
-    parse_tolerances(spec.tolerances, nominal, spec.scene, mu=spec_modulus(spec))
+    parse_tolerances(spec.tolerances, nominal_values(spec, nominal), spec.scene, mu=spec_modulus(spec))
     parse_outputs(spec.outputs, spec.scene, has_shells=bool(spec.space.family("shell_ratio")),
                   has_outline_target=spec.outline_term_index() is not None)
 

@@ -15,11 +15,23 @@ by the tolerance analysis (:mod:`jaxdeploy.design.tolerance`; the design run ign
       {"kind": "point", "element": "s3", "fraction": 1.0, "name": "tip"},   -> tip.x, tip.y (m)
       {"kind": "outline_rms"},                  RMS distance (m) to the spec's outline target
       {"kind": "amplitude", "element": "v3"},   largest distance from the chord (m)
-      {"kind": "apex"},                         largest node height y (m)
+      {"kind": "apex"},                         largest node height y (m); a gridshell's: the
+                                                height z of its apex joint (net joint (0, 0))
+      {"kind": "surface_rms"},                  gridshell: RMS distance (m) of the joints and
+                                                element midpoints to the target surface
       {"kind": "deploy"},                       min over shells of P / P_p (needs shell_ratio/*)
       {"kind": "synchrony"}                     max over shells of drop / (1 - drop)
-      {"kind": "deploy", "element": "s1"}       the same for one shelled element
+      {"kind": "deploy", "element": "s1"}       the same for one shelled element (a gridshell's:
+                                                one shell group, e.g. "family0")
     ]
+
+A gridshell spec (``"kind": "gridshell"``) reads the families ``length``, ``pressure``,
+``shell_ratio``, ``material`` and the outputs ``apex``, ``surface_rms``, ``deploy``,
+``synchrony``; its ``length/*`` expands over the elements ``e<k>`` (``length/rod*``: the rods'
+total lengths, each scaled over its elements in proportion; ``length/family*``: the two
+families'), as for its parameters. Without a load the deployed shape does not depend on the
+stiffness scale, only on the ratio between supplies: a pressure or the modulus moves the
+shape only when the supplies' stiffnesses change apart, and always moves the margins.
 
 Tolerance keys (``fnmatch`` globs, as for parameters):
 
@@ -65,13 +77,19 @@ import re
 from jaxdeploy.design.spec_fields import check_keys, number
 
 __all__ = ["Tolerance", "ToleranceGroup", "OutputSpec", "parse_tolerances", "parse_outputs",
-           "TOLERANCE_FAMILIES", "DISTRIBUTIONS", "OUTPUT_KINDS"]
+           "TOLERANCE_FAMILIES", "DISTRIBUTIONS", "OUTPUT_KINDS", "GRIDSHELL_TOLERANCE_FAMILIES",
+           "GRIDSHELL_OUTPUT_KINDS", "is_gridshell"]
 
 TOLERANCE_FAMILIES = ("length", "pressure", "shell_ratio", "stiffness", "material")
 DISTRIBUTIONS = ("normal", "uniform", "lognormal")
-OUTPUT_KINDS = ("point", "outline_rms", "amplitude", "apex", "deploy", "synchrony")
+OUTPUT_KINDS = ("point", "outline_rms", "amplitude", "apex", "surface_rms", "deploy", "synchrony")
+#: The tolerance families and output kinds a gridshell spec reads (a gridshell has no planar
+#: element laws to scale, no named points, outline or chord amplitudes).
+GRIDSHELL_TOLERANCE_FAMILIES = ("length", "pressure", "shell_ratio", "material")
+GRIDSHELL_OUTPUT_KINDS = ("apex", "surface_rms", "deploy", "synchrony")
 _TOL_FIELDS = ("key", "sigma", "relative", "distribution", "correlation")
 _OUT_FIELDS = {"point": ("element", "fraction"), "outline_rms": (), "amplitude": ("element",), "apex": (),
+               "surface_rms": (),
                "deploy": ("element",), "synchrony": ("element",)}
 #: The unit family (:data:`jaxdeploy.design.spec_fields.UNITS`) of each tolerance family's
 #: ``sigma`` (None: a plain number); a modulus reads as a pressure (Pa).
@@ -117,10 +135,25 @@ class OutputSpec:
         return (f"{self.name}.x", f"{self.name}.y") if self.kind == "point" else (self.name,)
 
 
+def is_gridshell(scene) -> bool:
+    """Whether ``scene`` is a gridshell spec's (:class:`~jaxdeploy.design.gridshell_design.GridshellScene`)."""
+    from jaxdeploy.design.gridshell_design import GridshellScene
+
+    return isinstance(scene, GridshellScene)
+
+
 def _names(scene, parameter_keys):
-    return {"length": list(scene.element_names), "pressure": [s.name for s in scene.supplies],
-            "stiffness": list(scene.element_names), "material": ["mu"],
-            "shell_ratio": [k.split("/", 1)[1] for k in parameter_keys if k.startswith("shell_ratio/")]}
+    """``{family: tiers of names}`` a key's glob expands over (the first tier with a match is
+    used, as for parameters): a planar scene has one tier; a gridshell's lengths read its
+    elements ``e<k>``, then its rods ``rod<r>``, then its families ``family0/1``."""
+    shells = [[k.split("/", 1)[1] for k in parameter_keys if k.startswith("shell_ratio/")]]
+    if is_gridshell(scene):
+        from jaxdeploy.design.gridshell_design import element_tiers
+
+        return {"length": element_tiers(scene), "pressure": [list(scene.supplies)], "material": [["mu"]],
+                "shell_ratio": shells}
+    return {"length": [list(scene.element_names)], "pressure": [[s.name for s in scene.supplies]],
+            "stiffness": [list(scene.element_names)], "material": [["mu"]], "shell_ratio": shells}
 
 
 def _nominal(key, values, scene, mu):
@@ -129,6 +162,9 @@ def _nominal(key, values, scene, mu):
     fam, name = key.split("/", 1)
     if fam == "material":
         return 1.0 if mu is None else float(mu)
+    if is_gridshell(scene):
+        raise ValueError(f"values must give the nominal {key!r} of a gridshell (see "
+                         "jaxdeploy.design.tolerance.nominal_values)")
     if fam == "length":
         return float(scene.element(name).length)
     if fam == "pressure":
@@ -140,8 +176,10 @@ def parse_tolerances(raw, values, scene, *, mu=None) -> tuple:
     """``(tolerances, groups)`` from the spec's ``tolerances`` list (module docstring).
 
     ``values``: the design's nominal values ``{key: value}`` (every spec parameter; other
-    length and pressure keys read the scene); ``scene``: the planar scene (element and supply
-    names, nominal values, stiffness laws); ``mu``: the nominal shear modulus (Pa) of the
+    length and pressure keys read the scene; a gridshell's: every ``length/<e, rod, family>``
+    and ``pressure/<supply>`` key at the nominal design, which the scene alone cannot give,
+    :func:`jaxdeploy.design.tolerance.nominal_values`); ``scene``: the planar scene (element
+    and supply names, nominal values, stiffness laws) or a gridshell spec's; ``mu``: the nominal shear modulus (Pa) of the
     spec's core tube, None without one (``material/mu`` is then a factor, nominal 1). Keys
     are ordered as matched (entry by entry, each in scene order)."""
     from jaxdeploy.rods.core.stiffness import ConstantStiffness, LinearStiffness
@@ -149,6 +187,7 @@ def parse_tolerances(raw, values, scene, *, mu=None) -> tuple:
     if not isinstance(raw, list) or not raw:
         raise ValueError(f"spec.tolerances must be a non-empty list, got {raw!r}")
     names = _names(scene, tuple(values))
+    families = GRIDSHELL_TOLERANCE_FAMILIES if is_gridshell(scene) else TOLERANCE_FAMILIES
     owner: dict = {}  # key -> (entry index, fields)
     entries = []
     for i, it in enumerate(raw):
@@ -158,14 +197,21 @@ def parse_tolerances(raw, values, scene, *, mu=None) -> tuple:
         if not isinstance(key, str) or not key:
             raise ValueError(f"{where}.key must be a non-empty string, got {key!r}")
         fam, sep, pat = key.partition("/")
-        if not sep or fam not in TOLERANCE_FAMILIES or not pat:
+        if not sep or fam not in families or not pat:
+            kind = "a gridshell spec" if families is GRIDSHELL_TOLERANCE_FAMILIES else "a planar spec"
             raise ValueError(f"{where}.key must read '<family>/<name or glob>' with family in "
-                             f"{list(TOLERANCE_FAMILIES)}, got {key!r}")
-        matched = [n for n in names[fam] if fnmatch.fnmatchcase(n, pat)]
+                             f"{list(families)} ({kind}), got {key!r}")
+        matched = []
+        for tier in names[fam]:
+            matched = [n for n in tier if fnmatch.fnmatchcase(n, pat)]
+            if matched:
+                break
         if not matched:
             what = {"length": "elements", "stiffness": "elements", "pressure": "supplies",
                     "shell_ratio": "shell_ratio parameters of the spec", "material": "material keys"}[fam]
-            raise ValueError(f"{where}.key {key!r} matches nothing; {what} are {names[fam]}")
+            listed = [n for tier in names[fam] for n in tier]
+            shown = listed if len(listed) <= 12 else listed[:6] + ["..."] + listed[-3:]
+            raise ValueError(f"{where}.key {key!r} matches nothing; {what} are {shown}")
         if ("sigma" in it) == ("relative" in it):
             raise ValueError(f"{where} must give exactly one of 'sigma' (absolute std) or 'relative' "
                              f"(std / nominal), got {sorted(k for k in it if k in ('sigma', 'relative'))}")
@@ -219,15 +265,27 @@ def parse_tolerances(raw, values, scene, *, mu=None) -> tuple:
 def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> tuple:
     """:class:`OutputSpec` s from the spec's ``outputs`` list (module docstring); ``has_shells``:
     the spec has ``shell_ratio/*`` parameters (deploy, synchrony); ``has_outline_target``: it
-    has an outline objective (outline_rms)."""
+    has an outline objective (outline_rms). A gridshell ``scene`` reads the kinds of
+    :data:`GRIDSHELL_OUTPUT_KINDS` (``deploy``/``synchrony`` ``element``: a shell group such as
+    ``family0``), a planar one every other kind."""
     if not isinstance(raw, list) or not raw:
         raise ValueError(f"spec.outputs must be a non-empty list, got {raw!r}")
-    elements = list(scene.element_names)
+    grid = is_gridshell(scene)
+    if grid:
+        from jaxdeploy.design.gridshell_design import element_tiers
+
+        elements = [n for tier in element_tiers(scene) for n in tier]
+        kinds = GRIDSHELL_OUTPUT_KINDS
+    else:
+        elements = list(scene.element_names)
+        kinds = tuple(k for k in OUTPUT_KINDS if k != "surface_rms")
     out, used = [], set()
     for i, it in enumerate(raw):
         where = f"spec.outputs[{i}]"
-        if not isinstance(it, dict) or it.get("kind") not in OUTPUT_KINDS:
-            raise ValueError(f"{where} must be an object with a 'kind' in {list(OUTPUT_KINDS)}, got {it!r}")
+        if not isinstance(it, dict) or it.get("kind") not in kinds:
+            got = it.get("kind") if isinstance(it, dict) and it.get("kind") in OUTPUT_KINDS else it
+            raise ValueError(f"{where} must be an object with a 'kind' in {list(kinds)} "
+                             f"({'a gridshell' if grid else 'a planar'} spec), got {got!r}")
         kind = it["kind"]
         required = ("element",) if kind in ("point", "amplitude") else ()
         check_keys(where, it, ("kind", "name") + _OUT_FIELDS[kind], required)
@@ -235,7 +293,8 @@ def parse_outputs(raw, scene, *, has_shells: bool, has_outline_target: bool) -> 
         if "element" in it:
             el = it["element"]
             if el not in elements:
-                raise ValueError(f"{where}.element names element {el!r}, which does not exist; elements are {elements}")
+                shown = elements if len(elements) <= 12 else elements[:6] + ["..."] + elements[-3:]
+                raise ValueError(f"{where}.element names element {el!r}, which does not exist; elements are {shown}")
         if "fraction" in it:
             frac = number(f"{where}.fraction", it["fraction"])
             if not 0.0 <= frac <= 1.0:
