@@ -5,11 +5,15 @@ Run from the repository root:
 
     python benchmarks/bench_tolerance.py             # writes benchmarks/RESULTS_tolerance.md
     python benchmarks/bench_tolerance.py --quick     # 128 samples, no process comparison (also writes it)
+    python benchmarks/bench_tolerance.py --gridshell # the gridshell (N = 6) part alone: its section of it
 
 Every in-process time is warm (the compiled function is called once first); the process
 comparison runs the ``jaxdeploy tolerance`` command (its ``seconds`` include each process's
-first-batch compilation, so they are an upper bound of the warm rate). The gridshell (N = 6)
-case is not covered: the tolerance analysis reads planar specs only.
+first-batch compilation, so they are an upper bound of the warm rate). ``--gridshell``
+(``design_examples/gridshell_hemisphere_tolerance.json``, N = 6 cells): the first-order
+Jacobian and one sample, batched with ``jax.lax.map`` (the gridshell default) and with
+``vmap``, against a Python loop of single solves; it replaces the gridshell section of the
+results file and keeps the rest.
 """
 
 from __future__ import annotations
@@ -52,16 +56,89 @@ def _best(fn, repeat=3):
     return min(out)
 
 
+GRID_HEADER = "## Gridshell (N = 6)"
+
+
+def gridshell(args):
+    """The gridshell part (module docstring): rows of the results file's gridshell section."""
+    import dataclasses
+
+    spec_path = ROOT / "design_examples" / "gridshell_hemisphere_tolerance.json"
+    t0 = time.perf_counter()
+    model = build_model(load_spec(spec_path))
+    t_build = time.perf_counter() - t0
+    n_el = len([k for k in model.keys if k.startswith("length/")])
+    print(f"built ({len(model.keys)} tolerances) in {t_build:.0f} s", flush=True)
+    key = jax.random.key(0)
+    t0 = time.perf_counter()
+    jax.block_until_ready(nominal_jacobian(model))
+    c_fo = time.perf_counter() - t0
+    t_fo = _best(lambda: nominal_jacobian(model), repeat=2)
+    print(f"first order {t_fo:.3f} s (compile {c_fo:.0f} s)", flush=True)
+    K, B = args.samples, args.batch_size
+    n_loop = min(K, 16)
+    idx = [np.int32(i) for i in range(max(K, n_loop))]
+    t0 = time.perf_counter()
+    jax.block_until_ready(_one(model, key, idx[0]))
+    c_one = time.perf_counter() - t0
+    t_one = _best(lambda: _one(model, key, idx[1]), repeat=2)
+    print(f"one sample {t_one:.4f} s (compile {c_one:.0f} s)", flush=True)
+    t0 = time.perf_counter()
+    for i in range(n_loop):
+        jax.block_until_ready(_one(model, key, idx[i]))
+    t_loop = time.perf_counter() - t0
+    print(f"loop {n_loop / t_loop:.1f} samples/s", flush=True)
+    rows = [(f"first-order Jacobian ({len(model.keys)} tolerances, {n_el} of them lengths, "
+             f"{len(model.output_names)} outputs)", f"{t_fo:.3f} s", f"compile {c_fo:.0f} s"),
+            ("one sample (single solve, jitted)", f"{t_one * 1e3:.0f} ms", f"{1 / t_one:.1f} samples/s"),
+            (f"Python loop of single solves, {n_loop} samples", f"{t_loop:.2f} s", f"{n_loop / t_loop:.1f} samples/s")]
+    for how in ("map", "vmap"):
+        m = dataclasses.replace(model, batching=how)
+        t0 = time.perf_counter()
+        first = monte_carlo(m, range(B), batch_size=B)
+        c = time.perf_counter() - t0
+        mc = monte_carlo(m, range(B, B + K), batch_size=B)
+        print(f"{how} {K / mc.seconds:.1f} samples/s (compile+first {c:.0f} s, failed {int((~mc.ok).sum())})",
+              flush=True)
+        rows.append((f"batched {'lax.map' if how == 'map' else 'vmap'}, {K} samples, batch {B}", f"{mc.seconds:.2f} s",
+                     f"{K / mc.seconds:.1f} samples/s (first batch with compile {c:.0f} s; "
+                     f"{int((~mc.ok).sum()) + int((~first.ok).sum())} failed)"))
+    lines = [GRID_HEADER, "", f"`python benchmarks/bench_tolerance.py --gridshell --samples {K} --batch-size {B}` "
+             f"({jax.devices()[0].platform}, {os.cpu_count()} cores, jax {jax.__version__}; "
+             f"`{spec_path.relative_to(ROOT)}`, model built in {t_build:.0f} s)", "",
+             "| case | time | rate |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.1f}x", ""]
+    return "\n".join(lines)
+
+
+def _write_gridshell_section(text):
+    path = ROOT / "benchmarks" / "RESULTS_tolerance.md"
+    old = path.read_text() if path.exists() else ""
+    head = old.split(GRID_HEADER)[0].rstrip("\n")
+    path.write_text((head + "\n\n" if head else "") + text)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--samples", type=int, default=512)
-    ap.add_argument("--batch-size", type=int, default=64)
+    ap.add_argument("--gridshell", action="store_true", help="the gridshell (N = 6) part only")
+    ap.add_argument("--samples", type=int, default=None, help="default 512 (wing), 32 (gridshell)")
+    ap.add_argument("--batch-size", type=int, default=None, help="default 64 (wing), 8 (gridshell)")
     args = ap.parse_args()
-    K = 128 if args.quick else args.samples
     if cache_dir() is not None:  # the command line's persistent cache: compilations it already made are reused
         jax.config.update("jax_compilation_cache_dir", cache_dir())
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    if args.gridshell:
+        args.samples = args.samples or 32
+        args.batch_size = args.batch_size or 8
+        text = gridshell(args)
+        print(text)
+        _write_gridshell_section(text)
+        return
+    args.samples = args.samples or 512
+    args.batch_size = args.batch_size or 64
+    K = 128 if args.quick else args.samples
     spec_path = ROOT / "design_examples" / "wing.json"
     model = build_model(load_spec(spec_path))
     key = jax.random.key(0)
@@ -111,7 +188,10 @@ def main():
     lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.1f}x", ""]
     text = "\n".join(lines)
     print(text)
-    (ROOT / "benchmarks" / "RESULTS_tolerance.md").write_text(text)
+    path = ROOT / "benchmarks" / "RESULTS_tolerance.md"
+    old = path.read_text() if path.exists() else ""
+    grid = old[old.index(GRID_HEADER):] if GRID_HEADER in old else ""
+    path.write_text(text + ("\n" + grid if grid else ""))  # the gridshell section is kept
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ import dataclasses
 import json
 import os
 
+import equinox as eqx
 import jax
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from jaxdeploy.design.tolerance import (build_model, check_sections, first_order
                                         nominal_values, statistics)
 
 HERE = os.path.join(os.path.dirname(__file__), "..", "design_examples")
-TOLS = [{"key": "length/*", "sigma": "0.2 mm"}, {"key": "pressure/*", "relative": 0.05},
+TOLS = [{"key": "length/*", "sigma": "0.02 mm"}, {"key": "pressure/*", "relative": 0.05},
         {"key": "shell_ratio/*", "sigma": 0.005},
         {"key": "material/mu", "relative": 0.03, "distribution": "lognormal"}]
 OUTS = [{"kind": "apex"}, {"kind": "surface_rms"}, {"kind": "deploy"}, {"kind": "synchrony", "element": "family1"}]
@@ -95,12 +96,12 @@ def test_first_order_shares_and_jacobian_against_central_differences(model):
     assert fo.jacobian[2, i_mu] * float(model.x0[i_mu]) == pytest.approx(-fo.nominal[2], rel=1e-8)
     assert np.all(fo.jacobian[2, [i for i, k in enumerate(keys) if k.startswith("length/")]] == 0)
     # the apex against central differences in a length and a pressure
-    f = jax.jit(model.outputs_of)
+    f = eqx.filter_jit(lambda m, x: m.outputs_of(x))
     for k, h in (("length/e0", 1e-6), ("pressure/s0", 10.0)):
         j = keys.index(k)
         dx = np.zeros(len(keys))
         dx[j] = h
-        fd = (np.asarray(f(model.x0 + dx)) - np.asarray(f(model.x0 - dx))) / (2 * h)
+        fd = (np.asarray(f(model, model.x0 + dx)) - np.asarray(f(model, model.x0 - dx))) / (2 * h)
         np.testing.assert_allclose(fo.jacobian[:2, j], fd[:2], rtol=1e-4, atol=1e-9)
 
 

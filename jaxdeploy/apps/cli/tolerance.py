@@ -6,7 +6,8 @@ to first order (``J Sigma J^T``, variance shares) and by a Monte Carlo of ``K`` 
 (:mod:`jaxdeploy.design.tolerance`). Writes ``DIR/<name>.tolerance.json`` and the figures
 ``DIR/<name>.tornado.png`` (variance shares), ``DIR/<name>.histograms.png`` (Monte Carlo
 against the first-order normal) and ``DIR/<name>.shapes.png`` (nominal shape and sampled
-shapes). ``--json`` prints the report: ``outputs[{name, nominal, mean, std_linear, std_mc,
+shapes; a gridshell's profile). A gridshell spec (``"kind": "gridshell"``) reads the same
+sections (``docs/theory/tolerance.md#gridshells``). ``--json`` prints the report: ``outputs[{name, nominal, mean, std_linear, std_mc,
 stderr_mc, q05, q95, ...}]``, ``contributions{output: {tolerance: share}}``, ``samples``,
 ``failed`` (and ``failed_indices``), ``seconds`` (Monte Carlo wall time, compilation
 included), ``samples_per_second`` and ``samples_per_second_warm`` (process 0's rate after its first
@@ -97,6 +98,8 @@ def _child_argv(args, pid, n, coordinator):
             "--coordinator", coordinator, "--process-id", str(pid), "--num-processes", str(n)]
     if args.values is not None:
         argv += ["--values", args.values]
+    if args.batching is not None:
+        argv += ["--batching", args.batching]
     if args.json:
         argv.append("--json")
     if args.no_figures:
@@ -173,7 +176,7 @@ def _run(args) -> int:
     from jaxdeploy.design.tolerance import build_model, first_order, summary
 
     spec = load_spec(args.spec)
-    model = build_model(spec, values=_values(args.values), max_steps=args.max_steps)
+    model = build_model(spec, values=_values(args.values), max_steps=args.max_steps, batching=args.batching)
     fo = first_order(model)
     mc = distributed_monte_carlo(model, args.samples, seed=args.seed, batch_size=args.batch_size,
                                  progress=not args.no_progress and sys.stderr.isatty(), keep_shapes=args.keep_shapes)
@@ -227,6 +230,9 @@ def register(subparsers) -> None:
     p.add_argument("--batch-size", type=int, default=64,
                    help="samples per compiled call and device (default 64; results do not depend on it)")
     p.add_argument("--max-steps", type=int, default=60, help="Newton steps per equilibrium at most (default 60)")
+    p.add_argument("--batching", choices=("vmap", "map"), default=None,
+                   help="a batch as one vmapped equilibrium or a lax.map of single ones (default: vmap for a planar "
+                        "spec, map for a gridshell's; the statistics agree to rounding)")
     p.add_argument("--values", default=None, metavar="FILE.json",
                    help="nominal design: {key: value} or a design report's 'parameters' (default: the spec's initial)")
     p.add_argument("--out", default="out/tolerance", help="output folder (default out/tolerance)")

@@ -71,10 +71,23 @@ def histogram_figure(report: dict, y, ok):
 
 def spaghetti_figure(nominal_nodes, sampled_nodes, ok=None, *, title="deployed shape"):
     """The nominal deployed shape (black) over sampled shapes (thin red); nodes (E, N + 1, 2)
-    and (S, E, N + 1, 2) in m; ``ok`` (S,) hides failed samples."""
+    and (S, E, N + 1, 2) in m; ``ok`` (S,) hides failed samples. A gridshell's nodes
+    (n_nodes, 3) and (S, n_nodes, 3) show as its profile: height z against the distance
+    ``sqrt(x^2 + y^2)`` from the axis, one dot per node."""
     fig, ax = new_figure(6.0, 4.5)
     sampled = np.asarray(sampled_nodes, float)
     ok = np.ones(sampled.shape[0], bool) if ok is None else np.asarray(ok, bool)
+    nominal = np.asarray(nominal_nodes, float)
+    if nominal.ndim == 2 and nominal.shape[1] == 3:
+        for s in sampled[ok]:
+            ax.plot(np.hypot(s[:, 0], s[:, 1]), s[:, 2], ".", color="tab:red", ms=1.5, alpha=0.35)
+        ax.plot(np.hypot(nominal[:, 0], nominal[:, 1]), nominal[:, 2], "k.", ms=3)
+        ax.set_aspect("equal")
+        ax.set_xlabel("distance from the axis (m)")
+        ax.set_ylabel("z (m)")
+        ax.set_title(f"{title}: profile, nominal and {int(ok.sum())} samples", fontsize=10)
+        fig.tight_layout()
+        return fig
     for s in sampled[ok]:
         for e in s:
             ax.plot(e[:, 0], e[:, 1], "-", color="tab:red", lw=0.4, alpha=0.35)
