@@ -90,8 +90,8 @@ def gridshell(args):
     print(f"loop {n_loop / t_loop:.1f} samples/s", flush=True)
     rows = [(f"first-order Jacobian ({len(model.keys)} tolerances, {n_el} of them lengths, "
              f"{len(model.output_names)} outputs)", f"{t_fo:.3f} s", f"compile {c_fo:.0f} s"),
-            ("one sample (single solve, jitted)", f"{t_one * 1e3:.0f} ms", f"{1 / t_one:.1f} samples/s"),
-            (f"Python loop of single solves, {n_loop} samples", f"{t_loop:.2f} s", f"{n_loop / t_loop:.1f} samples/s")]
+            ("one sample (single solve, jitted)", f"{t_one * 1e3:.0f} ms", f"{1 / t_one:.3g} samples/s"),
+            (f"Python loop of single solves, {n_loop} samples", f"{t_loop:.2f} s", f"{n_loop / t_loop:.3g} samples/s")]
     for how in ("map", "vmap"):
         m = dataclasses.replace(model, batching=how)
         t0 = time.perf_counter()
@@ -101,14 +101,14 @@ def gridshell(args):
         print(f"{how} {K / mc.seconds:.1f} samples/s (compile+first {c:.0f} s, failed {int((~mc.ok).sum())})",
               flush=True)
         rows.append((f"batched {'lax.map' if how == 'map' else 'vmap'}, {K} samples, batch {B}", f"{mc.seconds:.2f} s",
-                     f"{K / mc.seconds:.1f} samples/s (first batch with compile {c:.0f} s; "
-                     f"{int((~mc.ok).sum()) + int((~first.ok).sum())} failed)"))
+                     f"{K / mc.seconds:.3g} samples/s (first batch with compile {c:.0f} s; "
+                     f"{int((~mc.ok).sum())} of {K} failed)"))
     lines = [GRID_HEADER, "", f"`python benchmarks/bench_tolerance.py --gridshell --samples {K} --batch-size {B}` "
              f"({jax.devices()[0].platform}, {os.cpu_count()} cores, jax {jax.__version__}; "
              f"`{spec_path.relative_to(ROOT)}`, model built in {t_build:.0f} s)", "",
              "| case | time | rate |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
-    lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.1f}x", ""]
+    lines += ["", f"first-order Jacobian / one sample: {t_fo / t_one:.2g}x", ""]
     return "\n".join(lines)
 
 
