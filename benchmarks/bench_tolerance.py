@@ -11,8 +11,7 @@ Every in-process time is warm (the compiled function is called once first); the 
 comparison runs the ``jaxdeploy tolerance`` command (its ``seconds`` include each process's
 first-batch compilation, so they are an upper bound of the warm rate). ``--gridshell``
 (``design_examples/gridshell_hemisphere_tolerance.json``, N = 6 cells): the first-order
-Jacobian and one sample, batched with ``jax.lax.map`` (the gridshell default) and with
-``vmap``, against a Python loop of single solves; it replaces the gridshell section of the
+Jacobian and one sample, batched with ``vmap`` (the default) and with ``jax.lax.map``, against a Python loop of single solves; it replaces the gridshell section of the
 results file and keeps the rest.
 """
 

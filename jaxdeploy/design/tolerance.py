@@ -49,7 +49,7 @@ from jaxdeploy.design.tolerance_spec import OutputSpec, parse_outputs, parse_tol
 
 __all__ = ["ToleranceModel", "FirstOrder", "MonteCarlo", "build_model", "first_order", "monte_carlo",
            "sample_batch", "nominal_jacobian", "spec_modulus", "variance_shares", "statistics", "parameter_covariance",
-           "summary", "tolerance_table", "check_sections", "nominal_values", "NOMINAL_STEPS", "BATCHING"]
+           "summary", "tolerance_table", "check_sections", "nominal_values", "NOMINAL_STEPS"]
 
 _DIST = {"normal": 0, "uniform": 1, "lognormal": 2}
 #: Newton steps at least for the nominal equilibrium (from the scene layout, not warm started).
@@ -238,12 +238,7 @@ def _nominal_solve(ev, values, carry):
     return ev(values, carry)
 
 
-#: The default batching of each spec kind (:func:`sample_batch`; measured in
-#: ``benchmarks/RESULTS_tolerance.md``).
-BATCHING = {"planar": "vmap", "gridshell": "map"}
-
-
-def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60, batching=None) -> ToleranceModel:
+def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60, batching="vmap") -> ToleranceModel:
     """The :class:`ToleranceModel` of a design spec with ``tolerances`` and ``outputs`` sections.
 
     ``values``: the nominal design ``{key: value}`` (default: the spec's initial values; e.g.
@@ -251,7 +246,7 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60,
     Newton options of every sample (module docstring). Solves the nominal equilibrium once,
     from the scene layout, with ``max(max_steps, NOMINAL_STEPS)`` Newton steps at most; raises ``ValueError`` when a section is missing or invalid, or when the nominal
     equilibrium does not converge (the analysis linearises about it). ``batching``: ``"vmap"``
-    or ``"map"`` (:func:`sample_batch`; default :data:`BATCHING` of the spec's kind). A
+    or ``"map"`` (:func:`sample_batch`; the statistics agree to rounding). A
     gridshell's equilibrium keeps its own Newton options (``rtol``, ``atol``, ``max_steps``
     are ignored there)."""
     from jaxdeploy.design.chain import ChainEvaluator
@@ -262,7 +257,6 @@ def build_model(spec, *, values=None, rtol=None, atol=None, max_steps: int = 60,
             raise ValueError(f"spec.{k} is required for a tolerance analysis (see jaxdeploy.design.tolerance_spec)")
     if not (isinstance(max_steps, int) and not isinstance(max_steps, bool) and max_steps >= 1):
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-    batching = BATCHING[spec.kind] if batching is None else batching
     if batching not in ("vmap", "map"):
         raise ValueError(f"batching must be one of ['vmap', 'map'], got {batching!r}")
     nominal = {k: float(v) for k, v in spec.space.initial_values().items()}
@@ -452,10 +446,11 @@ def first_order(model: ToleranceModel) -> FirstOrder:
 def sample_batch(model: ToleranceModel, key, indices):
     """Samples ``indices`` (an int array of a fixed length) as one compiled computation:
     ``{"x": (b, n), "y": (b, m), "ok": (b,), "nodes": (b, E, N + 1, 2)}`` (a gridshell's nodes
-    ``(b, n_nodes, 3)``). ``model.batching``: ``"vmap"`` (one batched equilibrium, every
-    Newton step of the batch together: the planar default) or ``"map"`` (``jax.lax.map``, the
-    samples one after the other inside the compiled loop, each stopping at its own
-    convergence: the gridshell default, ``benchmarks/RESULTS_tolerance.md``)."""
+    ``(b, n_nodes, 3)``). ``model.batching``: ``"vmap"`` (default: one batched equilibrium,
+    every Newton step of the batch together) or ``"map"`` (``jax.lax.map``: the samples one
+    after the other inside the compiled call, each stopping at its own convergence). On a
+    gridshell at N = 6 vmap is the faster of the two, with or without failed samples
+    (``benchmarks/RESULTS_tolerance.md``)."""
     if model.batching == "map":
         return jax.lax.map(lambda i: model.sample(key, i), indices)
     return jax.vmap(lambda i: model.sample(key, i))(indices)

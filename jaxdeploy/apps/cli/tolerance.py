@@ -98,8 +98,7 @@ def _child_argv(args, pid, n, coordinator):
             "--coordinator", coordinator, "--process-id", str(pid), "--num-processes", str(n)]
     if args.values is not None:
         argv += ["--values", args.values]
-    if args.batching is not None:
-        argv += ["--batching", args.batching]
+    argv += ["--batching", args.batching]
     if args.json:
         argv.append("--json")
     if args.no_figures:
@@ -230,9 +229,9 @@ def register(subparsers) -> None:
     p.add_argument("--batch-size", type=int, default=64,
                    help="samples per compiled call and device (default 64; results do not depend on it)")
     p.add_argument("--max-steps", type=int, default=60, help="Newton steps per equilibrium at most (default 60)")
-    p.add_argument("--batching", choices=("vmap", "map"), default=None,
-                   help="a batch as one vmapped equilibrium or a lax.map of single ones (default: vmap for a planar "
-                        "spec, map for a gridshell's; the statistics agree to rounding)")
+    p.add_argument("--batching", choices=("vmap", "map"), default="vmap",
+                   help="a batch as one vmapped equilibrium (default) or a lax.map of single ones (the statistics "
+                        "agree to rounding)")
     p.add_argument("--values", default=None, metavar="FILE.json",
                    help="nominal design: {key: value} or a design report's 'parameters' (default: the spec's initial)")
     p.add_argument("--out", default="out/tolerance", help="output folder (default out/tolerance)")
