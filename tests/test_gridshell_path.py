@@ -67,6 +67,16 @@ def test_schedules_and_their_validation():
         schedule_from_dict({"supply": {}})
 
 
+
+def test_path_refuses_a_schedule_that_misses_a_supply_before_compiling(net4, count_compiles):
+    s, net = net4
+    with count_compiles() as c:
+        with pytest.raises(ValueError, match=r"schedule\.supplies.*missing \['v'\]"):
+            gridshell_path(net, s, frames=3, supplies="rows", schedule=sequential(["u"]))
+        with pytest.raises(ValueError, match=r"schedule\.supplies.*unknown \['u', 'v'\]"):
+            gridshell_path(net, s, frames=3, supplies="single", schedule=sequential(["u", "v"]))
+    assert c["n"] == 0
+
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "jaxdeploy.apps.cli", "deploy-path", "gridshell", *args],
                           capture_output=True, text=True)

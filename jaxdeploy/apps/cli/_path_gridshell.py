@@ -32,7 +32,7 @@ def gridshell_path_json(res, options) -> dict:
 def run_gridshell_path(args) -> int:
     from jaxdeploy.apps.examples.gridshell import target_surface
     from jaxdeploy.rods.gridshell.nets import chebyshev_net, step_for_cells
-    from jaxdeploy.rods.gridshell.path import gridshell_path
+    from jaxdeploy.rods.gridshell.path import SUPPLY_NAMES, gridshell_path
     from jaxdeploy.rods.gridshell.schedule import load_schedule
 
     if not (isinstance(args.frames, int) and args.frames >= 2):
@@ -45,7 +45,7 @@ def run_gridshell_path(args) -> int:
         raise ValueError(f"--radius must be > 0 (m), got {args.radius}")
     schedule = load_schedule(args.schedule) if args.schedule else None
     if schedule is not None:
-        schedule.check(("main",) if args.supplies == "single" else ("u", "v"))
+        schedule.check(SUPPLY_NAMES[args.supplies])
     t0 = time.perf_counter()
     s = target_surface(args.surface, args.radius, None)
     net = chebyshev_net(s, step_for_cells(s, args.cells))

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.physics.inflation import Inflatable, Network, deployment_model, full_deployment_volume, simulate
+from jaxdeploy.physics.inflation import Inflatable, Network, SupplyLine, deployment_model, full_deployment_volume, simulate
 from jaxdeploy.physics.inflation import paper as _paper
 from jaxdeploy.rods.gridshell.nets import ChebyshevNet
 from jaxdeploy.rods.gridshell.shell import Gridshell, gridshell, with_lengths
@@ -37,10 +37,12 @@ from jaxdeploy.rods.spatial.path import spatial_path
 from jaxdeploy.rods.spatial import (CORE_RATIO, Rod3, Support3, assemble, bare_tube_axial_stiffness,
                                     element_axial_stiffness, initial_guess, with_stretch)
 
-__all__ = ["SUPPLIES", "flat_gridshell", "gridshell_network", "GridshellPathModel", "mean_height",
+__all__ = ["SUPPLIES", "SUPPLY_NAMES", "flat_gridshell", "gridshell_network", "GridshellPathModel", "mean_height",
            "mode_summary", "joint_symmetries", "gridshell_path", "BUMP_THRESHOLD", "SYMMETRY_TOL"]
 
 SUPPLIES = ("single", "rows")
+#: The supplies' names of each choice of ``supplies``.
+SUPPLY_NAMES = {"single": ("main",), "rows": ("u", "v")}
 #: The dome-up branch selector: a declared upward load per length ``LIFT B_tube / R^3`` on every
 #: edge at the path's start, removed linearly with the path parameter (zero on the last frame;
 #: ``docs/theory/path.md#gridshell-from-flat``).
@@ -122,7 +124,8 @@ def gridshell_network(shell: Gridshell, net: ChebyshevNet, supplies: str = "sing
     for Ls, f in zip(np.asarray(shell.element_lengths), fam):
         els.append(Inflatable(_paper.paper_tube(length=length_ratio * float(Ls)), shell_radius=_paper.SHELL_RADIUS,
                               shell_length=float(Ls), supply="main" if supplies == "single" else f))
-    return Network(tuple(els))
+    names = SUPPLY_NAMES[supplies]
+    return Network(tuple(els), supplies=tuple(SupplyLine(n) for n in names))
 
 
 def model_at_b_tube(network: Network) -> np.ndarray:
@@ -256,17 +259,17 @@ def gridshell_path(net: ChebyshevNet, surface, *, frames: int = 24, supplies: st
         raise ValueError(f"frames must be an integer >= 2, got {frames!r}")
     V.one_of("supplies", supplies, SUPPLIES)
     V.positive("v_end_factor", v_end_factor)
+    if schedule is None:
+        from jaxdeploy.rods.gridshell.schedule import simultaneous
+
+        schedule = simultaneous(SUPPLY_NAMES[supplies])
+    schedule.check(SUPPLY_NAMES[supplies])  # before anything is built or compiled
     law = DEFAULT_LAW if law is None else law
     shell = flat_gridshell(net, surface, segments=segments)
     network = gridshell_network(shell, net, supplies)
     dmodel = deployment_model(network)
     names = tuple(network.supply_names)
     v_full = np.asarray(full_deployment_volume(dmodel), float)
-    if schedule is None:
-        from jaxdeploy.rods.gridshell.schedule import simultaneous
-
-        schedule = simultaneous(names)
-    schedule.check(names)
     per = -(-inflation_steps // (frames - 1))
     s = np.linspace(0.0, 1.0, per * (frames - 1) + 1)
     injected = v_end_factor * schedule.volumes(s, names) * v_full[None, :]
