@@ -131,6 +131,35 @@ def test_cli_writes_the_frames_json_and_figures(tmp_path):
         assert (tmp_path / name).stat().st_size > 0
 
 
+
+
+def test_swap_reflection_distance_is_zero_for_mirror_images(net4):
+    from jaxdeploy.apps.examples.sequential import swap_reflection_distance
+
+    _, net = net4
+    P = np.asarray(net.points, float)
+    i, j = np.asarray(net.index).T.astype(float)
+    A = P + np.stack([0.01 * i, 0.0 * i, 0.002 * i * j + 0.003 * i], axis=1)  # an end state that favours u
+    idx = {(int(a), int(b)): k for k, (a, b) in enumerate(np.asarray(net.index))}
+    B = A[[idx[(int(b), int(a))] for a, b in np.asarray(net.index)]][:, [1, 0, 2]]  # its u <-> v mirror image
+    assert swap_reflection_distance(net, A, B) < 1e-15
+    assert np.max(np.linalg.norm(A - B, axis=1)) > 1e-3  # distinct as states, one up to the symmetry
+    assert swap_reflection_distance(net, A, A) > 1e-3  # A is not its own mirror image
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="known (docs/theory/path.md#gridshell-from-flat, sequential deployment): the u-then-v path "
+                          "loses stability on the way (in-plane, then out-of-plane modes while u inflates alone) and "
+                          "has not been followed to full deployment", strict=False)
+def test_two_schedules_end_in_two_different_stable_states():
+    from jaxdeploy.apps.examples.sequential import schedule_end_states
+
+    out = schedule_end_states(radius=R, cells=4, frames=3)
+    for label in ("u_then_v", "v_then_u"):
+        end = out[label]
+        assert end["all_converged"] and end["stable"] and end["min_eigenvalue"] > 0, (label, end)
+        assert np.isfinite(end["energy_J"])
+    assert out["max_joint_distance"] > 1e-3 * R  # two different end states of the same deployed network
+
 def test_jump_substeps_spread_a_nucleation_over_inner_steps():
     from jaxdeploy.rods.gridshell.path import jump_substeps, lift_load
 
