@@ -28,7 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxdeploy import _validate as V
-from jaxdeploy.physics.inflation import Inflatable, Network, SupplyLine, deployment_model, full_deployment_volume, simulate
+from jaxdeploy.physics.inflation import (Inflatable, Network, SupplyLine, deployment_model, full_deployment_volume,
+                                        simulate)
 from jaxdeploy.physics.inflation import paper as _paper
 from jaxdeploy.rods.gridshell.nets import ChebyshevNet
 from jaxdeploy.rods.gridshell.shell import Gridshell, gridshell, with_lengths
