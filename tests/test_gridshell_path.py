@@ -68,6 +68,19 @@ def test_schedules_and_their_validation():
 
 
 
+
+def test_rows_network_declares_one_supply_per_family(net4):
+    from jaxdeploy.rods.gridshell.path import gridshell_network
+
+    s, net = net4
+    shell = flat_gridshell(net, s)
+    nw = gridshell_network(shell, net, "rows")  # the Network refused undeclared supplies 'u'/'v' before
+    assert nw.supply_names == ("u", "v")
+    fam = [e.supply for e in nw.elements]
+    n_u = sum(len(line.joints) + 1 for line in net.rods if line.direction == 0)
+    assert fam.count("u") == n_u and fam.count("v") == len(fam) - n_u and n_u == len(fam) // 2
+    assert gridshell_network(shell, net, "single").supply_names == ("main",)
+
 def test_path_refuses_a_schedule_that_misses_a_supply_before_compiling(net4, count_compiles):
     s, net = net4
     with count_compiles() as c:
