@@ -161,8 +161,8 @@ def test_swap_reflection_distance_is_zero_for_mirror_images(net4):
 
 @pytest.mark.slow
 @pytest.mark.xfail(reason="known (docs/theory/path.md#gridshell-from-flat, sequential deployment): the u-then-v path "
-                          "loses stability on the way (in-plane, then out-of-plane modes while u inflates alone) and "
-                          "has not been followed to full deployment", strict=False)
+                          "passes an in-plane bifurcation (t = 0.077) and an out-of-plane loss (t = 0.1125), and no "
+                          "solve converges past t = 0.1135: neither end state is reached yet", strict=False)
 def test_two_schedules_end_in_two_different_stable_states():
     from jaxdeploy.apps.examples.sequential import schedule_end_states
 
