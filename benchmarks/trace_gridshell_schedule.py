@@ -4,9 +4,10 @@ every stability verdict (smallest eigenvalue, the critical mode's in-plane and o
 norms) written, flushed, to ``LOG`` as the path goes, so a path that does not finish still says
 where it stopped (``docs/theory/path.md#gridshell-from-flat``, sequential deployment).
 
-    PYTHONPATH=$PWD python benchmarks/trace_gridshell_schedule.py u_then_v 5 LOG [CELLS]
+    PYTHONPATH=$PWD python benchmarks/trace_gridshell_schedule.py u_then_v 5 LOG [CELLS [MAX_REFINE]]
 
-(``u_then_v``, ``v_then_u`` or a JSON schedule file; frames; the log's path; cells, default 4.)
+(``u_then_v``, ``v_then_u`` or a JSON schedule file; frames; the log's path; cells, default 4;
+the path's step halvings ``max_refine``, default 3 as in ``gridshell_path``.)
 It wraps ``solve``/``critical_mode`` of :mod:`jaxdeploy.rods.spatial.path` and the path model's
 ``__call__`` for the log only; the path itself is :func:`jaxdeploy.rods.gridshell.path.gridshell_path`'s.
 """
@@ -25,7 +26,7 @@ from jaxdeploy.rods.gridshell.nets import chebyshev_net, hemisphere, step_for_ce
 from jaxdeploy.rods.gridshell.schedule import load_schedule, sequential  # noqa: E402
 
 
-def main(label, frames, logpath, cells=4):
+def main(label, frames, logpath, cells=4, max_refine=3):
     sc = {"u_then_v": sequential(["u", "v"]), "v_then_u": sequential(["v", "u"])}.get(label) or load_schedule(label)
     T0 = time.time()
     log = open(logpath, "w")
@@ -57,7 +58,7 @@ def main(label, frames, logpath, cells=4):
     SP.solve, SP.critical_mode, GP.GridshellPathModel.__call__ = solve, critical_mode, call
     s = hemisphere(0.25)
     net = chebyshev_net(s, step_for_cells(s, cells))
-    res = GP.gridshell_path(net, s, frames=frames, supplies="rows", schedule=sc,
+    res = GP.gridshell_path(net, s, frames=frames, supplies="rows", schedule=sc, max_refine=max_refine,
                             progress=lambda k: print("frame", k, round(time.time() - T0, 1), file=log, flush=True))
     for f in res["frames"]:
         print({k: f[k] for k in ("index", "parameter", "converged", "stable", "min_eigenvalue", "energy_J",
@@ -69,4 +70,4 @@ def main(label, frames, logpath, cells=4):
 
 if __name__ == "__main__":
     a = sys.argv[1:]
-    main(a[0], int(a[1]), a[2], *(int(x) for x in a[3:4]))
+    main(a[0], int(a[1]), a[2], *(int(x) for x in a[3:5]))
