@@ -67,6 +67,29 @@ def test_schedules_and_their_validation():
         schedule_from_dict({"supply": {}})
 
 
+
+
+def test_rows_network_declares_one_supply_per_family(net4):
+    from jaxdeploy.rods.gridshell.path import gridshell_network
+
+    s, net = net4
+    shell = flat_gridshell(net, s)
+    nw = gridshell_network(shell, net, "rows")  # the Network refused undeclared supplies 'u'/'v' before
+    assert nw.supply_names == ("u", "v")
+    fam = [e.supply for e in nw.elements]
+    n_u = sum(len(line.joints) + 1 for line in net.rods if line.direction == 0)
+    assert fam.count("u") == n_u and fam.count("v") == len(fam) - n_u and n_u == len(fam) // 2
+    assert gridshell_network(shell, net, "single").supply_names == ("main",)
+
+def test_path_refuses_a_schedule_that_misses_a_supply_before_compiling(net4, count_compiles):
+    s, net = net4
+    with count_compiles() as c:
+        with pytest.raises(ValueError, match=r"schedule\.supplies.*missing \['v'\]"):
+            gridshell_path(net, s, frames=3, supplies="rows", schedule=sequential(["u"]))
+        with pytest.raises(ValueError, match=r"schedule\.supplies.*unknown \['u', 'v'\]"):
+            gridshell_path(net, s, frames=3, supplies="single", schedule=sequential(["u", "v"]))
+    assert c["n"] == 0
+
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "jaxdeploy.apps.cli", "deploy-path", "gridshell", *args],
                           capture_output=True, text=True)
@@ -120,6 +143,35 @@ def test_cli_writes_the_frames_json_and_figures(tmp_path):
     for name in ("gridshell_path.json", "gridshell_path.gif", "gridshell_path_strip.png", "gridshell_path_pressure.png"):
         assert (tmp_path / name).stat().st_size > 0
 
+
+
+
+def test_swap_reflection_distance_is_zero_for_mirror_images(net4):
+    from jaxdeploy.apps.examples.sequential import swap_reflection_distance
+
+    _, net = net4
+    P = np.asarray(net.points, float)
+    i, j = np.asarray(net.index).T.astype(float)
+    A = P + np.stack([0.01 * i, 0.0 * i, 0.002 * i * j + 0.003 * i], axis=1)  # an end state that favours u
+    idx = {(int(a), int(b)): k for k, (a, b) in enumerate(np.asarray(net.index))}
+    B = A[[idx[(int(b), int(a))] for a, b in np.asarray(net.index)]][:, [1, 0, 2]]  # its u <-> v mirror image
+    assert swap_reflection_distance(net, A, B) < 1e-15
+    assert np.max(np.linalg.norm(A - B, axis=1)) > 1e-3  # distinct as states, one up to the symmetry
+    assert swap_reflection_distance(net, A, A) > 1e-3  # A is not its own mirror image
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="known (docs/theory/path.md#gridshell-from-flat, sequential deployment): the u-then-v path "
+                          "passes an in-plane bifurcation (t = 0.077) and an out-of-plane loss (t = 0.1125), and no "
+                          "solve converges past t = 0.1135: neither end state is reached yet", strict=False)
+def test_two_schedules_end_in_two_different_stable_states():
+    from jaxdeploy.apps.examples.sequential import schedule_end_states
+
+    out = schedule_end_states(radius=R, cells=4, frames=3)
+    for label in ("u_then_v", "v_then_u"):
+        end = out[label]
+        assert end["all_converged"] and end["stable"] and end["min_eigenvalue"] > 0, (label, end)
+        assert np.isfinite(end["energy_J"])
+    assert out["max_joint_distance"] > 1e-3 * R  # two different end states of the same deployed network
 
 def test_jump_substeps_spread_a_nucleation_over_inner_steps():
     from jaxdeploy.rods.gridshell.path import jump_substeps, lift_load
