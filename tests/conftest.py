@@ -1,11 +1,24 @@
 """Test configuration: every test runs in float64 (the library itself never flips x64), with
-matplotlib's Agg backend and without the CLI's persistent compilation cache (compile counts
-must see real compilations)."""
+matplotlib's Agg backend, without the CLI's persistent compilation cache (``JAXDEPLOY_CACHE_DIR``
+off), with one fresh JAX compilation cache shared by this run's workers, and with XLA's cheap CPU
+compilation paths (see below)."""
 
 import os
 
 os.environ["JAXDEPLOY_CACHE_DIR"] = "off"
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The suite is compile-bound (three quarters of its time was XLA compiling small programs), and
+# what it checks does not depend on which of XLA's CPU code generators emits the code: compile with
+# the older, cheaper paths (no fusion emitters, no thunk runtime). Measured on
+# tests/test_spatial_local.py + tests/test_stretch.py, one process: 87.5 s with XLA's defaults.
+# Lowering the LLVM optimisation level as well (--xla_backend_optimization_level=0) saves more
+# but changes results: tests/test_bulging_gradients.py's jacfwd then meets a NaN in the bulge
+# Newton's linear solve, so it is not used. Benchmarks and users' runs keep XLA's defaults;
+# JAXDEPLOY_TEST_XLA=default runs the suite with them too. Flags already in XLA_FLAGS come last
+# and win.
+_FAST_COMPILE = "--xla_cpu_use_fusion_emitters=false --xla_cpu_use_thunk_runtime=false"
+if os.environ.get("JAXDEPLOY_TEST_XLA", "fast") != "default" and _FAST_COMPILE not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{_FAST_COMPILE} {os.environ.get('XLA_FLAGS', '')}".strip()
 
 import jax  # noqa: E402
 

@@ -22,6 +22,7 @@ def test_bulge_json_schema_and_values(capsys):
     assert out["shells"][1]["drop"] == pytest.approx(u["drop"])
 
 
+@pytest.mark.slow
 def test_bulge_si_values(capsys):
     args = ["bulge", "--shell-ratio", "2.46", "--mu", "6e5", "--thickness", "0.3e-3", "--radius", "3.7e-3", "--json"]
     assert main(args) == 0

@@ -6,6 +6,7 @@ import json
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaxdeploy.apps import cli
 from jaxdeploy.apps.cli import _aot
@@ -60,6 +61,7 @@ def test_key_depends_on_the_source(monkeypatch):
     assert _aot._key("probe", args) != key
 
 
+@pytest.mark.slow
 def test_bulge_command_from_the_exported_cache(monkeypatch, tmp_path, capsys):
     """Two runs (export, then from the cache) print the same JSON with the known free bulge
     stretch. JAX's own persistent cache is left off here (it is process-global)."""

@@ -85,6 +85,7 @@ def test_optimize_reports_a_results_member_and_throws_on_request():
     assert done.result == RESULTS.successful and done.converged
 
 
+@pytest.mark.slow
 def test_run_spec_and_multistart_throw():
     from jaxdeploy.design.spec import parse_spec
     from jaxdeploy.design.spec_run import run_spec

@@ -59,6 +59,7 @@ def test_design_wing_checkpoint_resumes_like_any_spec(wing_run, tmp_path, capsys
     assert resumed["report"]["start"] == wing_run[2]["report"]["start"] and "relative_parameter_error" in resumed["report"]
 
 
+@pytest.mark.slow
 def test_embedded_wing_target_is_the_model_at_the_true_design():
     prob = W.wing_problem(start=W.TRUE_DESIGN)
     from jaxdeploy.design import optimize
@@ -69,6 +70,7 @@ def test_embedded_wing_target_is_the_model_at_the_true_design():
     assert W.WING_TARGET.shape == (len(W.OUTLINE) * (W.N_SEGMENTS + 1), 2)
 
 
+@pytest.mark.slow
 def test_loop_cli_reaches_target_amplitude(tmp_path):
     rc = main(["design", "loop", "--out", str(tmp_path), "--no-progress"])
     assert rc == 0
@@ -80,6 +82,7 @@ def test_loop_cli_reaches_target_amplitude(tmp_path):
     assert os.path.exists(tmp_path / "loop.png")
 
 
+@pytest.mark.slow
 def test_wing_sensitivity_matches_finite_differences_and_ranks_spar_lengths_first():
     sens, ranking = W.wing_sensitivity()
     fn = W.wing_outputs()

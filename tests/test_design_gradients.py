@@ -69,6 +69,7 @@ def test_every_term_and_family_matches_central_differences(demo):
         assert abs(float(jac["tip"][k])) > 1e-8, k
 
 
+@pytest.mark.slow
 def test_implicit_matches_unrolled_newton(demo):
     problem, u, carry = demo
     unrolled = X.demo_problem(adjoint="unrolled")
@@ -115,6 +116,7 @@ def shell():
     return problem, u, problem.init_carry()
 
 
+@pytest.mark.slow
 def test_shell_ratio_family_matches_central_differences(shell):
     problem, u, carry = shell
     parts, jac, _ = _terms_and_jac_jit(problem, u, carry)

@@ -153,6 +153,7 @@ def test_checkpoint_from_another_scene_or_optimizer_raises(demo_runs, tmp_path):
 
 
 # -- the bulging layer: shell radius for a target margin ---------------------------------
+@pytest.mark.slow
 def test_shell_design_meets_margin():
     res, rep = X.shell_design()
     assert rep["meets_margin"] and abs(rep["synchrony_margin"] - X.SHELL_MARGIN) < 1e-4

@@ -26,6 +26,7 @@ PROFILE = settings(max_examples=60 if THOROUGH else 6, deadline=None, derandomiz
 STEPS = 400
 
 
+@pytest.mark.slow
 @PROFILE
 @given(ratio=st.floats(1.8, 5.0), fluctuation=st.floats(0.01, 0.3), seed=st.integers(0, 10_000))
 def test_sequence_conserves_volume_and_fronts_never_recede(ratio, fluctuation, seed):

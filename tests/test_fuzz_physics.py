@@ -57,6 +57,7 @@ def test_bulge_results_are_finite_or_documented_sentinels(jm, ls):
     assert bool(shells.converged[0])
 
 
+@pytest.mark.slow
 @PROFILE
 @given(jm=st.floats(25.0, 1e4))
 def test_converged_plateau_satisfies_equal_grand_potential(jm):
@@ -82,6 +83,7 @@ def test_converged_plateau_satisfies_equal_grand_potential(jm):
         assert abs(float(T.pressure(tube, jnp.asarray(l1))) - p) <= 1e-9 * max(1.0, p)
 
 
+@pytest.mark.slow
 @PROFILE
 @given(jm=st.floats(25.0, 1e4))
 def test_reported_peak_is_a_stationary_point(jm):

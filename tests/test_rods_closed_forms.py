@@ -105,6 +105,7 @@ def test_post_buckled_pinned_elastica(slope_deg):
     assert abs(theta[0]) == pytest.approx(slope, abs=2 * tol)
 
 
+@pytest.mark.slow
 def test_convergence_order_two():
     slope = 1.0
     a = elastica_closed_form(1.0, 1.0, end_slope=slope).amplitude

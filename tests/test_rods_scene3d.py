@@ -101,6 +101,7 @@ def _cantilever(F=1e-3):
 PLANAR_REPORT_KEYS = {"converged", "stable", "iterations", "residual_norm", "min_eigenvalue", "effects", "elements"}
 
 
+@pytest.mark.slow
 def test_rod_scene_cli_solves_a_3d_file(tmp_path, capsys):
     """``jaxdeploy rod-scene`` detects a 3D scene by its content and reports the planar report's
     keys; the tip deflection is the linear cantilever's ``F L^3 / (3 B)`` (small load: the

@@ -55,6 +55,7 @@ def test_loop_bad_input():
     assert main(["loop", "--li-over-lo", "-1", "--json"]) == 2
 
 
+@pytest.mark.slow
 def test_sparse_request_follows_the_branch_like_a_dense_sweep():
     """Four decades in one step: intermediate ratios are inserted, so every point converges and
     the requested points equal those of a dense sweep."""

@@ -45,6 +45,7 @@ def test_wing_lengths_are_arguments():
         wing_scene(lengths=[0.1] * 7)
 
 
+@pytest.mark.slow
 def test_wing_and_three_point_cli(capsys, tmp_path):
     rc = main(["wing", "--pressure", "5e4", "--n-segments", "8", "--json", "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)

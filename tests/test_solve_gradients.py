@@ -94,7 +94,8 @@ def test_no_recompilation_when_values_change(frame, count_compiles):
     assert new["n"] >= 1
 
 
-@pytest.mark.parametrize("linear_solver", ["dense", pytest.param("sparse", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("linear_solver", ["dense", "sparse"])
 def test_implicit_adjoint_matches_optimistix_adjoint(frame, linear_solver):
     """The two ``adjoint`` choices of ``solve`` give the same gradient (dense, and sparse in the
     slow run: the custom VJP's transposed solve uses the solve's own linear solver)."""
@@ -110,6 +111,7 @@ def test_implicit_adjoint_matches_optimistix_adjoint(frame, linear_solver):
         S.solve(frame, adjoint="unrolled")
 
 
+@pytest.mark.slow
 def test_vmap_over_pressures_equals_loop(frame):
     def tip_y(P):
         m = eqx.tree_at(lambda m: m.scene.supplies[0].pressure, frame, P)

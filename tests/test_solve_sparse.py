@@ -230,6 +230,7 @@ def test_richardson_beats_the_fine_resolution():
         richardson(lambda m, eq: 0.0, pinned_elastica_scene(F), 1)
 
 
+@pytest.mark.slow
 def test_inertia_path_eigenvalue_matches_dense():
     """Above DENSE_STABILITY_MAX primal unknowns the sparse path's min_eigenvalue and mode
     (shift-invert Lanczos) equal the dense reduced-Hessian eigenpair: bent (stable) and
@@ -262,7 +263,7 @@ def test_host_packed_solve_equals_traced(monkeypatch):
     np.testing.assert_allclose(np.asarray(packed.y), np.asarray(traced.y), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("linear_solver", ["dense", "sparse"])
+@pytest.mark.parametrize("linear_solver", [pytest.param("dense", marks=pytest.mark.slow), "sparse"])
 def test_residual_is_the_residual_at_the_returned_state(linear_solver):
     """``residual`` comes from the Newton solver's last residual (no second evaluation):
     it must equal ``max|kkt_residual(y)|`` recomputed at the returned ``y``, for a converged

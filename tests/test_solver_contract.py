@@ -107,6 +107,7 @@ def test_simulate_raises_with_throw_on_a_failed_step(monkeypatch):
         sequence.simulate(m, inj, throw=True)
 
 
+@pytest.mark.slow
 def test_deployment_path_raises_with_throw():
     from jaxdeploy.rods.path import deployment_path
 

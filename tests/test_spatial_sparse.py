@@ -53,6 +53,7 @@ def _random_state(model, seed):
     return y.at[o:o + n_mu].set(jnp.asarray(rng.normal(0, 1, n_mu))) + 1e-3 * jnp.asarray(rng.normal(0, 1, y.size))
 
 
+@pytest.mark.slow
 def test_pattern_covers_and_colouring_recovers_the_jacobian():
     m = scene(0)
     assert set(m.effects) == {"bending", "twist", "natural_curvature", "gravity", "point_loads", "end_torques"}

@@ -44,7 +44,7 @@ def test_undeclared_stretching_compiles_nothing():
     assert "stretching" in s.effects and s.n_x == m.n_x + m.n_edges and S.n_ext_primal(s) == S.n_ext_primal(m) + 2
 
 
-@pytest.mark.parametrize("solver", ["sparse", "dense"])
+@pytest.mark.parametrize("solver", ["sparse", pytest.param("dense", marks=pytest.mark.slow)])
 def test_rod_under_tension_follows_hookes_law(clamped8, solver):
     """Rest length L held at l: N = EA (l - L) / L, U = EA (l - L)^2 / (2 L), evenly stretched."""
     EA, L = 50.0, 1.0
@@ -87,7 +87,7 @@ def test_sparse_pattern_covers_the_strain_unknowns():
     y = S.to_extended(m, x, jnp.asarray(rng.normal(0, 1, m.n_constraints)), nodes(m, x))
     o = S.n_ext_primal(m)
     y = y.at[o:o + 3 * m.n_edges].set(jnp.asarray(rng.normal(0, 1, 3 * m.n_edges)))
-    J = np.asarray(jax.jacfwd(S.ext_residual)(y, m))
+    J = np.asarray(jax.jit(jax.jacfwd(S.ext_residual))(y, m))
     inside = np.zeros_like(J, bool)
     inside[p.rows, p.cols] = True
     assert J.shape == (S.n_ext(m),) * 2 and np.max(np.abs(J[~inside])) == 0.0
