@@ -10,7 +10,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # The suite is compile-bound (three quarters of its time was XLA compiling small programs), and
 # what it checks does not depend on which of XLA's CPU code generators emits the code: compile with
 # the older, cheaper paths (no fusion emitters, no thunk runtime). Measured on
-# tests/test_spatial_local.py + tests/test_stretch.py, one process: 87.5 s with XLA's defaults.
+# tests/test_spatial_local.py + tests/test_stretch.py, one process: 87.5 s with XLA's defaults,
+# 64.4 s with these two flags; the default suite on 2 cores: 537 s -> 412 s.
 # Lowering the LLVM optimisation level as well (--xla_backend_optimization_level=0) saves more
 # but changes results: tests/test_bulging_gradients.py's jacfwd then meets a NaN in the bulge
 # Newton's linear solve, so it is not used. Benchmarks and users' runs keep XLA's defaults;

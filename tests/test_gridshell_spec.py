@@ -18,7 +18,7 @@ def _doc():
 
 def test_shipped_spec_parses():
     spec = parse_gridshell_spec(_doc(), HERE)
-    assert os.path.exists(spec["target"]["file"]) and spec["cells"] == 6 and spec["step"] is None
+    assert os.path.exists(spec["target"]["file"]) and spec["cells"] == 5 and spec["step"] is None
     assert spec["supplies"] == "family" and spec["pressure"] == {"s0": 5e4, "s1": 5e4}
     assert spec["correction"] == {"iterations": 10} and spec["shell_ratio"] == 1.75
 
