@@ -29,7 +29,8 @@ jax.config.update("jax_enable_x64", True)
 # test files compile alike (the wing scene, the shared nets) is compiled once per run, not once per
 # worker and file. Fresh per run, so CI measures nothing stale; XLA still reports every
 # compilation to ``count_compiles`` (a cache hit fires the same backend_compile event).
-if not os.environ.get("JAXDEPLOY_TEST_JAX_CACHE"):
+_OWN_CACHE = not os.environ.get("JAXDEPLOY_TEST_JAX_CACHE")  # True in the process that makes it
+if _OWN_CACHE:
     import tempfile
 
     os.environ["JAXDEPLOY_TEST_JAX_CACHE"] = tempfile.mkdtemp(prefix="jaxdeploy-test-jax-")
@@ -69,3 +70,11 @@ def _count():
 def count_compiles():
     """Context manager factory: ``with count_compiles() as c: ...; c["n"]`` = XLA compilations."""
     return _count
+
+
+def pytest_unconfigure(config):
+    """The process that made this run's compilation cache (tens of MB) removes it at the end."""
+    if _OWN_CACHE:
+        import shutil
+
+        shutil.rmtree(os.environ["JAXDEPLOY_TEST_JAX_CACHE"], ignore_errors=True)
