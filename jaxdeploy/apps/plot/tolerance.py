@@ -78,24 +78,26 @@ def spaghetti_figure(nominal_nodes, sampled_nodes, ok=None, *, title="deployed s
     sampled = np.asarray(sampled_nodes, float)
     ok = np.ones(sampled.shape[0], bool) if ok is None else np.asarray(ok, bool)
     nominal = np.asarray(nominal_nodes, float)
-    if nominal.ndim == 2 and nominal.shape[1] == 3:
-        for s in sampled[ok]:
-            ax.plot(np.hypot(s[:, 0], s[:, 1]), s[:, 2], ".", color="tab:red", ms=1.5, alpha=0.35)
-        ax.plot(np.hypot(nominal[:, 0], nominal[:, 1]), nominal[:, 2], "k.", ms=3)
-        ax.set_aspect("equal")
-        ax.set_xlabel("distance from the axis (m)")
-        ax.set_ylabel("z (m)")
-        ax.set_title(f"{title}: profile, nominal and {int(ok.sum())} samples", fontsize=10)
-        fig.tight_layout()
-        return fig
+    if nominal.ndim == 2 and nominal.shape[1] == 3:  # a gridshell: its profile, one dot per node
+        def curves(nodes):
+            return [(np.hypot(nodes[:, 0], nodes[:, 1]), nodes[:, 2])]
+
+        sample, nominal_style = (".", {"ms": 1.5}), ("k.", {"ms": 3})
+        labels, kind = ("distance from the axis (m)", "z (m)"), "profile, "
+    else:  # a planar network: every element's centreline
+        def curves(nodes):
+            return [(e[:, 0], e[:, 1]) for e in nodes]
+
+        sample, nominal_style = ("-", {"lw": 0.4}), ("k-", {"lw": 1.6})
+        labels, kind = ("x (m)", "y (m)"), ""
     for s in sampled[ok]:
-        for e in s:
-            ax.plot(e[:, 0], e[:, 1], "-", color="tab:red", lw=0.4, alpha=0.35)
-    for e in np.asarray(nominal_nodes, float):
-        ax.plot(e[:, 0], e[:, 1], "k-", lw=1.6)
+        for x, y in curves(s):
+            ax.plot(x, y, sample[0], color="tab:red", alpha=0.35, **sample[1])
+    for x, y in curves(nominal):
+        ax.plot(x, y, nominal_style[0], **nominal_style[1])
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{title}: nominal and {int(ok.sum())} samples", fontsize=10)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_title(f"{title}: {kind}nominal and {int(ok.sum())} samples", fontsize=10)
     fig.tight_layout()
     return fig

@@ -95,7 +95,7 @@ class ModulusScaled(AbstractStiffnessLaw):
     ``B'(P) = factor * law(P / factor)`` (dimensionless ``factor = mu' / mu``).
 
     Why (scale invariance of the core-shell element): the latex core is the element's only
-    elastic material (the shell is an inextensible sleeve, PHYSICS.md section 3), so every
+    elastic material (the shell is an inextensible sleeve, docs/theory/rods.md#stiffness), so every
     stress of the deployed tube scales with ``mu`` at a fixed dimensionless pressure
     ``p = P R / (mu H)`` (``jaxdeploy.physics.tube``), and the bending stiffness reads
     ``B_eq = mu H R^3 f(P R / (mu H))``. Hence ``B_eq(P; s mu) = s B_eq(P / s; mu)`` for any law:
